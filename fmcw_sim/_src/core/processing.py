@@ -1,0 +1,99 @@
+r"""Range-Doppler processing: window, range FFT, Doppler FFT, power in dB.
+
+Normalisation: the spectrum is divided by the windows' coherent sums (and the real
+ADC's one-sided spectrum doubled in power), so a tone centred on a bin reads its
+received power: a point target at an integer (range, Doppler) bin shows
+:math:`P_r` of the radar equation, in dBm. White noise of power
+:math:`\sigma^2` per sample reads
+:math:`\sigma^2 \cdot \prod_{\text{dims}} \sum w^2 / (\sum w)^2`
+(the equivalent noise bandwidth; Harris 1978, eq. 15).
+
+Pure numpy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import get_window
+
+#: default floor of the dB map (dBm): never log of zero
+FLOOR_DBM = -300.0
+
+
+def window(name: str, n: int) -> np.ndarray:
+    """A periodic (DFT-even) window of length n; ``"rect"`` is all ones."""
+    if name == "rect":
+        return np.ones(n)
+    return get_window(name, n, fftbins=True)
+
+
+def range_doppler_spectrum(
+    cube: np.ndarray, *, window_name: str, sampling: str, range_bins: int
+) -> np.ndarray:
+    """Complex RD spectrum of an IF cube, per channel.
+
+    Parameters
+    ----------
+    cube : ndarray, shape (..., n_channels, n_chirps, n_samples)
+        IF samples (real or complex).
+    window_name : str
+        Window for both FFTs (``hann``, ``hamming``, ``blackman``, ``rect``).
+    sampling : {"real", "complex"}
+        A real cube keeps the positive range bins only.
+    range_bins : int
+        Range bins kept (from bin 0).
+
+    Returns
+    -------
+    ndarray, shape (..., n_channels, n_doppler, range_bins), complex128
+        Doppler axis fftshifted: index 0 is -v_max, ``n_doppler // 2`` zero velocity.
+        ``|X|^2`` is power (W for a cube in sqrt(W)).
+    """
+    n_chirps, n_samples = cube.shape[-2:]
+    w_r = window(window_name, n_samples)
+    w_d = window(window_name, n_chirps)
+    scale = 1.0 / (w_r.sum() * w_d.sum())
+    if sampling == "real":
+        scale *= 2.0  # one-sided spectrum: the positive bin holds half the amplitude
+        spec = np.fft.rfft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)
+    else:
+        spec = np.fft.fft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)
+    spec = spec * (w_d[:, None] * scale)
+    spec = np.fft.fftshift(np.fft.fft(spec, axis=-2), axes=-2)  # (..., n_doppler, range_bins)
+    return spec
+
+
+def power_db(spectrum: np.ndarray, *, floor_db: float = FLOOR_DBM, offset_db: float = 30.0,
+             channel_axis: int = -3) -> np.ndarray:
+    """Non-coherent mean power over channels, in dB with a floor (never log of zero).
+
+    Parameters
+    ----------
+    spectrum : ndarray, shape (..., n_channels, n_doppler, n_range)
+    floor_db : float
+        Values below the floor are set to it, in output units.
+    offset_db : float
+        Added to 10 log10(power): 30 turns W into dBm (simulated maps); 0 leaves
+        dB re 1 ADC code^2 (measured maps).
+
+    Returns
+    -------
+    ndarray, shape (..., n_doppler, n_range), float64
+    """
+    p = np.mean(np.abs(spectrum) ** 2, axis=channel_axis)
+    floor = 10.0 ** ((floor_db - offset_db) / 10.0)
+    return 10.0 * np.log10(np.maximum(p, floor)) + offset_db
+
+
+def range_doppler_map(
+    cube: np.ndarray, *, window_name: str, sampling: str, range_bins: int, offset_db: float = 30.0
+) -> np.ndarray:
+    """RD map in dB, shape (..., n_doppler, range_bins), from a cube (..., n_ch, n_chirps, n_samples)."""
+    spec = range_doppler_spectrum(cube, window_name=window_name, sampling=sampling, range_bins=range_bins)
+    return power_db(spec, offset_db=offset_db)
+
+
+def noise_gain(window_name: str, n: int) -> float:
+    """Equivalent noise bandwidth sum(w^2) / (sum w)^2 * n of a window (bins); 1 for rect, 1.5 for Hann."""
+    w = window(window_name, n)
+    return float(n * np.sum(w**2) / np.sum(w) ** 2)

@@ -1,0 +1,171 @@
+r"""IF (beat-signal) synthesis from propagation paths, and thermal noise.
+
+Signal model
+------------
+The transmitter sweeps :math:`f(t) = f_c + S t` over the ADC window
+:math:`0 \le t < T_{adc}`. A path with delay :math:`\tau` and delay rate
+:math:`\dot\tau = -f_D / f_c` (stop-and-hop position at the chirp start, Doppler
+within the chirp) gives, after dechirping (TX times conj(RX)),
+
+.. math::
+
+    x(t) = a \exp\!\big(j 2\pi [\, f_c \tau - S \tau^2 / 2 + (S \tau - f_D)\, t \,]\big)
+
+(Stove, "Linear FMCW radar techniques", IEE Proc. F 139(5), 1992, eq. 6; the
+:math:`-S\tau^2/2` term is the residual video phase). The carrier phase
+:math:`f_c \tau` comes from the geometric delay of each chirp, never from
+:math:`f_c t`, so phases do not drift in long sequences. The terms dropped are
+second order: range migration within one chirp (:math:`S \dot\tau t^2`).
+
+Real sampling returns :math:`\sqrt{2}\,\mathrm{Re}\,x`, whose mean power is
+:math:`|a|^2`, like the complex signal's.
+
+Evaluation
+----------
+The phase is linear in the sample index m, so with m = pQ + q the sum over paths
+factorises into a batched matrix product (exact up to float64 rounding):
+
+.. math:: x[p Q + q] = \sum_s \big(a_s e^{j\phi_s} W_s^p\big)\, w_s^q,
+   \qquad w_s = e^{j 2\pi \nu_s},\; W_s = w_s^Q
+
+with :math:`\nu_s` the IF frequency in cycles per sample. Powers come from
+cumulative products of unit phasors (relative error below ~(P+Q) eps), so only
+three complex exponentials are evaluated per path and chirp instead of one per
+sample.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: paths evaluated together; bounds memory at ~(n_channels * n_chirps * 48 * 16 B) per path
+_PATH_CHUNK = 512
+
+
+def _powers(base: np.ndarray, n: int) -> np.ndarray:
+    """base**k for k = 0..n-1 along a new last axis, by cumulative product."""
+    out = np.empty(base.shape + (n,), dtype=np.complex128)
+    out[..., 0] = 1.0
+    if n > 1:
+        out[..., 1:] = base[..., None]
+        np.cumprod(out[..., 1:], axis=-1, out=out[..., 1:])
+    return out
+
+
+def _cis(cycles: np.ndarray) -> np.ndarray:
+    """exp(j 2 pi cycles), reducing the argument to [0, 1) first (float64)."""
+    return np.exp(2j * np.pi * np.mod(cycles, 1.0))
+
+
+def synthesize_if(
+    amplitude: np.ndarray,
+    delay_s: np.ndarray,
+    doppler_hz: np.ndarray,
+    *,
+    carrier_frequency_hz: float,
+    slope_hz_per_s: float,
+    sample_rate_hz: float,
+    n_samples: int,
+    sampling: str,
+    if_passband_hz: float | None = None,
+) -> np.ndarray:
+    """Noise-free IF samples of a set of paths.
+
+    Parameters
+    ----------
+    amplitude, delay_s, doppler_hz : ndarray, shape (n_channels, n_chirps, n_paths)
+        The paths (see :class:`~fmcw_sim._src.core.paths.Paths`).
+    carrier_frequency_hz, slope_hz_per_s, sample_rate_hz : float
+    n_samples : int
+        ADC samples per chirp.
+    sampling : {"real", "complex"}
+    if_passband_hz : float, optional
+        Ideal IF low-pass: paths whose beat frequency S * delay reaches this edge are
+        removed, as a radar's anti-alias filter does (default: f_s / 2 for real
+        sampling, f_s for complex, i.e. the unambiguous range).
+
+    Returns
+    -------
+    ndarray, shape (n_channels, n_chirps, n_samples)
+        complex128 for complex sampling, float64 for real.
+    """
+    n_ch, n_chirps, n_paths = amplitude.shape
+    if sampling not in ("real", "complex"):
+        raise ValueError(f"sampling must be 'real' or 'complex', got {sampling!r}")
+    edge = if_passband_hz
+    if edge is None:
+        edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
+    q_len = max(1, math.isqrt(n_samples - 1) + 1)  # Q = ceil(sqrt(M))
+    p_len = -(-n_samples // q_len)  # P = ceil(M / Q)
+    acc = np.zeros((n_ch * n_chirps, p_len, q_len), dtype=np.complex128)  # (batch, P, Q)
+    for lo in range(0, n_paths, _PATH_CHUNK):
+        sl = slice(lo, lo + _PATH_CHUNK)
+        a = amplitude[..., sl]
+        tau = delay_s[..., sl]
+        fd = doppler_hz[..., sl]
+        beat = slope_hz_per_s * tau
+        a = np.where(beat < edge, a, 0.0)
+        nu = (beat - fd) / sample_rate_hz  # IF frequency, cycles per sample
+        phase0 = carrier_frequency_hz * tau - 0.5 * slope_hz_per_s * tau * tau  # cycles
+        w = _cis(nu)  # (n_ch, n_chirps, s)
+        big_w = _cis(nu * q_len)
+        e1 = _powers(big_w, p_len) * (a * _cis(phase0))[..., None]  # (n_ch, n_chirps, s, P)
+        e2 = _powers(w, q_len)  # (n_ch, n_chirps, s, Q)
+        s = e1.shape[2]
+        e1 = e1.reshape(n_ch * n_chirps, s, p_len)
+        e2 = e2.reshape(n_ch * n_chirps, s, q_len)
+        acc += np.matmul(e1.transpose(0, 2, 1), e2)  # (batch, P, Q)
+    x = acc.reshape(n_ch, n_chirps, p_len * q_len)[..., :n_samples]  # (n_ch, n_chirps, n_samples)
+    if sampling == "real":
+        return np.sqrt(2.0) * x.real
+    return x
+
+
+def synthesize_if_direct(
+    amplitude: np.ndarray,
+    delay_s: np.ndarray,
+    doppler_hz: np.ndarray,
+    *,
+    carrier_frequency_hz: float,
+    slope_hz_per_s: float,
+    sample_rate_hz: float,
+    n_samples: int,
+    sampling: str,
+) -> np.ndarray:
+    """Reference evaluation of the same model, one exponential per sample and path.
+
+    Slow (memory n_channels x n_chirps x n_paths x n_samples); for tests only.
+    """
+    t = np.arange(n_samples) / sample_rate_hz
+    beat = slope_hz_per_s * delay_s
+    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
+    a = np.where(beat < edge, amplitude, 0.0)
+    cyc = (carrier_frequency_hz * delay_s - 0.5 * slope_hz_per_s * delay_s**2)[..., None] + (beat - doppler_hz)[..., None] * t
+    x = (a[..., None] * np.exp(2j * np.pi * np.mod(cyc, 1.0))).sum(axis=2)
+    return np.sqrt(2.0) * x.real if sampling == "real" else x
+
+
+def thermal_noise(
+    shape: tuple[int, ...], *, noise_power_w: float, sampling: str, rng: np.random.Generator
+) -> np.ndarray:
+    """White Gaussian receiver noise of mean power ``noise_power_w`` per sample.
+
+    Parameters
+    ----------
+    shape : tuple
+        Cube shape (n_channels, n_chirps, n_samples).
+    noise_power_w : float
+        k T0 F B_n (W); for complex sampling split equally between I and Q.
+    sampling : {"real", "complex"}
+    rng : numpy.random.Generator
+    """
+    if sampling == "real":
+        return rng.standard_normal(shape) * math.sqrt(noise_power_w)
+    sigma = math.sqrt(noise_power_w / 2.0)
+    out = np.empty(shape, dtype=np.complex128)
+    out.real = rng.standard_normal(shape)
+    out.imag = rng.standard_normal(shape)
+    out *= sigma
+    return out

@@ -1,0 +1,80 @@
+"""Error types shared by the package.
+
+Every user-facing error names the offending field by its path in the scene or
+config (``targets[1].rcs_dbsm``) and says what is allowed, in one line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class FmcwSimError(Exception):
+    """Base class of all errors raised for bad user input."""
+
+
+class ConfigError(FmcwSimError, ValueError):
+    """A scene, radar configuration or CLI argument is invalid.
+
+    Parameters
+    ----------
+    field : str
+        Path of the offending field, e.g. ``"radar.bandwidth_hz"`` or
+        ``"targets[0].position_m"``. Empty when the whole document is at fault.
+    message : str
+        What is wrong and what is allowed.
+    """
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        self.message = message
+        super().__init__(f"{field}: {message}" if field else message)
+
+
+class DatasetError(FmcwSimError, OSError):
+    """A dataset file is missing, corrupt, or not in this project's layout."""
+
+
+def format_loc(loc: tuple[Any, ...], prefix: str = "") -> str:
+    """Turn a pydantic error location into ``a.b[2].c``.
+
+    Discriminated-union tags (the ``type`` value pydantic inserts into the
+    location, e.g. ``'point'``) are dropped: users never wrote them as keys.
+    """
+    out = prefix
+    for item in loc:
+        if isinstance(item, int):
+            out += f"[{item}]"
+        elif isinstance(item, str) and item.startswith("function-"):
+            continue
+        else:
+            out += f".{item}" if out else str(item)
+    return out
+
+
+def from_pydantic(exc: Any, prefix: str = "", tags: frozenset[str] = frozenset()) -> ConfigError:
+    """Convert the first error of a pydantic ``ValidationError`` to a ConfigError.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+    prefix : str
+        Path of the validated object inside the scene (``"radar"``).
+    tags : frozenset of str
+        Discriminator values to drop from locations.
+    """
+    err = exc.errors(include_url=False)[0]
+    loc = tuple(x for x in err["loc"] if not (isinstance(x, str) and x in tags))
+    field = format_loc(loc, prefix)
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    kind = err.get("type", "")
+    if kind == "extra_forbidden":
+        msg = "unknown key (not allowed here)"
+    elif kind == "missing":
+        msg = "required field is missing"
+    inp = err.get("input")
+    if kind not in ("missing", "extra_forbidden") and not isinstance(inp, (dict, list)):
+        msg += f" (got {inp!r})"
+    return ConfigError(field, msg)

@@ -1,0 +1,115 @@
+"""Measured raw ADC data in: TI captures through the same processing chain.
+
+Formats
+-------
+``.npy``
+    Arrays as in ``shared/data/openradar``: (chirps, samples), (chirps, channels,
+    samples) or (frames, chirps, channels, samples); complex for I/Q, real for a real
+    ADC. TI's tools often store the *unsigned* 16-bit codes in a complex128 array;
+    ``codes="auto"`` detects integral values in 0..65535 with some above 32767 and
+    reinterprets them as signed int16, ``"uint16"`` forces it, ``"signed"`` keeps the
+    values as they are.
+``.bin``
+    DCA1000 raw captures: little-endian int16, frames back to back, each
+    (chirps, channels, samples) in TI's order (chirp loops, then TDM transmitters
+    times receivers, then samples). Complex data interleave I and Q: ``iq_order="iq"``
+    as I0 Q0 I1 Q1 ..., ``"iiqq"`` as the 2-lane LVDS order of xWR16xx boards
+    (I0 I1 Q0 Q1 ...). Real data are plain int16 samples.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConfigError
+from .radar import RadarConfig
+
+
+def _to_signed(a: np.ndarray) -> np.ndarray:
+    return a.astype(np.int64).astype(np.uint16).view(np.int16).astype(np.float64)
+
+
+def _codes(a: np.ndarray, codes: str) -> np.ndarray:
+    if codes not in ("auto", "uint16", "signed"):
+        raise ConfigError("--codes", f"unknown value {codes!r}; allowed: auto, uint16, signed")
+    parts = [a.real, a.imag] if np.iscomplexobj(a) else [a]
+    if codes == "auto":
+        integral = all(np.all(np.mod(p, 1) == 0) for p in parts)
+        unsigned = all(p.min() >= 0 and p.max() <= 65535 for p in parts)
+        codes = "uint16" if integral and unsigned and max(p.max() for p in parts) > 32767 else "signed"
+    if codes == "uint16":
+        parts = [_to_signed(p) for p in parts]
+    else:
+        parts = [np.asarray(p, dtype=np.float64) for p in parts]
+    return parts[0] + 1j * parts[1] if len(parts) == 2 else parts[0]
+
+
+def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_order: str = "iq") -> np.ndarray:
+    """Read a raw capture as a cube.
+
+    Returns
+    -------
+    ndarray, shape (n_frames, n_channels, n_chirps, n_samples)
+        complex128 for complex sampling, float64 for real; ADC codes.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing or its shape does not fit the radar (naming the
+        radar field that disagrees).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError("FILE", f"{str(path)!r} does not exist")
+    n_s, n_c, n_ch = radar.samples_per_chirp, radar.chirps_per_frame, radar.n_channels
+    complex_data = radar.sampling == "complex"
+    if path.suffix == ".npy":
+        try:
+            a = np.load(path, allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            raise ConfigError("FILE", f"{str(path)!r} is not a readable .npy array ({exc})") from None
+        if np.iscomplexobj(a) != complex_data:
+            raise ConfigError("radar.sampling", f"is {radar.sampling!r} but the file holds "
+                                                f"{'complex' if np.iscomplexobj(a) else 'real'} samples")
+        a = _codes(a, codes)
+        if a.ndim == 2:
+            a = a[None, :, None, :]
+        elif a.ndim == 3:
+            a = a[None]
+        elif a.ndim != 4:
+            raise ConfigError("FILE", f"array of shape {a.shape}: expected (chirps, samples), "
+                                      "(chirps, channels, samples) or (frames, chirps, channels, samples)")
+        # (frames, chirps, channels, samples)
+    elif path.suffix == ".bin":
+        raw = np.fromfile(path, dtype="<i2").astype(np.float64)
+        if complex_data:
+            if iq_order == "iq":
+                data = raw[0::2] + 1j * raw[1::2]
+            elif iq_order == "iiqq":
+                if raw.size % 4:
+                    raise ConfigError("FILE", f"{raw.size} int16 values is not a whole number of I0 I1 Q0 Q1 groups")
+                g = raw.reshape(-1, 4)
+                data = np.empty(g.shape[0] * 2, dtype=np.complex128)
+                data[0::2] = g[:, 0] + 1j * g[:, 2]
+                data[1::2] = g[:, 1] + 1j * g[:, 3]
+            else:
+                raise ConfigError("--iq-order", f"unknown value {iq_order!r}; allowed: iq, iiqq")
+        else:
+            data = raw
+        per_frame = n_c * n_ch * n_s
+        if data.size == 0 or data.size % per_frame:
+            raise ConfigError("radar", f"{data.size} samples in {path.name} is not a whole number of frames of "
+                                       f"chirps_per_frame x n_tx*n_rx x samples_per_chirp = {n_c} x {n_ch} x {n_s}")
+        a = data.reshape(-1, n_c, n_ch, n_s)  # (frames, chirps, channels, samples)
+    else:
+        raise ConfigError("FILE", f"unknown capture format {path.suffix!r}; allowed: .npy, .bin")
+    _, chirps, channels, samples = a.shape
+    if samples != n_s:
+        raise ConfigError("radar.samples_per_chirp", f"is {n_s} but the capture has {samples} samples per chirp")
+    if chirps != n_c:
+        raise ConfigError("radar.chirps_per_frame", f"is {n_c} but the capture has {chirps} chirps per frame")
+    if channels not in (1, n_ch):
+        raise ConfigError("radar.n_rx", f"n_tx * n_rx = {n_ch} but the capture has {channels} channels")
+    return np.ascontiguousarray(a.transpose(0, 2, 1, 3))  # (frames, channels, chirps, samples)

@@ -1,0 +1,188 @@
+"""Rendering: scene -> paths (backend) -> IF cube -> RD maps and labels."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+from scipy import constants
+
+from .core.labels import rd_boxes
+from .core.paths import Paths, point_scatterer_paths
+from .core.processing import power_db, range_doppler_spectrum
+from .core.synthesis import synthesize_if, thermal_noise
+from .radar import MAINLOBE_HALF_WIDTH_BINS, RadarConfig
+from .scene import Scene
+from .targets import CLASSES
+
+#: columns of the per-frame target table (dataset ``targets``)
+TARGET_COLUMNS = ("sequence", "frame", "target", "class_id", "range_m", "radial_velocity_mps")
+#: columns of the boxes table (dataset ``boxes``), inclusive bin indices
+BOX_COLUMNS = ("sequence", "frame", "target", "class_id", "doppler_lo", "doppler_hi", "range_lo", "range_hi")
+
+
+def chirp_offsets_s(radar: RadarConfig) -> np.ndarray:
+    """Start of each transmitter's chirps relative to the frame start.
+
+    Returns
+    -------
+    ndarray, shape (n_tx, n_chirps)
+        ``n * T_c + k * T_c / n_tx`` for chirp n of transmitter k (TDM).
+    """
+    n = np.arange(radar.chirps_per_frame) * radar.chirp_interval_s
+    k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
+    return n[None, :] + k  # (n_tx, n_chirps)
+
+
+class AnalyticBackend:
+    """Point scatterers in free space, direct paths from the radar equation.
+
+    Capabilities: no environment (free space only); fidelity ``chirp``: positions
+    exact at every chirp start (stop-and-hop), first-order Doppler within each chirp.
+    """
+
+    name = "analytic"
+    fidelities = ("chirp",)
+    supports_environment = False
+
+    def paths(self, scene: Scene, t0_s: float) -> tuple[Paths, list[slice]]:
+        """Paths of all targets for one frame starting at absolute time ``t0_s``.
+
+        Returns
+        -------
+        paths : Paths, shapes (n_channels, n_chirps, n_paths)
+        owners : list of slice
+            The path indices belonging to each target, in scene order.
+        """
+        radar = scene.radar
+        dt = chirp_offsets_s(radar)
+        tx, rx = radar.antenna_positions_m()
+        items: list[Paths] = []
+        owners: list[slice] = []
+        start = 0
+        for target in scene.targets:
+            sc = target.scatterers(t0_s, dt)
+            p = point_scatterer_paths(
+                sc.positions_m,
+                sc.velocities_mps,
+                sc.rcs_m2,
+                tx,
+                rx,
+                wavelength_m=radar.wavelength_m,
+                tx_power_w=radar.tx_power_w,
+                antenna_gain=radar.antenna_gain_linear,
+            )
+            items.append(p)
+            owners.append(slice(start, start + p.n_paths))
+            start += p.n_paths
+        return Paths.concatenate(items, radar.n_channels, radar.chirps_per_frame), owners
+
+
+ALL_BACKENDS = (AnalyticBackend,)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered frame.
+
+    Attributes
+    ----------
+    rd_db, rd_clean_db : ndarray, shape (n_doppler, range_bins), float32
+        Noisy and noise-free RD maps (dBm).
+    adc : ndarray or None, shape (n_channels, n_chirps, n_samples), complex64
+        Noisy IF cube, when asked for.
+    targets : ndarray, shape (n_targets, len(TARGET_COLUMNS)), float64
+    boxes : ndarray, shape (n_boxes, len(BOX_COLUMNS)), int32
+    """
+
+    rd_db: np.ndarray
+    rd_clean_db: np.ndarray
+    adc: np.ndarray | None
+    targets: np.ndarray
+    boxes: np.ndarray
+
+
+def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
+    """Independent, reproducible noise stream per (seed, sequence, frame)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, sequence, frame]))
+
+
+def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None) -> Frame:
+    """Render frame ``frame`` of a scene (frames are independent: any order, any subset)."""
+    radar = scene.radar
+    backend = backend or AnalyticBackend()
+    t0 = frame * radar.frame_period_s
+    paths, owners = backend.paths(scene, t0)
+    clean = synthesize_if(
+        paths.amplitude,
+        paths.delay_s,
+        paths.doppler_hz,
+        carrier_frequency_hz=radar.carrier_frequency_hz,
+        slope_hz_per_s=radar.slope_hz_per_s,
+        sample_rate_hz=radar.sample_rate_hz,
+        n_samples=radar.samples_per_chirp,
+        sampling=radar.sampling,
+    )  # (n_channels, n_chirps, n_samples)
+    if scene.noise.thermal:
+        noise = thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
+                              rng=frame_rng(scene.seed, sequence, frame))
+        noisy = clean + noise
+    else:
+        noisy = clean
+    kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
+    spec_clean = range_doppler_spectrum(clean, **kw)  # (n_channels, n_doppler, range_bins)
+    rd_clean = power_db(spec_clean)
+    rd = power_db(range_doppler_spectrum(noisy, **kw)) if scene.noise.thermal else rd_clean
+    targets, boxes = frame_labels(scene, paths, owners, frame=frame, sequence=sequence, t0_s=t0)
+    adc = noisy.astype(np.complex64) if with_adc else None
+    return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
+
+
+def frame_labels(
+    scene: Scene, paths: Paths, owners: list[slice], *, frame: int, sequence: int, t0_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-target truth (range, radial velocity at mid-frame) and RD boxes.
+
+    Boxes come from where each target's returns appear: the IF frequency of each path
+    of channel 0 gives its range bin (this includes range-Doppler coupling and range
+    migration over the frame), its Doppler its (unwrapped) velocity bin.
+    """
+    radar = scene.radar
+    origin = np.asarray(radar.position_m)
+    t_mid = t0_s + radar.active_frame_duration_s / 2.0
+    hw = MAINLOBE_HALF_WIDTH_BINS[radar.window]
+    n_fft = radar.samples_per_chirp
+    rows_t, rows_b = [], []
+    for i, (target, sl) in enumerate(zip(scene.targets, owners)):
+        cid = CLASSES.index(target.class_name)
+        p = target.position_at(t_mid)
+        d = p - origin
+        r = float(np.linalg.norm(d))
+        vr = float(np.dot(d, target.velocity_mps) / r) if r > 0 else 0.0
+        rows_t.append((sequence, frame, i, cid, r, vr))
+        tau = paths.delay_s[0, :, sl]
+        fd = paths.doppler_hz[0, :, sl]
+        nu = (radar.slope_hz_per_s * tau - fd) / radar.sample_rate_hz  # cycles / sample
+        range_bin = nu * n_fft
+        if radar.sampling == "real":
+            range_bin = np.abs(range_bin)  # a real spectrum folds negative frequencies
+        else:
+            range_bin = np.mod(range_bin, n_fft)  # a complex spectrum wraps them
+        keep = radar.slope_hz_per_s * tau < (radar.sample_rate_hz / (2 if radar.sampling == "real" else 1))
+        vel = -fd * constants.c / (2.0 * radar.carrier_frequency_hz)
+        dop_bin = radar.chirps_per_frame // 2 + vel / radar.velocity_resolution_mps
+        for box in rd_boxes(range_bin[keep], dop_bin[keep], n_range=radar.range_bins,
+                            n_doppler=radar.n_doppler, half_width_bins=hw):
+            rows_b.append((sequence, frame, i, cid, *box))
+    targets = np.asarray(rows_t, dtype=np.float64).reshape(-1, len(TARGET_COLUMNS))
+    boxes = np.asarray(rows_b, dtype=np.int32).reshape(-1, len(BOX_COLUMNS))
+    return targets, boxes
+
+
+def iter_frames(scene: Scene, frames: list[int] | range | None = None, *, sequence: int = 0,
+                with_adc: bool = False) -> Iterator[tuple[int, Frame]]:
+    """Yield ``(index, Frame)`` for the given frame indices (default: all)."""
+    backend = AnalyticBackend()
+    for f in frames if frames is not None else range(scene.frames):
+        yield f, render_frame(scene, f, sequence=sequence, with_adc=with_adc, backend=backend)

@@ -1,0 +1,224 @@
+"""Scene files: the one place YAML is parsed and validated.
+
+A scene names a radar (a preset with optional overrides, or every field), the number
+of frames, a seed, the targets, the noise and the fidelity::
+
+    radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
+    frames: 5
+    seed: 7
+    targets:
+      - type: point
+        position_m: [6.05, 0.0, 1.0]
+        velocity_mps: [-2.5, 0.0, 0.0]
+        rcs_dbsm: 0.0
+    noise: {thermal: true}
+
+Unknown keys anywhere are errors naming their path; so are wrong types (a string
+for a number), NaN or infinite values, and out-of-range values.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError
+
+from .errors import ConfigError, from_pydantic
+from .radar import RadarConfig, radar_from_dict
+from .targets import PointTarget, Target
+
+#: fidelity levels the renderer implements (later: rd-direct, frame, sample, raytrace, auto)
+FIDELITIES = ("chirp",)
+
+
+class NoiseConfig(BaseModel):
+    """Noise added to the IF samples. ``thermal``: k T0 F B_n receiver noise."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    thermal: StrictBool = True
+
+
+class Scene(BaseModel):
+    """A validated scene. Build with :func:`load_scene` or :func:`scene_from_dict`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
+
+    radar: RadarConfig
+    frames: StrictInt = Field(ge=1, le=10_000_000)
+    seed: StrictInt = Field(default=0, ge=0)
+    fidelity: Literal["chirp"] = "chirp"
+    targets: tuple[Target, ...] = ()
+    noise: NoiseConfig = NoiseConfig()
+    # reserved for the ray-tracing issue; only an empty section is accepted now
+    environment: None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (radar fully expanded) that :func:`scene_from_dict` accepts."""
+        d = self.model_dump(mode="json", exclude={"environment"})
+        return d
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+
+    def with_overrides(self, **changes: Any) -> "Scene":
+        """A new, re-validated scene with top-level keys replaced (``frames=10``)."""
+        d = self.to_dict()
+        d.update({k: v for k, v in changes.items() if v is not None})
+        return scene_from_dict(d)
+
+
+# --------------------------------------------------------------------------- YAML
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads ``77e9`` as a float (YAML 1.1 wants ``77.0e9``) and
+    rejects duplicate keys."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def parse_yaml(text: str, *, source: str = "<string>") -> Any:
+    """Parse YAML text with this project's loader; errors become ConfigError."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError("", f"{source}: not valid YAML{where}: {problem}") from None
+
+
+# ----------------------------------------------------------------------- loading
+def scene_from_dict(data: Any) -> Scene:
+    """Validate a scene given as plain data.
+
+    Raises
+    ------
+    ConfigError
+        Naming the field path (``targets[0].rcs_dbsm``) and what is allowed.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError("", f"a scene must be a mapping of keys, got {type(data).__name__}")
+    data = dict(data)
+    if "radar" not in data:
+        raise ConfigError("radar", "required field is missing (give {preset: NAME} or every radar field)")
+    radar = radar_from_dict(data.pop("radar"), prefix="radar")
+    env = data.get("environment")
+    if env is not None and env != {}:
+        raise ConfigError("environment", "environments need the ray-traced backend, which is not available yet; remove the section")
+    data.pop("environment", None)
+    targets = data.get("targets")
+    if targets is None:
+        data.pop("targets", None)
+    elif not isinstance(targets, list):
+        raise ConfigError("targets", f"must be a list of targets, got {type(targets).__name__}")
+    try:
+        scene = Scene.model_validate({"radar": radar, **data})
+    except ValidationError as exc:
+        raise from_pydantic(exc, tags=frozenset({"point"})) from None
+    _check_targets_against_radar(scene)
+    return scene
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError("", f"scene file {str(path)!r} does not exist") from None
+    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
+        raise ConfigError("", f"scene file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
+    return scene_from_dict(parse_yaml(text, source=str(path)))
+
+
+def _check_targets_against_radar(scene: Scene) -> None:
+    radar = scene.radar
+    origin = np.asarray(radar.position_m)
+    for i, target in enumerate(scene.targets):
+        if isinstance(target, PointTarget):
+            r = float(np.linalg.norm(np.asarray(target.position_m) - origin))
+            if r >= radar.max_range_m:
+                raise ConfigError(
+                    f"targets[{i}].position_m",
+                    f"range {r:.3f} m from the radar is beyond its unambiguous range "
+                    f"{radar.max_range_m:.3f} m (allowed: 0 <= range < {radar.max_range_m:.3f} m)",
+                )
+
+
+def scene_warnings(scene: Scene) -> list[str]:
+    """Advice about a valid scene: targets outside the map or past +-v_max."""
+    radar = scene.radar
+    out = []
+    origin = np.asarray(radar.position_m)
+    t_mid = radar.active_frame_duration_s / 2.0
+    for i, target in enumerate(scene.targets):
+        p = target.position_at(t_mid)
+        d = p - origin
+        r = float(np.linalg.norm(d))
+        vr = float(np.dot(d, target.velocity_mps) / r) if r > 0 else 0.0
+        if r >= radar.map_max_range_m:
+            out.append(
+                f"targets[{i}]: range {r:.2f} m is outside the map (0 .. {radar.map_max_range_m:.2f} m); "
+                "it is rendered but cropped away"
+            )
+        t_end = (scene.frames - 1) * radar.frame_period_s + radar.active_frame_duration_s
+        r_end = float(np.linalg.norm(target.position_at(t_end) - origin))
+        if r_end >= radar.max_range_m and r < radar.max_range_m:
+            out.append(
+                f"targets[{i}]: leaves the unambiguous range {radar.max_range_m:.2f} m before the last frame "
+                "(the IF low-pass removes it from then on)"
+            )
+        if abs(vr) >= radar.max_velocity_mps:
+            wraps = math.floor((vr + radar.max_velocity_mps) / (2 * radar.max_velocity_mps))
+            alias = vr - 2 * radar.max_velocity_mps * wraps
+            out.append(
+                f"targets[{i}]: radial velocity {vr:+.2f} m/s is past the unambiguous +-{radar.max_velocity_mps:.2f} m/s; "
+                f"it aliases to {alias:+.2f} m/s"
+            )
+    return out
+
+
+def load_radar(spec: str | Path) -> RadarConfig:
+    """A radar from a preset name or a YAML file of radar fields (``preset:`` allowed)."""
+    from .radar import PRESETS
+
+    if str(spec) in PRESETS:
+        return radar_from_dict({"preset": str(spec)})
+    path = Path(spec)
+    if not path.exists():
+        raise ConfigError("--radar", f"{str(spec)!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
+    data = parse_yaml(path.read_text(), source=str(path))
+    if isinstance(data, dict) and set(data) == {"radar"}:
+        data = data["radar"]
+    return radar_from_dict(data, prefix="radar")

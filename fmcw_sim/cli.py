@@ -1,0 +1,112 @@
+"""``fmcw-sim``: command-line interface. Each command is one library call."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from ._src.errors import ConfigError, FmcwSimError
+
+
+def _out_path(value: str, suffixes: tuple[str, ...], flag: str) -> Path:
+    p = Path(value)
+    if p.suffix.lower() not in suffixes:
+        raise ConfigError(flag, f"{value!r} must end in {' or '.join(suffixes)}")
+    if p.exists() and p.is_dir():
+        raise ConfigError(flag, f"{value!r} is a directory")
+    return p
+
+
+def _render(args) -> int:
+    from ._src.jobs import render_to_file
+    from ._src.scene import load_scene
+
+    out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
+    preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
+    scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed)
+    path = render_to_file(scene, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
+                          resume=not args.no_resume)
+    print(f"wrote {path}" + (f" and {preview}" if preview else ""))
+    return 0
+
+
+def _info(args) -> int:
+    from ._src.scene import load_scene, scene_warnings
+
+    scene = load_scene(args.scene)
+    radar = scene.radar
+    print(f"scene {args.scene}: {scene.frames} frames, seed {scene.seed}, fidelity {scene.fidelity}, "
+          f"{len(scene.targets)} targets")
+    print("radar derived quantities:")
+    for name, value in radar.derived().items():
+        print(f"  {name:26s} {value:.6g}")
+    for w in scene_warnings(scene):
+        print(f"warning: {w}")
+    return 0
+
+
+def _import_adc(args) -> int:
+    from ._src.jobs import import_adc_to_file
+    from ._src.scene import load_radar
+
+    out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
+    preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
+    radar = load_radar(args.radar)
+    path = import_adc_to_file(args.file, radar, out, codes=args.codes, iq_order=args.iq_order, with_adc=args.adc,
+                              preview=preview)
+    print(f"wrote {path}" + (f" and {preview}" if preview else ""))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fmcw-sim", description="Physics-backed FMCW radar simulator.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("render", help="render a scene to an HDF5 dataset")
+    r.add_argument("scene", help="scene YAML file")
+    r.add_argument("-o", "--output", required=True, help="output .h5 file (written atomically)")
+    r.add_argument("--frames", type=int, help="override the scene's frame count")
+    r.add_argument("--seed", type=int, help="override the scene's seed")
+    r.add_argument("--preview", help="also write a preview image: .png (first frame) or .gif (all frames)")
+    r.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-resume", action="store_true", help="ignore a .partial file of an interrupted run")
+    r.set_defaults(func=_render)
+
+    i = sub.add_parser("info", help="derived radar quantities and warnings for a scene")
+    i.add_argument("scene")
+    i.set_defaults(func=_info)
+
+    m = sub.add_parser("import-adc", help="process a raw TI capture (.npy or DCA1000 .bin) into a dataset")
+    m.add_argument("file", help="capture file")
+    m.add_argument("--radar", required=True, help="preset name or radar YAML file")
+    m.add_argument("-o", "--output", required=True, help="output .h5 file")
+    m.add_argument("--codes", default="auto", help="auto | uint16 | signed: how ADC codes are stored (.npy)")
+    m.add_argument("--iq-order", default="iq", help="iq | iiqq: I/Q interleaving of a .bin capture")
+    m.add_argument("--adc", action="store_true", help="also store the IF cubes")
+    m.add_argument("--preview", help="preview image .png or .gif")
+    m.set_defaults(func=_import_adc)
+    return p
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"fmcw-sim: warning: {message}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    warnings.showwarning = _show_warning
+    try:
+        return args.func(args)
+    except FmcwSimError as exc:
+        print(f"fmcw-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fmcw-sim: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
