@@ -32,8 +32,6 @@ def _to_signed(a: np.ndarray) -> np.ndarray:
 
 
 def _codes(a: np.ndarray, codes: str) -> np.ndarray:
-    if codes not in ("auto", "uint16", "signed"):
-        raise ConfigError("--codes", f"unknown value {codes!r}; allowed: auto, uint16, signed")
     parts = [a.real, a.imag] if np.iscomplexobj(a) else [a]
     if codes == "auto":
         integral = all(np.all(np.mod(p, 1) == 0) for p in parts)
@@ -61,11 +59,16 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
         radar field that disagrees).
     """
     path = Path(path)
+    if codes not in ("auto", "uint16", "signed"):
+        raise ConfigError("--codes", f"unknown value {codes!r}; allowed: auto, uint16, signed")
+    if iq_order not in ("iq", "iiqq"):
+        raise ConfigError("--iq-order", f"unknown value {iq_order!r}; allowed: iq, iiqq")
     if not path.exists():
         raise ConfigError("FILE", f"{str(path)!r} does not exist")
     n_s, n_c, n_ch = radar.samples_per_chirp, radar.chirps_per_frame, radar.n_channels
     complex_data = radar.sampling == "complex"
-    if path.suffix == ".npy":
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
         try:
             a = np.load(path, allow_pickle=False)
         except (ValueError, OSError) as exc:
@@ -82,9 +85,14 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
             raise ConfigError("FILE", f"array of shape {a.shape}: expected (chirps, samples), "
                                       "(chirps, channels, samples) or (frames, chirps, channels, samples)")
         # (frames, chirps, channels, samples)
-    elif path.suffix == ".bin":
+    elif suffix == ".bin":
+        size = path.stat().st_size
+        if size % 2:
+            raise ConfigError("FILE", f"{path.name} has {size} bytes, not a whole number of int16 values (truncated?)")
         raw = np.fromfile(path, dtype="<i2").astype(np.float64)
         if complex_data:
+            if raw.size % 2:
+                raise ConfigError("FILE", f"{raw.size} int16 values is not a whole number of I/Q pairs (truncated?)")
             if iq_order == "iq":
                 data = raw[0::2] + 1j * raw[1::2]
             elif iq_order == "iiqq":
@@ -94,8 +102,6 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
                 data = np.empty(g.shape[0] * 2, dtype=np.complex128)
                 data[0::2] = g[:, 0] + 1j * g[:, 2]
                 data[1::2] = g[:, 1] + 1j * g[:, 3]
-            else:
-                raise ConfigError("--iq-order", f"unknown value {iq_order!r}; allowed: iq, iiqq")
         else:
             data = raw
         per_frame = n_c * n_ch * n_s

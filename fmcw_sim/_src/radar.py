@@ -11,8 +11,7 @@ Each of the ``n_tx`` transmitters sends one chirp per *chirp interval*
 samples slow time at ``chirp_interval_s``, and
 ``v_max = wavelength / (4 * chirp_interval_s)``. The ADC window lasts
 ``samples_per_chirp / sample_rate_hz`` and must fit in one TDM slot. During the
-window the frequency sweeps ``bandwidth_hz``, starting at
-``carrier_frequency_hz``.
+window the frequency sweeps ``bandwidth_hz``, centred on ``carrier_frequency_hz``.
 """
 
 from __future__ import annotations
@@ -42,7 +41,9 @@ class RadarConfig(BaseModel):
     Parameters
     ----------
     carrier_frequency_hz : float
-        Instantaneous frequency at the start of the ADC window (Hz).
+        Centre frequency of the sweep during the ADC window (Hz): the window runs
+        from ``carrier - bandwidth / 2`` to ``carrier + bandwidth / 2``. Doppler
+        processing measures phase at this frequency, so it sets the wavelength.
     bandwidth_hz : float
         Frequency swept *during the ADC window* (Hz); sets the range bin c / (2 B).
     sample_rate_hz : float
@@ -265,6 +266,8 @@ class RadarConfig(BaseModel):
 # openradar-xwr: the TI xWR board of ../shared/data/openradar (README there):
 # 77.42 GHz start, 60 MHz/us, complex 2.5 Msps, 128 samples (B = 3.072 GHz,
 # 4.88 cm bins), 2 TX TDM with 184 us repetition per TX, 4 RX, 128 chirp loops.
+# The ADC start time is not documented; taking the ADC window to open at the ramp
+# start puts the sampled sweep's centre at 77.42 + 3.072 / 2 = 78.956 GHz.
 # Frame rate, power, gain and NF are not documented: 10 frames/s, 12 dBm, 9 dBi and
 # 15 dB (xWR1443 data sheet) are assumed.
 PRESETS: dict[str, dict[str, Any]] = {
@@ -286,7 +289,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         window="hann",
     ),
     "openradar-xwr": dict(
-        carrier_frequency_hz=77.42e9,
+        carrier_frequency_hz=78.956e9,
         bandwidth_hz=3.072e9,
         sample_rate_hz=2.5e6,
         samples_per_chirp=128,

@@ -14,7 +14,7 @@ from .core.processing import power_db, range_doppler_spectrum
 from .core.synthesis import synthesize_if, thermal_noise
 from .radar import MAINLOBE_HALF_WIDTH_BINS, RadarConfig
 from .scene import Scene
-from .targets import CLASSES
+from .targets import CLASSES, PointTarget, Scatterers, point_batch_scatterers
 
 #: columns of the per-frame target table (dataset ``targets``)
 TARGET_COLUMNS = ("sequence", "frame", "target", "class_id", "range_m", "radial_velocity_mps")
@@ -58,24 +58,27 @@ class AnalyticBackend:
         radar = scene.radar
         dt = chirp_offsets_s(radar)
         tx, rx = radar.antenna_positions_m()
+        # point targets are evaluated together, every other model per target
+        points = [i for i, t in enumerate(scene.targets) if isinstance(t, PointTarget)]
+        groups: list[tuple[list[int], Scatterers]] = []
+        if points:
+            groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt)))
+        for i, t in enumerate(scene.targets):
+            if not isinstance(t, PointTarget):
+                groups.append(([i], t.scatterers(t0_s, dt)))
         items: list[Paths] = []
-        owners: list[slice] = []
+        owners: list[slice] = [slice(0, 0)] * len(scene.targets)
         start = 0
-        for target in scene.targets:
-            sc = target.scatterers(t0_s, dt)
-            p = point_scatterer_paths(
-                sc.positions_m,
-                sc.velocities_mps,
-                sc.rcs_m2,
-                tx,
-                rx,
-                wavelength_m=radar.wavelength_m,
-                tx_power_w=radar.tx_power_w,
+        for members, sc in groups:
+            items.append(point_scatterer_paths(
+                sc.positions_m, sc.velocities_mps, sc.rcs_m2, tx, rx,
+                wavelength_m=radar.wavelength_m, tx_power_w=radar.tx_power_w,
                 antenna_gain=radar.antenna_gain_linear,
-            )
-            items.append(p)
-            owners.append(slice(start, start + p.n_paths))
-            start += p.n_paths
+            ))
+            per = sc.n // len(members)  # scatterers per member target
+            for k, i in enumerate(members):
+                owners[i] = slice(start + k * per, start + (k + 1) * per)
+            start += sc.n
         return Paths.concatenate(items, radar.n_channels, radar.chirps_per_frame), owners
 
 

@@ -162,17 +162,34 @@ def load_scene(path: str | Path) -> Scene:
     return scene_from_dict(parse_yaml(text, source=str(path)))
 
 
+def _sequence_end_s(scene: Scene) -> float:
+    radar = scene.radar
+    return (scene.frames - 1) * radar.frame_period_s + radar.active_frame_duration_s
+
+
+def _closest_range_m(target: PointTarget, origin: np.ndarray, t_end_s: float) -> float:
+    """Smallest distance to ``origin`` over 0 <= t <= t_end (closed form, linear motion)."""
+    d0 = np.asarray(target.position_m, dtype=float) - origin
+    v = np.asarray(target.velocity_mps, dtype=float)
+    vv = float(v @ v)
+    t = 0.0 if vv == 0 else min(max(-float(d0 @ v) / vv, 0.0), t_end_s)
+    return float(np.linalg.norm(d0 + v * t))
+
+
 def _check_targets_against_radar(scene: Scene) -> None:
+    """A target that never comes within the unambiguous range is an error (a unit
+    mistake, most likely); one that is out of it only part of the time is not."""
     radar = scene.radar
     origin = np.asarray(radar.position_m)
+    t_end = _sequence_end_s(scene)
     for i, target in enumerate(scene.targets):
         if isinstance(target, PointTarget):
-            r = float(np.linalg.norm(np.asarray(target.position_m) - origin))
+            r = _closest_range_m(target, origin, t_end)
             if r >= radar.max_range_m:
                 raise ConfigError(
                     f"targets[{i}].position_m",
-                    f"range {r:.3f} m from the radar is beyond its unambiguous range "
-                    f"{radar.max_range_m:.3f} m (allowed: 0 <= range < {radar.max_range_m:.3f} m)",
+                    f"the target stays at least {r:.3f} m from the radar during the scene, beyond its "
+                    f"unambiguous range (allowed: within {radar.max_range_m:.3f} m at some time)",
                 )
 
 
@@ -192,12 +209,11 @@ def scene_warnings(scene: Scene) -> list[str]:
                 f"targets[{i}]: range {r:.2f} m is outside the map (0 .. {radar.map_max_range_m:.2f} m); "
                 "it is rendered but cropped away"
             )
-        t_end = (scene.frames - 1) * radar.frame_period_s + radar.active_frame_duration_s
-        r_end = float(np.linalg.norm(target.position_at(t_end) - origin))
-        if r_end >= radar.max_range_m and r < radar.max_range_m:
+        r_end = float(np.linalg.norm(target.position_at(_sequence_end_s(scene)) - origin))
+        if max(r, r_end) >= radar.max_range_m:
             out.append(
-                f"targets[{i}]: leaves the unambiguous range {radar.max_range_m:.2f} m before the last frame "
-                "(the IF low-pass removes it from then on)"
+                f"targets[{i}]: is beyond the unambiguous range {radar.max_range_m:.2f} m during part of the "
+                "scene (the IF low-pass removes it there)"
             )
         if abs(vr) >= radar.max_velocity_mps:
             wraps = math.floor((vr + radar.max_velocity_mps) / (2 * radar.max_velocity_mps))

@@ -75,4 +75,19 @@ class PointTarget(BaseModel):
         return Scatterers(pos, vel, np.full((1,), 10.0 ** (self.rcs_dbsm / 10.0)))
 
 
+def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.ndarray) -> Scatterers:
+    """All point targets at once (one scatterer each, in the given order).
+
+    Shapes (*dt_s.shape, n_targets, 3): one vectorised evaluation instead of a Python
+    loop over targets.
+    """
+    p = np.array([t.position_m for t in targets], dtype=np.float64).reshape(-1, 3)
+    v = np.array([t.velocity_mps for t in targets], dtype=np.float64).reshape(-1, 3)
+    p0 = p + v * t0_s  # positions at the frame origin
+    dt = np.asarray(dt_s, dtype=np.float64)[..., None, None]
+    pos = p0 + v * dt  # (*time, n_targets, 3)
+    rcs = 10.0 ** (np.array([t.rcs_dbsm for t in targets], dtype=np.float64) / 10.0)
+    return Scatterers(pos, np.broadcast_to(v, pos.shape), rcs)
+
+
 Target = PointTarget

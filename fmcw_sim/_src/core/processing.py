@@ -1,7 +1,7 @@
 r"""Range-Doppler processing: window, range FFT, Doppler FFT, power in dB.
 
 Normalisation: the spectrum is divided by the windows' coherent sums (and the real
-ADC's one-sided spectrum doubled in power), so a tone centred on a bin reads its
+ADC's one-sided spectrum scaled by sqrt(2)), so a tone centred on a bin reads its
 received power: a point target at an integer (range, Doppler) bin shows
 :math:`P_r` of the radar equation, in dBm. White noise of power
 :math:`\sigma^2` per sample reads
@@ -54,7 +54,9 @@ def range_doppler_spectrum(
     w_d = window(window_name, n_chirps)
     scale = 1.0 / (w_r.sum() * w_d.sum())
     if sampling == "real":
-        scale *= 2.0  # one-sided spectrum: the positive bin holds half the amplitude
+        # a real tone sqrt(2 P) cos(.) puts half its amplitude in the positive bin:
+        # sqrt(2) restores |X|^2 = P there
+        scale *= np.sqrt(2.0)
         spec = np.fft.rfft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)
     else:
         spec = np.fft.fft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)

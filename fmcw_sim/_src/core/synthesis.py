@@ -2,19 +2,22 @@ r"""IF (beat-signal) synthesis from propagation paths, and thermal noise.
 
 Signal model
 ------------
-The transmitter sweeps :math:`f(t) = f_c + S t` over the ADC window
-:math:`0 \le t < T_{adc}`. A path with delay :math:`\tau` and delay rate
+The transmitter sweeps :math:`f(t) = f_0 + S t` over the ADC window
+:math:`0 \le t < T_{adc}`, with :math:`f_0 = f_c - B/2`: the carrier
+:math:`f_c` is the centre of the sampled sweep, the frequency whose wavelength the
+Doppler processing measures (the phase at mid-chirp advances as
+:math:`2\pi f_c \tau`). A path with delay :math:`\tau` and delay rate
 :math:`\dot\tau = -f_D / f_c` (stop-and-hop position at the chirp start, Doppler
 within the chirp) gives, after dechirping (TX times conj(RX)),
 
 .. math::
 
-    x(t) = a \exp\!\big(j 2\pi [\, f_c \tau - S \tau^2 / 2 + (S \tau - f_D)\, t \,]\big)
+    x(t) = a \exp\!\big(j 2\pi [\, f_0 \tau - S \tau^2 / 2 + (S \tau + f_0 \dot\tau)\, t \,]\big)
 
 (Stove, "Linear FMCW radar techniques", IEE Proc. F 139(5), 1992, eq. 6; the
 :math:`-S\tau^2/2` term is the residual video phase). The carrier phase
-:math:`f_c \tau` comes from the geometric delay of each chirp, never from
-:math:`f_c t`, so phases do not drift in long sequences. The terms dropped are
+:math:`f_0 \tau` comes from the geometric delay of each chirp, never from
+:math:`f t`, so phases do not drift in long sequences. The terms dropped are
 second order: range migration within one chirp (:math:`S \dot\tau t^2`).
 
 Real sampling returns :math:`\sqrt{2}\,\mathrm{Re}\,x`, whose mean power is
@@ -77,7 +80,9 @@ def synthesize_if(
     ----------
     amplitude, delay_s, doppler_hz : ndarray, shape (n_channels, n_chirps, n_paths)
         The paths (see :class:`~fmcw_sim._src.core.paths.Paths`).
-    carrier_frequency_hz, slope_hz_per_s, sample_rate_hz : float
+    carrier_frequency_hz : float
+        Centre frequency of the sweep during the ADC window (Hz).
+    slope_hz_per_s, sample_rate_hz : float
     n_samples : int
         ADC samples per chirp.
     sampling : {"real", "complex"}
@@ -97,6 +102,7 @@ def synthesize_if(
     edge = if_passband_hz
     if edge is None:
         edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
+    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz  # sweep start
     q_len = max(1, math.isqrt(n_samples - 1) + 1)  # Q = ceil(sqrt(M))
     p_len = -(-n_samples // q_len)  # P = ceil(M / Q)
     acc = np.zeros((n_ch * n_chirps, p_len, q_len), dtype=np.complex128)  # (batch, P, Q)
@@ -107,8 +113,8 @@ def synthesize_if(
         fd = doppler_hz[..., sl]
         beat = slope_hz_per_s * tau
         a = np.where(beat < edge, a, 0.0)
-        nu = (beat - fd) / sample_rate_hz  # IF frequency, cycles per sample
-        phase0 = carrier_frequency_hz * tau - 0.5 * slope_hz_per_s * tau * tau  # cycles
+        nu = (beat - fd * (f0 / carrier_frequency_hz)) / sample_rate_hz  # IF frequency, cycles per sample
+        phase0 = f0 * tau - 0.5 * slope_hz_per_s * tau * tau  # cycles
         w = _cis(nu)  # (n_ch, n_chirps, s)
         big_w = _cis(nu * q_len)
         e1 = _powers(big_w, p_len) * (a * _cis(phase0))[..., None]  # (n_ch, n_chirps, s, P)
@@ -139,10 +145,12 @@ def synthesize_if_direct(
     Slow (memory n_channels x n_chirps x n_paths x n_samples); for tests only.
     """
     t = np.arange(n_samples) / sample_rate_hz
+    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
     beat = slope_hz_per_s * delay_s
     edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
     a = np.where(beat < edge, amplitude, 0.0)
-    cyc = (carrier_frequency_hz * delay_s - 0.5 * slope_hz_per_s * delay_s**2)[..., None] + (beat - doppler_hz)[..., None] * t
+    cyc = (f0 * delay_s - 0.5 * slope_hz_per_s * delay_s**2)[..., None] \
+        + (beat - doppler_hz * f0 / carrier_frequency_hz)[..., None] * t
     x = (a[..., None] * np.exp(2j * np.pi * np.mod(cyc, 1.0))).sum(axis=2)
     return np.sqrt(2.0) * x.real if sampling == "real" else x
 

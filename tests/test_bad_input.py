@@ -1,0 +1,196 @@
+"""Malformed scenes and CLI arguments fail cleanly.
+
+Each case is a valid base scene (``tef810x-paper`` preset, one point target) with
+one defect, or a valid scene with one bad CLI argument. For every case,
+``fmcw-sim render`` (and ``fmcw-sim info`` for scene cases) must:
+
+* exit non-zero, without a traceback;
+* print exactly one error line on stderr (``fmcw-sim: warning:`` lines aside)
+  that names the offending field by its path (``targets[0].position_m``); for
+  whole-document faults (no field) it must name the fault or the file instead;
+* leave nothing behind beside ``scene.yaml``: no ``out.h5``, no
+  ``out.h5.partial``, no preview.
+
+Cases marked xfail are source bugs (reason says where); they are strict, so a
+fix makes them fail until the mark is removed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim.cli import main
+
+BASE = """\
+radar: {preset: tef810x-paper}
+frames: 2
+seed: 0
+targets:
+  - type: point
+    position_m: [5.0, 0.0, 1.0]
+    velocity_mps: [0.0, 0.0, 0.0]
+    rcs_dbsm: 0.0
+noise: {thermal: true}
+"""
+
+
+def sub(old: str, new: str) -> str:
+    """BASE with one (unique) piece of text replaced."""
+    assert BASE.count(old) == 1, old
+    return BASE.replace(old, new)
+
+
+def radar(extra: str) -> str:
+    """BASE with ``extra`` (``key: value``) added to the radar mapping."""
+    return sub("preset: tef810x-paper}", f"preset: tef810x-paper, {extra}}}")
+
+
+def target(key: str, value: str) -> str:
+    """BASE with the target's ``key`` set to ``value`` (added if absent)."""
+    line = {"position_m": "position_m: [5.0, 0.0, 1.0]", "velocity_mps": "velocity_mps: [0.0, 0.0, 0.0]",
+            "rcs_dbsm": "rcs_dbsm: 0.0", "type": "type: point"}.get(key)
+    if line is None:
+        return sub("    rcs_dbsm: 0.0\n", f"    rcs_dbsm: 0.0\n    {key}: {value}\n")
+    return sub(line, f"{key}: {value}")
+
+
+def xfail(reason: str, **kw):
+    return pytest.mark.xfail(reason=reason, strict=True, **kw)
+
+
+# (scene YAML, substring the error line must contain: the field path, or for a
+# whole-document fault the fault or file name)
+SCENE_CASES = [
+    # keys
+    pytest.param(BASE + "speed: 3\n", "speed", id="unknown-top-level-key"),
+    pytest.param(target("colour", "red"), "targets[0].colour", id="unknown-target-key"),
+    pytest.param(radar("antennas: 4"), "radar.antennas", id="unknown-radar-key"),
+    pytest.param("\n".join(BASE.splitlines()[1:]) + "\n", "radar", id="missing-radar"),
+    pytest.param(sub("tef810x-paper", "tef9999"), "radar.preset", id="unknown-preset"),
+    pytest.param(BASE + "frames: 3\n", "duplicate key 'frames'", id="duplicate-key"),
+    # types
+    pytest.param(sub("frames: 2", 'frames: "five"'), "frames", id="frames-string"),
+    pytest.param(sub("frames: 2", "frames: 2.5"), "frames", id="frames-float"),
+    pytest.param(sub("frames: 2", "frames: true"), "frames", id="frames-bool"),
+    pytest.param(radar("bandwidth_hz: 1.5 GHz"), "radar.bandwidth_hz", id="number-as-string"),
+    pytest.param(radar("bandwidth_hz: true"), "radar.bandwidth_hz", id="number-as-bool"),
+    pytest.param(target("rcs_dbsm", "true"), "targets[0].rcs_dbsm", id="target-number-as-bool"),
+    pytest.param(sub("noise: {thermal: true}", 'noise: {thermal: "yes"}'), "noise.thermal", id="thermal-string"),
+    pytest.param(sub("radar: {preset: tef810x-paper}", "radar: tef810x-paper"), "radar", id="radar-not-mapping"),
+    pytest.param(BASE.split("targets:")[0] + "targets: {type: point, position_m: [5.0, 0.0, 1.0]}\n"
+                 "noise: {thermal: true}\n", "targets", id="targets-not-list"),
+    pytest.param(BASE.split("targets:")[0] + "targets: [5]\n", "targets[0]", id="target-not-mapping"),
+    # values
+    pytest.param(sub("frames: 2", "frames: 0"), "frames", id="frames-zero"),
+    pytest.param(sub("seed: 0", "seed: -1"), "seed", id="seed-negative"),
+    pytest.param(radar("range_bins: -4"), "radar.range_bins", id="range-bins-negative"),
+    pytest.param(radar("bandwidth_hz: -1.5e9"), "radar.bandwidth_hz", id="bandwidth-negative"),
+    pytest.param(radar("bandwidth_hz: .nan"), "radar.bandwidth_hz", id="radar-nan"),
+    pytest.param(radar("carrier_frequency_hz: .inf"), "radar.carrier_frequency_hz", id="radar-inf"),
+    pytest.param(target("position_m", "[.nan, 0.0, 1.0]"), "targets[0].position_m", id="target-nan"),
+    pytest.param(target("velocity_mps", "[-.inf, 0.0, 0.0]"), "targets[0].velocity_mps", id="target-inf"),
+    pytest.param(target("position_m", "[5.0, 0.0]"), "targets[0].position_m", id="position-2-elements"),
+    pytest.param(target("type", "car"), "targets[0].type", id="unknown-target-type"),
+    pytest.param(radar("sampling: iq"), "radar.sampling", id="sampling-iq"),
+    pytest.param(radar("window: kaiser"), "radar.window", id="window-kaiser"),
+    pytest.param(BASE + "environment: {mesh: street.obj}\n", "environment", id="environment-non-empty"),
+    # cross-field consistency
+    pytest.param(radar("chirp_interval_s: 50.0e-6"), "chirp_interval_s", id="adc-window-too-long"),
+    pytest.param(radar("frame_rate_hz: 100"), "frame_rate_hz", id="chirps-exceed-frame"),
+    pytest.param(radar("range_bins: 300"), "range_bins", id="range-bins-over-256"),
+    pytest.param(target("position_m", "[30.0, 0.0, 1.0]"), "targets[0].position_m", id="target-beyond-max-range"),
+    # whole document
+    pytest.param(sub("{preset: tef810x-paper}", "{preset: tef810x-paper"), "not valid YAML", id="unclosed-bracket"),
+    pytest.param("", "mapping", id="empty-file"),
+    pytest.param("- radar: {preset: tef810x-paper}\n- frames: 2\n", "mapping", id="scene-is-list"),
+    # source bugs: tracebacks instead of one-line errors
+    pytest.param(sub("{preset: tef810x-paper}", "{preset: [tef810x-paper]}"), "radar.preset",
+                 marks=xfail("radar.py radar_from_dict: `name not in PRESETS` on an unhashable preset value "
+                             "raises TypeError", raises=TypeError), id="preset-is-list"),
+    pytest.param(BASE + "? [a, b]\n: 1\n", "not valid YAML",
+                 marks=xfail("scene.py _construct_mapping: `key in seen` on an unhashable (sequence) key "
+                             "raises TypeError", raises=TypeError), id="unhashable-key"),
+    pytest.param(radar("bandwidth_hz: 1" + "0" * 400), "radar.bandwidth_hz",
+                 marks=xfail("radar.py radar_from_dict: unit-hint warning formats a huge int with :g, "
+                             "OverflowError", raises=OverflowError), id="huge-int"),
+    pytest.param(radar("bandwidth_hz: 1.0e-300"), "radar.bandwidth_hz",
+                 marks=xfail("radar.py RadarConfig: positive but tiny values pass gt=0 and make derived "
+                             "quantities infinite (range bin 1.5e308 m); info exits 0, render crashes"),
+                 id="derived-infinite"),
+]
+
+# (changes to the render arguments, substring the error line must contain)
+CLI_CASES = [
+    pytest.param({"extra": ["--frames", "0"]}, "frames", id="frames-override-zero"),
+    pytest.param({"extra": ["--seed", "-1"]}, "seed", id="seed-override-negative"),
+    pytest.param({"out": "out.txt"}, "-o/--output", id="output-not-h5"),
+    pytest.param({"preview": "p.jpg"}, "--preview", id="preview-not-png-gif"),
+    pytest.param({"scene": "missing.yaml"}, "missing.yaml", id="scene-file-missing"),
+]
+
+
+def render_argv(tmp_path, scene="scene.yaml", out="out.h5", preview="p.png", extra=()):
+    return ["render", str(tmp_path / scene), "-o", str(tmp_path / out), "--no-progress",
+            "--preview", str(tmp_path / preview), *extra]
+
+
+def check_fails(argv, expected, tmp_path, capsys):
+    rc = main(argv)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("fmcw-sim: warning:")]
+    assert rc != 0
+    assert len(lines) == 1 and lines[0].strip(), lines
+    assert expected in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]
+
+
+@pytest.mark.parametrize("command", ["render", "info"])
+@pytest.mark.parametrize("text, expected", SCENE_CASES)
+def test_bad_scene(command, text, expected, tmp_path, capsys):
+    (tmp_path / "scene.yaml").write_text(text)
+    argv = render_argv(tmp_path) if command == "render" else ["info", str(tmp_path / "scene.yaml")]
+    check_fails(argv, expected, tmp_path, capsys)
+
+
+@pytest.mark.parametrize("change, expected", CLI_CASES)
+def test_bad_cli_argument(change, expected, tmp_path, capsys):
+    (tmp_path / "scene.yaml").write_text(BASE)
+    check_fails(render_argv(tmp_path, **change), expected, tmp_path, capsys)
+
+
+def test_base_scene_is_valid(tmp_path):
+    """The table's defects are the only faults: the base scene loads without warnings."""
+    (tmp_path / "scene.yaml").write_text(BASE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(fs.load_scene(tmp_path / "scene.yaml").targets) == 1
+
+
+@pytest.mark.parametrize("field, fields", [
+    pytest.param("carrier_frequency_hz", {"carrier_frequency_hz": 77}, id="carrier-in-GHz"),
+    pytest.param("bandwidth_hz", {"bandwidth_hz": 1.5}, id="bandwidth-in-GHz"),
+    pytest.param("chirp_interval_s", {"chirp_interval_s": 146.0, "chirps_per_frame": 1, "frame_rate_hz": 1e-3},
+                 id="chirp-interval-in-us"),
+])
+def test_unit_mistake_warns(field, fields):
+    """A valid but implausible value loads, with a UserWarning naming the field."""
+    with pytest.warns(UserWarning, match=rf"radar\.{field} = ") as record:
+        radar = fs.radar_from_dict({"preset": "tef810x-paper", **fields})
+    assert getattr(radar, field) == fields[field]
+    assert [str(w.message).split(" = ")[0] for w in record] == [f"radar.{field}"]
+
+
+@pytest.mark.xfail(reason="errors.py from_pydantic/format_loc keep pydantic's union-member tag: a Number "
+                          "(StrictFloat | StrictInt) field is reported as 'radar.bandwidth_hz.float'",
+                   strict=True)
+@pytest.mark.parametrize("text, field", [
+    pytest.param(radar("bandwidth_hz: 1.5 GHz"), "radar.bandwidth_hz", id="radar-number"),
+    pytest.param(target("position_m", "[.nan, 0.0, 1.0]"), "targets[0].position_m[0]", id="target-vector"),
+])
+def test_error_field_is_exact_path(text, field, tmp_path):
+    (tmp_path / "scene.yaml").write_text(text)
+    with pytest.raises(fs.ConfigError) as info:
+        fs.load_scene(tmp_path / "scene.yaml")
+    assert info.value.field == field

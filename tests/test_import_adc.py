@@ -1,0 +1,350 @@
+"""Raw ADC import (``fmcw-sim import-adc``, :func:`fmcw_sim.import_adc_to_file`,
+:func:`fmcw_sim.load_adc`): measured TI captures, DCA1000 ``.bin`` round trips, the
+unsigned-code trap of TI's ``.npy`` files, and refusals of bad captures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim.cli import main
+
+#: measured TI captures, a folder beside the repository (absent on users' machines)
+OPENRADAR = Path(__file__).resolve().parents[2] / "shared" / "data" / "openradar"
+needs_openradar = pytest.mark.skipif(not OPENRADAR.is_dir(), reason=f"measured data folder {OPENRADAR} is absent")
+
+PRESET = "openradar-xwr"
+#: largest |I| or |Q| of the int16 codes a simulated cube is scaled to
+FULL_SCALE_CODES = 20000
+
+
+# --------------------------------------------------------------------------- helpers
+def _strongest_moving(ds: fs.Dataset) -> tuple[float, float, float]:
+    """(range_m, velocity_mps, dB over the map median) of the strongest bin off zero Doppler.
+
+    The zero-velocity row and its two neighbours (static clutter) are excluded.
+    """
+    rd = ds.rd_db[0, 0].astype(np.float64)
+    zero = int(np.argmin(np.abs(ds.velocity_mps)))
+    assert ds.velocity_mps[zero] == 0.0
+    median = float(np.median(rd))
+    moving = rd.copy()
+    moving[zero - 1:zero + 2] = -np.inf
+    i, j = np.unravel_index(np.argmax(moving), moving.shape)
+    return float(ds.range_m[j]), float(ds.velocity_mps[i]), float(moving[i, j] - median)
+
+
+def _import_cli(capture: Path, out: Path, *extra: str) -> int:
+    return main(["import-adc", str(capture), "--radar", PRESET, "-o", str(out), *extra])
+
+
+def _simulated(tmp_path: Path, frames: int = 2) -> fs.Dataset:
+    """Two point targets on the openradar-xwr preset, noise-free, ADC cubes stored.
+
+    Radar at (0, 0, 1) m looking along +x: a target at 2.0 m approaching at 1.0 m/s
+    and a weaker one (-5 dBsm) at 4.0 m receding at 0.5 m/s (both well inside the
+    6.25 m / +-5.26 m/s unambiguous region).
+    """
+    scene = fs.scene_from_dict({
+        "radar": {"preset": PRESET},
+        "frames": frames,
+        "seed": 0,
+        "targets": [
+            {"type": "point", "position_m": [2.0, 0.0, 1.0], "velocity_mps": [-1.0, 0.0, 0.0], "rcs_dbsm": 0.0},
+            {"type": "point", "position_m": [4.0, 0.0, 1.0], "velocity_mps": [0.5, 0.0, 0.0], "rcs_dbsm": -5.0},
+        ],
+        "noise": {"thermal": False},
+    })
+    path = fs.render_to_file(scene, tmp_path / "sim.h5", with_adc=True)
+    ds = fs.read_dataset(path)
+    assert ds.adc.shape == (1, frames, 8, 128, 128)  # (n_seq, n_frames, n_channels, n_chirps, n_samples)
+    return ds
+
+
+def _to_codes(cube: np.ndarray) -> tuple[np.ndarray, float]:
+    """Scale a complex cube so its largest |I| or |Q| is FULL_SCALE_CODES, round to integers.
+
+    Returns the integer-valued complex cube and the scale factor (codes per sqrt(W)).
+    """
+    cube = cube.astype(np.complex128)
+    scale = FULL_SCALE_CODES / max(np.abs(cube.real).max(), np.abs(cube.imag).max())
+    codes = np.round(cube.real * scale) + 1j * np.round(cube.imag * scale)
+    assert np.abs(codes.real).max() <= 32767 and np.abs(codes.imag).max() <= 32767
+    return codes, scale
+
+
+def _write_bin(codes_ti: np.ndarray, path: Path, iq_order: str) -> Path:
+    """Write complex codes in TI file order (frames, chirps, channels, samples) as a DCA1000 .bin.
+
+    ``iq``: I0 Q0 I1 Q1 ...; ``iiqq``: I0 I1 Q0 Q1 I2 I3 Q2 Q3 ... (pairs of samples).
+    """
+    i = codes_ti.real.astype("<i2").ravel()
+    q = codes_ti.imag.astype("<i2").ravel()
+    if iq_order == "iq":
+        raw = np.stack([i, q], axis=-1).ravel()
+    else:
+        assert i.size % 2 == 0
+        raw = np.stack([i.reshape(-1, 2), q.reshape(-1, 2)], axis=1).ravel()
+    raw.astype("<i2").tofile(path)
+    return path
+
+
+def _assert_refused(capsys, capture: Path, out: Path, field: str, *extra: str) -> str:
+    """The CLI returns non-zero, writes one stderr line naming ``field``, and leaves no output."""
+    rc = _import_cli(capture, out, *extra)
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert rc != 0
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"fmcw-sim: error: {field}"), lines[0]
+    assert not out.exists()
+    assert not out.with_name(out.name + ".partial").exists()
+    return lines[0]
+
+
+# -------------------------------------------------------------------- 1. measured data
+@needs_openradar
+@pytest.mark.parametrize(
+    "name, r_lo, r_hi, v_lo, v_hi, min_db",
+    [
+        # README of shared/data/openradar: about 2.93 m, +0.58 m/s, 49 dB over the median
+        # (a person-like target with components of both signs, hence |v|).
+        ("doppler_example_1.npy", 2.8, 3.0, 0.5, 0.6, 40.0),
+        # README: an approaching target at about 2.00 m, -0.66 m/s, 53 dB over the median.
+        ("simple_frame_1.npy", 1.95, 2.05, -0.72, -0.60, 45.0),
+    ],
+)
+def test_measured_capture_peaks_where_readme_says(tmp_path, name, r_lo, r_hi, v_lo, v_hi, min_db):
+    """The measured TI captures land where the data's README says.
+
+    Expected numbers: shared/data/openradar/README.md ("What is in them", Hann windows,
+    2-D FFT, non-coherent sum over channels), which is the chain import-adc runs.
+    Bins: 4.88 cm range, 0.082 m/s velocity (README "Derived"), so the bounds are about
+    one bin either side. The files store unsigned codes (README "Parsing trap"), which
+    codes=auto must undo: without it the peaks do not appear where stated.
+    """
+    capture = OPENRADAR / name
+    if not capture.exists():
+        pytest.skip(f"{capture} is absent")
+    out, png = tmp_path / "measured.h5", tmp_path / "measured.png"
+    assert main(["import-adc", str(capture), "--radar", PRESET, "-o", str(out), "--preview", str(png)]) == 0
+
+    ds = fs.read_dataset(out)
+    assert ds.attrs["source"] == "measured"
+    assert ds.rd_clean_db is None
+    assert ds.boxes.shape[0] == 0
+    assert ds.rd_db.shape == (1, 1, 128, 128)
+    assert np.all(np.isfinite(ds.rd_db))
+
+    r, v, over_median = _strongest_moving(ds)
+    assert r_lo <= r <= r_hi, r
+    if v_lo > 0:
+        assert v_lo <= abs(v) <= v_hi, v
+    else:
+        assert v_lo <= v <= v_hi, v  # approaching: negative (positive is receding)
+    assert over_median >= min_db, over_median
+
+    assert png.exists() and png.stat().st_size > 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ------------------------------------------------------------- 2. DCA1000 .bin round trip
+@pytest.mark.parametrize("iq_order", ["iq", "iiqq"])
+def test_bin_round_trip_matches_simulated_map(tmp_path, capsys, iq_order):
+    """A simulated cube written as a DCA1000 .bin imports to the simulated RD map.
+
+    Expected numbers: the simulator's own noise-free map ``rd_clean_db`` of the same
+    cube. Import is the same chain (window, FFTs, channel mean) on codes =
+    scale * sqrt(W) samples, so the maps differ by the constant 20 log10(scale) - 30 dB
+    (codes^2 instead of dBm). int16 rounding adds noise of 1/6 code^2 per sample, about
+    130 dB under a 20000-code peak, so within 40 dB of the peak the maps agree to well
+    under 0.1 dB, and the peak bins exactly. The imported cube (``--adc``) must equal
+    the codes themselves, which checks the channel order of the reshuffle (the map
+    alone cannot, being a mean over channels).
+    """
+    sim = _simulated(tmp_path)
+    codes, scale = _to_codes(sim.adc[0])  # (frames, channels, chirps, samples)
+    capture = _write_bin(codes.transpose(0, 2, 1, 3), tmp_path / f"adc_{iq_order}.bin", iq_order)
+    assert capture.stat().st_size == codes.size * 2 * 2
+
+    out = tmp_path / "imported.h5"
+    assert _import_cli(capture, out, "--iq-order", iq_order, "--adc") == 0
+    capsys.readouterr()
+    imp = fs.read_dataset(out)
+    assert imp.attrs["source"] == "measured"
+    assert imp.rd_clean_db is None and imp.boxes.shape[0] == 0
+    assert imp.rd_db.shape == sim.rd_clean_db.shape == (1, 2, 128, 128)
+    np.testing.assert_array_equal(imp.range_m, sim.range_m)
+    np.testing.assert_array_equal(imp.velocity_mps, sim.velocity_mps)
+    np.testing.assert_array_equal(imp.adc[0], codes.astype(np.complex64))
+
+    offset = 20.0 * np.log10(scale) - 30.0
+    for f in range(2):
+        ref = sim.rd_clean_db[0, f].astype(np.float64)
+        got = imp.rd_db[0, f].astype(np.float64)
+        strong = ref >= ref.max() - 40.0
+        assert strong.sum() > 10
+        np.testing.assert_allclose(got[strong] - offset, ref[strong], atol=0.1, rtol=0)
+        assert np.unravel_index(np.argmax(got), got.shape) == np.unravel_index(np.argmax(ref), ref.shape)
+
+    # the simulated peak sits where the scene put it: 2.0 m, -1.0 m/s (frame 0)
+    i, j = np.unravel_index(np.argmax(imp.rd_db[0, 0]), (128, 128))
+    assert abs(imp.range_m[j] - 2.0) < 0.05 and abs(imp.velocity_mps[i] + 1.0) < 0.1
+
+
+def test_bin_wrong_iq_order_gives_a_different_map(tmp_path):
+    """Reading an "iq" file as "iiqq" must not reproduce the map (the option matters).
+
+    Expected: the mis-paired samples scramble the tone, so the imported map is far
+    (> 1 dB somewhere in the strong region) from the right one.
+    """
+    sim = _simulated(tmp_path, frames=1)
+    codes, _ = _to_codes(sim.adc[0])
+    capture = _write_bin(codes.transpose(0, 2, 1, 3), tmp_path / "adc.bin", "iq")
+    radar = fs.load_preset(PRESET)
+    right = fs.read_dataset(fs.import_adc_to_file(capture, radar, tmp_path / "right.h5", iq_order="iq"))
+    wrong = fs.read_dataset(fs.import_adc_to_file(capture, radar, tmp_path / "wrong.h5", iq_order="iiqq"))
+    strong = right.rd_db[0, 0] >= right.rd_db[0, 0].max() - 40.0
+    assert np.max(np.abs(right.rd_db[0, 0][strong] - wrong.rd_db[0, 0][strong])) > 1.0
+
+
+# ------------------------------------------------------------------ 3. uint16-code trap
+def test_unsigned_codes_in_complex_npy(tmp_path):
+    """TI's .npy files hold *unsigned* 16-bit codes in complex128; codes=auto undoes it.
+
+    Expected: shared/data/openradar/README.md "Parsing trap": re-interpreting the
+    unsigned codes as int16 gives the signed codes back exactly. A simulated frame
+    (chirps, channels, samples), as openradar stores it, has negative codes, so its
+    unsigned form has values above 32767 and auto must detect it; "uint16" forces the
+    same; "signed" keeps the 0..65535 values and so must differ.
+    """
+    sim = _simulated(tmp_path, frames=1)
+    codes, _ = _to_codes(sim.adc[0, 0])  # (channels, chirps, samples)
+    stored = codes.transpose(1, 0, 2)  # (chirps, channels, samples)
+    re = stored.real.astype(np.int16).view(np.uint16).astype(np.float64)
+    im = stored.imag.astype(np.int16).view(np.uint16).astype(np.float64)
+    unsigned = re + 1j * im
+    assert unsigned.dtype == np.complex128 and unsigned.real.max() > 32767 and unsigned.real.min() >= 0
+    path = tmp_path / "frame.npy"
+    np.save(path, unsigned)
+
+    radar = fs.load_preset(PRESET)
+    expected = codes[None]  # (frames, channels, chirps, samples)
+    auto = fs.load_adc(path, radar)  # codes="auto" is the default
+    assert auto.shape == (1, 8, 128, 128) and auto.dtype == np.complex128
+    np.testing.assert_array_equal(auto, expected)
+    np.testing.assert_array_equal(fs.load_adc(path, radar, codes="uint16"), expected)
+
+    signed = fs.load_adc(path, radar, codes="signed")
+    assert not np.array_equal(signed, expected)
+    np.testing.assert_array_equal(signed, unsigned.transpose(1, 0, 2)[None])
+
+    # a file already holding signed codes is left alone by auto
+    np.save(tmp_path / "signed.npy", stored)
+    np.testing.assert_array_equal(fs.load_adc(tmp_path / "signed.npy", radar), expected)
+
+
+# ---------------------------------------------------------------------- 4. bad captures
+def _one_frame_samples() -> int:
+    r = fs.load_preset(PRESET)
+    return r.chirps_per_frame * r.n_channels * r.samples_per_chirp  # complex samples per frame
+
+
+def test_bin_not_whole_frames_is_refused(tmp_path, capsys):
+    """A .bin of one frame plus one complex sample (two int16 values) is refused.
+
+    Expected: measured.load_adc checks the sample count against chirps_per_frame x
+    n_tx*n_rx x samples_per_chirp = 128 x 8 x 128 of the openradar-xwr preset; the error
+    names the radar (which of its fields is wrong cannot be told from a length).
+    """
+    capture = tmp_path / "short.bin"
+    np.zeros(2 * _one_frame_samples() + 2, dtype="<i2").tofile(capture)
+    line = _assert_refused(capsys, capture, tmp_path / "out.h5", "radar")
+    assert "samples_per_chirp" in line and "chirps_per_frame" in line
+
+
+def test_bin_odd_int16_count_is_refused(tmp_path, capsys):
+    """A .bin of one frame plus a lone I value (odd int16 count) is refused with a one-line error.
+
+    Expected: same rule as a partial frame (not a whole number of frames); a lone I
+    without its Q is not even a whole complex sample.
+    """
+    capture = tmp_path / "odd.bin"
+    np.zeros(2 * _one_frame_samples() + 1, dtype="<i2").tofile(capture)
+    _assert_refused(capsys, capture, tmp_path / "out.h5", "FILE")
+
+
+@pytest.mark.parametrize("iq_order", ["iq", "iiqq"])
+def test_bin_odd_byte_count_is_refused(tmp_path, capsys, iq_order):
+    """A .bin whose byte count is odd (a cut-off int16) is not a whole number of frames.
+
+    Expected: the DCA1000 format is little-endian int16 (measured.py docstring), so a
+    file length that is not a multiple of 2 bytes cannot be a whole number of frames.
+    """
+    capture = tmp_path / "odd_bytes.bin"
+    capture.write_bytes(np.zeros(2 * _one_frame_samples(), dtype="<i2").tobytes() + b"\x00")
+    out = tmp_path / "out.h5"
+    rc = _import_cli(capture, out, "--iq-order", iq_order)
+    err = capsys.readouterr().err
+    assert rc != 0 and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_npy_wrong_samples_per_chirp_is_refused(tmp_path, capsys):
+    """(chirps, channels, samples) = (128, 8, 64) against the preset's 128 samples per chirp.
+
+    Expected: openradar-xwr has samples_per_chirp = 128 (radar.PRESETS); the error names
+    ``radar.samples_per_chirp`` and both counts.
+    """
+    capture = tmp_path / "short.npy"
+    np.save(capture, np.zeros((128, 8, 64), dtype=np.complex128))
+    line = _assert_refused(capsys, capture, tmp_path / "out.h5", "radar.samples_per_chirp")
+    assert "128" in line and "64" in line
+
+
+def test_real_npy_for_complex_radar_is_refused(tmp_path, capsys):
+    """A real-valued array for the complex-sampling openradar-xwr preset.
+
+    Expected: openradar-xwr has sampling = "complex" (radar.PRESETS, README "complex
+    sampling at 2.5 Msps"); the error names ``radar.sampling``.
+    """
+    capture = tmp_path / "real.npy"
+    np.save(capture, np.zeros((128, 8, 128), dtype=np.float64))
+    line = _assert_refused(capsys, capture, tmp_path / "out.h5", "radar.sampling")
+    assert "real" in line
+
+
+def test_npy_wrong_channel_count_is_refused(tmp_path, capsys):
+    """(128, 3, 128): 3 channels where the preset has n_tx * n_rx = 2 * 4 = 8 (or 1).
+
+    Expected: radar.PRESETS openradar-xwr n_tx = 2, n_rx = 4; the error names ``radar.n_rx``.
+    """
+    capture = tmp_path / "three.npy"
+    np.save(capture, np.zeros((128, 3, 128), dtype=np.complex128))
+    _assert_refused(capsys, capture, tmp_path / "out.h5", "radar.n_rx")
+
+
+@pytest.mark.parametrize("name", ["missing.bin", "missing.npy"])
+def test_missing_capture_is_refused(tmp_path, capsys, name):
+    """A capture path that does not exist: the error names the FILE argument and the path."""
+    line = _assert_refused(capsys, tmp_path / name, tmp_path / "out.h5", "FILE")
+    assert name in line and "does not exist" in line
+
+
+def test_unknown_extension_is_refused(tmp_path, capsys):
+    """An existing file that is neither .npy nor .bin: the error names FILE and the allowed formats."""
+    capture = tmp_path / "capture.dat"
+    capture.write_bytes(np.zeros(2 * _one_frame_samples(), dtype="<i2").tobytes())
+    line = _assert_refused(capsys, capture, tmp_path / "out.h5", "FILE")
+    assert ".dat" in line and ".npy" in line and ".bin" in line
+
+
+def test_bad_iq_order_is_refused(tmp_path, capsys):
+    """--iq-order other than iq / iiqq: the error names the option."""
+    capture = tmp_path / "adc.bin"
+    np.zeros(2 * _one_frame_samples(), dtype="<i2").tofile(capture)
+    _assert_refused(capsys, capture, tmp_path / "out.h5", "--iq-order", "--iq-order", "qi")

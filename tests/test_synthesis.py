@@ -1,0 +1,99 @@
+"""IF synthesis: the factorised evaluation against the direct formula, and invariants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import constants
+
+import fmcw_sim as fs
+from fmcw_sim._src.core.synthesis import synthesize_if_direct
+from fmcw_sim._src.render import chirp_offsets_s
+
+from conftest import on_boresight, peak, point_scene
+
+
+def _random_paths(rng, n_ch, n_chirps, n_paths, radar):
+    amp = rng.uniform(0.1, 1.0, (n_ch, n_chirps, n_paths))
+    delay = rng.uniform(0, 0.9 * radar.max_range_m, (n_ch, n_chirps, n_paths)) * 2 / constants.c
+    dop = rng.uniform(-3, 3, (n_ch, n_chirps, n_paths)) * 2 * radar.max_velocity_mps / radar.wavelength_m
+    return amp, delay, dop
+
+
+@pytest.mark.parametrize("n_samples", [2, 7, 64, 100, 512])
+@pytest.mark.parametrize("sampling", ["real", "complex"])
+def test_factorised_synthesis_equals_direct_formula(n_samples, sampling):
+    """The cumulative-product factorisation is exact to float64 rounding: relative
+    error far below anything a 16-bit ADC or float32 output could show."""
+    radar = fs.load_preset("tef810x-paper", samples_per_chirp=n_samples, sampling=sampling,
+                           range_bins=n_samples // 2 if sampling == "real" else n_samples)
+    rng = np.random.default_rng(1)
+    amp, delay, dop = _random_paths(rng, 2, 5, 700, radar)  # > one chunk of paths
+    kw = dict(carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+              sample_rate_hz=radar.sample_rate_hz, n_samples=n_samples, sampling=sampling)
+    fast = fs.synthesize_if(amp, delay, dop, **kw)
+    ref = synthesize_if_direct(amp, delay, dop, **kw)
+    assert fast.shape == ref.shape == (2, 5, n_samples)
+    assert np.max(np.abs(fast - ref)) <= 1e-11 * np.sum(amp, axis=-1).max()
+
+
+def test_if_lowpass_removes_paths_beyond_unambiguous_range():
+    radar = fs.load_preset("tef810x-paper")
+    delay = np.array([[[1.01 * 2 * radar.max_range_m / constants.c]]])
+    x = fs.synthesize_if(np.ones((1, 1, 1)), delay, np.zeros((1, 1, 1)),
+                         carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+                         sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp, sampling="real")
+    assert np.all(x == 0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(r1=st.floats(1.0, 11.0), r2=st.floats(1.0, 11.0), v=st.floats(-6.0, 6.0))
+def test_doppler_bin_does_not_depend_on_range(r1, r2, v):
+    radar = fs.load_preset("tef810x-paper", position_m=[0, 0, 0])
+    d = [peak(fs.render_frame(point_scene("tef810x-paper", [on_boresight(radar, r, v)], position_m=[0, 0, 0]),
+                              0).rd_clean_db)[0] for r in (r1, r2)]
+    assert d[0] == pytest.approx(d[1], abs=0.05)
+
+
+@settings(max_examples=10, deadline=None)
+@given(shift_frames=st.integers(1, 50_000), v=st.floats(-3.0, 3.0))
+def test_time_shift_changes_phase_only(shift_frames, v):
+    """Starting the same motion k frame periods later moves nothing in the map: the
+    maps of frame k and of a scene shifted back by k periods agree to rounding,
+    even 50 000 frames (40 min) in, where f_c * t ~ 2e14 cycles would ruin float64
+    if the carrier phase were accumulated from time."""
+    radar = fs.load_preset("tef810x-paper", position_m=[0, 0, 0])
+    start = on_boresight(radar, 6.0, v)
+    t = shift_frames * radar.frame_period_s
+    late = dict(start, position_m=list(np.asarray(start["position_m"]) - np.asarray(start["velocity_mps"]) * t))
+    a = fs.render_frame(point_scene("tef810x-paper", [start], position_m=[0, 0, 0]), 0)
+    b = fs.render_frame(point_scene("tef810x-paper", [late], position_m=[0, 0, 0], frames=shift_frames + 1),
+                        shift_frames)
+    top = a.rd_clean_db > a.rd_clean_db.max() - 60
+    assert np.max(np.abs(a.rd_clean_db[top] - b.rd_clean_db[top])) < 1e-3
+
+
+def test_tdm_transmitters_chirp_in_turn():
+    radar = fs.load_preset("openradar-xwr")
+    dt = chirp_offsets_s(radar)
+    assert dt.shape == (2, radar.chirps_per_frame)
+    assert dt[1, 0] == pytest.approx(radar.chirp_interval_s / 2)
+    assert np.allclose(np.diff(dt, axis=1), radar.chirp_interval_s)
+
+
+def test_virtual_array_phase_follows_angle():
+    """Channel-to-channel phase of a far target at azimuth theta on a half-wavelength
+    virtual array is pi sin(theta) (monostatic ULA, Richards 2nd ed. §2.7)."""
+    radar = fs.load_preset("openradar-xwr", position_m=[0, 0, 0])
+    theta = np.deg2rad(20.0)
+    r = 4.0
+    scene = point_scene("openradar-xwr", [{"position_m": [r * np.cos(theta), r * np.sin(theta), 0.0]}],
+                        position_m=[0, 0, 0])
+    from fmcw_sim._src.render import AnalyticBackend
+
+    paths, _ = AnalyticBackend().paths(scene, 0.0)
+    phase = 2 * np.pi * radar.carrier_frequency_hz * paths.delay_s[:, 0, 0]  # (8 channels,)
+    step = np.angle(np.exp(-1j * np.diff(phase)))
+    assert np.allclose(step, np.pi * np.sin(theta), atol=0.01)
