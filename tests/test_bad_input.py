@@ -11,8 +11,7 @@ one defect, or a valid scene with one bad CLI argument. For every case,
 * leave nothing behind beside ``scene.yaml``: no ``out.h5``, no
   ``out.h5.partial``, no preview.
 
-Cases marked xfail are source bugs (reason says where); they are strict, so a
-fix makes them fail until the mark is removed.
+The cases under "regressions" once crashed with a traceback.
 """
 
 from __future__ import annotations
@@ -57,10 +56,6 @@ def target(key: str, value: str) -> str:
     return sub(line, f"{key}: {value}")
 
 
-def xfail(reason: str, **kw):
-    return pytest.mark.xfail(reason=reason, strict=True, **kw)
-
-
 # (scene YAML, substring the error line must contain: the field path, or for a
 # whole-document fault the fault or file name)
 SCENE_CASES = [
@@ -68,7 +63,7 @@ SCENE_CASES = [
     pytest.param(BASE + "speed: 3\n", "speed", id="unknown-top-level-key"),
     pytest.param(target("colour", "red"), "targets[0].colour", id="unknown-target-key"),
     pytest.param(radar("antennas: 4"), "radar.antennas", id="unknown-radar-key"),
-    pytest.param("\n".join(BASE.splitlines()[1:]) + "\n", "radar", id="missing-radar"),
+    pytest.param(BASE.split("\n", 1)[1], "radar", id="missing-radar"),
     pytest.param(sub("tef810x-paper", "tef9999"), "radar.preset", id="unknown-preset"),
     pytest.param(BASE + "frames: 3\n", "duplicate key 'frames'", id="duplicate-key"),
     # types
@@ -106,20 +101,11 @@ SCENE_CASES = [
     pytest.param(sub("{preset: tef810x-paper}", "{preset: tef810x-paper"), "not valid YAML", id="unclosed-bracket"),
     pytest.param("", "mapping", id="empty-file"),
     pytest.param("- radar: {preset: tef810x-paper}\n- frames: 2\n", "mapping", id="scene-is-list"),
-    # source bugs: tracebacks instead of one-line errors
-    pytest.param(sub("{preset: tef810x-paper}", "{preset: [tef810x-paper]}"), "radar.preset",
-                 marks=xfail("radar.py radar_from_dict: `name not in PRESETS` on an unhashable preset value "
-                             "raises TypeError", raises=TypeError), id="preset-is-list"),
-    pytest.param(BASE + "? [a, b]\n: 1\n", "not valid YAML",
-                 marks=xfail("scene.py _construct_mapping: `key in seen` on an unhashable (sequence) key "
-                             "raises TypeError", raises=TypeError), id="unhashable-key"),
-    pytest.param(radar("bandwidth_hz: 1" + "0" * 400), "radar.bandwidth_hz",
-                 marks=xfail("radar.py radar_from_dict: unit-hint warning formats a huge int with :g, "
-                             "OverflowError", raises=OverflowError), id="huge-int"),
-    pytest.param(radar("bandwidth_hz: 1.0e-300"), "radar.bandwidth_hz",
-                 marks=xfail("radar.py RadarConfig: positive but tiny values pass gt=0 and make derived "
-                             "quantities infinite (range bin 1.5e308 m); info exits 0, render crashes"),
-                 id="derived-infinite"),
+    # regressions: these once crashed with a traceback instead of a one-line error
+    pytest.param(sub("{preset: tef810x-paper}", "{preset: [tef810x-paper]}"), "radar.preset", id="preset-is-list"),
+    pytest.param(BASE + "? [a, b]\n: 1\n", "not valid YAML", id="unhashable-key"),
+    pytest.param(radar("bandwidth_hz: 1" + "0" * 400), "radar.bandwidth_hz", id="huge-int"),
+    pytest.param(radar("bandwidth_hz: 1.0e-300"), "radar.bandwidth_hz", id="derived-infinite"),
 ]
 
 # (changes to the render arguments, substring the error line must contain)
@@ -182,9 +168,6 @@ def test_unit_mistake_warns(field, fields):
     assert [str(w.message).split(" = ")[0] for w in record] == [f"radar.{field}"]
 
 
-@pytest.mark.xfail(reason="errors.py from_pydantic/format_loc keep pydantic's union-member tag: a Number "
-                          "(StrictFloat | StrictInt) field is reported as 'radar.bandwidth_hz.float'",
-                   strict=True)
 @pytest.mark.parametrize("text, field", [
     pytest.param(radar("bandwidth_hz: 1.5 GHz"), "radar.bandwidth_hz", id="radar-number"),
     pytest.param(target("position_m", "[.nan, 0.0, 1.0]"), "targets[0].position_m[0]", id="target-vector"),

@@ -22,12 +22,12 @@ import warnings
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, model_validator
 from scipy import constants
 
 from .errors import ConfigError, from_pydantic
+from .types import Number, Vec3
 
-Number = StrictFloat | StrictInt
 WINDOWS = ("hann", "hamming", "blackman", "rect")
 
 # Half-width of the window's mainlobe (first null) in FFT bins: rect 1, Hann and
@@ -80,22 +80,24 @@ class RadarConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    carrier_frequency_hz: Number = Field(gt=0)
-    bandwidth_hz: Number = Field(gt=0)
-    sample_rate_hz: Number = Field(gt=0)
-    samples_per_chirp: StrictInt = Field(ge=2)
+    # hard limits: far outside any real radar, they only keep the arithmetic finite;
+    # plausible unit mistakes inside them warn at load (_UNIT_HINTS)
+    carrier_frequency_hz: Number = Field(ge=1.0, le=1e13)
+    bandwidth_hz: Number = Field(ge=1.0, le=1e12)
+    sample_rate_hz: Number = Field(ge=1.0, le=1e11)
+    samples_per_chirp: StrictInt = Field(ge=2, le=1 << 20)
     sampling: Literal["real", "complex"]
-    chirp_interval_s: Number = Field(gt=0)
-    chirps_per_frame: StrictInt = Field(ge=1)
-    frame_rate_hz: Number = Field(gt=0)
-    tx_power_dbm: Number
-    antenna_gain_dbi: Number
-    noise_figure_db: Number = Field(ge=0)
-    n_rx: StrictInt = Field(default=1, ge=1)
-    n_tx: StrictInt = Field(default=1, ge=1)
+    chirp_interval_s: Number = Field(ge=1e-12, le=1e3)
+    chirps_per_frame: StrictInt = Field(ge=1, le=1 << 16)
+    frame_rate_hz: Number = Field(ge=1e-6, le=1e6)
+    tx_power_dbm: Number = Field(ge=-100.0, le=100.0)
+    antenna_gain_dbi: Number = Field(ge=-50.0, le=60.0)
+    noise_figure_db: Number = Field(ge=0.0, le=60.0)
+    n_rx: StrictInt = Field(default=1, ge=1, le=256)
+    n_tx: StrictInt = Field(default=1, ge=1, le=64)
     range_bins: StrictInt = Field(ge=1)
     window: Literal["hann", "hamming", "blackman", "rect"] = "hann"
-    position_m: tuple[Number, Number, Number] = (0.0, 0.0, 1.0)
+    position_m: Vec3 = (0.0, 0.0, 1.0)
 
     @model_validator(mode="after")
     def _consistent(self) -> "RadarConfig":
@@ -334,7 +336,7 @@ def radar_from_dict(data: Any, *, prefix: str = "radar") -> RadarConfig:
     merged: dict[str, Any] = {}
     if "preset" in data:
         name = data.pop("preset")
-        if name not in PRESETS:
+        if not isinstance(name, str) or name not in PRESETS:
             raise ConfigError(f"{prefix}.preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
         merged.update(PRESETS[name])
     merged.update(data)

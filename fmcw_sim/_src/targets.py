@@ -12,10 +12,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt
+from pydantic import BaseModel, ConfigDict, Field
 
-Number = StrictFloat | StrictInt
-Vec3 = tuple[Number, Number, Number]
+from .types import Number, Vec3
 
 #: class names of labels, in class_id order (stable across all datasets)
 CLASSES: tuple[str, ...] = ("point", "pedestrian", "cyclist")

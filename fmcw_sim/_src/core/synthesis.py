@@ -122,7 +122,7 @@ def synthesize_if(
         s = e1.shape[2]
         e1 = e1.reshape(n_ch * n_chirps, s, p_len)
         e2 = e2.reshape(n_ch * n_chirps, s, q_len)
-        acc += np.matmul(e1.transpose(0, 2, 1), e2)  # (batch, P, Q)
+        acc += np.einsum("bsp,bsq->bpq", e1, e2, optimize=True)  # (batch, P, Q), batched BLAS
     x = acc.reshape(n_ch, n_chirps, p_len * q_len)[..., :n_samples]  # (n_ch, n_chirps, n_samples)
     if sampling == "real":
         return np.sqrt(2.0) * x.real

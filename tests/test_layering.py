@@ -1,0 +1,41 @@
+"""Layering rules (STYLE.md 1 and 3): kernels stay pure numpy; heavy imports stay lazy."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+CORE = Path(__file__).resolve().parents[1] / "fmcw_sim" / "_src" / "core"
+FORBIDDEN_IN_CORE = {"yaml", "pydantic", "argparse", "matplotlib", "torch", "sionna", "mitsuba", "drjit", "h5py",
+                     "rich"}
+
+
+@pytest.mark.parametrize("module", sorted(p.name for p in CORE.glob("*.py")))
+def test_core_kernels_import_no_io_cli_or_heavy_libraries(module):
+    tree = ast.parse((CORE / module).read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names.add(node.module.split(".")[0])
+        elif isinstance(node, ast.ImportFrom) and node.level == 2:
+            pytest.fail(f"{module} imports from outside core: {node.module}")
+    assert not names & FORBIDDEN_IN_CORE
+
+
+def test_free_space_render_loads_no_plotting_torch_or_ray_tracer(tmp_path):
+    code = (
+        "import sys, fmcw_sim as fs\n"
+        "s = fs.load_scene('scenes/point_targets.yaml')\n"
+        "fs.render_to_file(s, sys.argv[1])\n"
+        "bad = [m for m in ('matplotlib', 'torch', 'sionna', 'mitsuba', 'drjit') if m in sys.modules]\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "a.h5")], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True)
+    assert out.stdout.strip() == ""
