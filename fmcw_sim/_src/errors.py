@@ -31,6 +31,14 @@ class ConfigError(FmcwSimError, ValueError):
         super().__init__(f"{field}: {message}" if field else message)
 
 
+class FieldValueError(ValueError):
+    """Raised inside a model validator for a cross-field rule, naming the field to blame."""
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        super().__init__(message)
+
+
 class DatasetError(FmcwSimError, OSError):
     """A dataset file is missing, corrupt, or not in this project's layout."""
 
@@ -65,6 +73,9 @@ def from_pydantic(exc: Any, prefix: str = "", tags: frozenset[str] = frozenset()
     """
     err = exc.errors(include_url=False)[0]
     loc = tuple(x for x in err["loc"] if not (isinstance(x, str) and x in tags))
+    cause = (err.get("ctx") or {}).get("error")
+    if isinstance(cause, FieldValueError):
+        loc = loc + (cause.field,)
     field = format_loc(loc, prefix)
     msg = err["msg"]
     if msg.startswith("Value error, "):

@@ -92,7 +92,7 @@ def write_preview(dataset_path: str | Path, preview: str | Path, *, sequence: in
     boxes = ds.boxes[ds.boxes[:, 0] == sequence] if len(ds.boxes) else ds.boxes
     title = f"{Path(dataset_path).name} ({ds.attrs.get('source')})"
     return save_preview(preview, ds.rd_db[sequence, :n], ds.range_m, ds.velocity_mps, boxes,
-                        ds.classes or CLASSES, title=title)
+                        ds.classes or CLASSES, title=title, unit=str(ds.attrs.get("power_unit", "dB")))
 
 
 def frame_times_s(scene: Scene) -> np.ndarray:

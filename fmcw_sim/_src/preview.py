@@ -41,12 +41,16 @@ def _draw_boxes(ax, boxes, classes, range_m, velocity_mps, dr, dv):
 
 
 def _limits(rd_db, dynamic_range_db):
+    """[max - dynamic range, max], raised to the 0.5th percentile when the whole map is
+    above that (so a noise floor shows its texture instead of one flat colour)."""
     vmax = float(np.max(rd_db))
-    return vmax - dynamic_range_db, vmax
+    low = float(np.percentile(rd_db, 0.5))
+    return max(vmax - dynamic_range_db, min(low, vmax - 1.0)), vmax
 
 
 def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, velocity_mps: np.ndarray,
-                 boxes: np.ndarray, classes, *, title: str = "", dynamic_range_db: float = 60.0) -> Path:
+                 boxes: np.ndarray, classes, *, title: str = "", dynamic_range_db: float = 80.0,
+                 unit: str = "dB") -> Path:
     """Save a PNG (one frame) or an animated GIF (all frames) of RD maps.
 
     Parameters
@@ -56,8 +60,11 @@ def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, veloc
         Maps in dB; a PNG shows frame 0.
     boxes : ndarray, shape (n_boxes, 8)
         Rows (sequence, frame, target, class_id, doppler_lo, doppler_hi, range_lo, range_hi).
+    unit : str
+        Power unit for the colour bar (``dBm``, ``dB re 1 ADC code^2``).
     dynamic_range_db : float
-        The colour scale spans [max - dynamic_range_db, max] over the shown frames.
+        The colour scale spans at most [max - dynamic_range_db, max] over the shown
+        frames.
 
     The file is written atomically (temporary name, then rename).
     """
@@ -75,7 +82,7 @@ def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, veloc
     fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=100)
     im, dr, dv = _axes_image(ax, frames[0], range_m, velocity_mps, vmin=vmin, vmax=vmax)
     cb = fig.colorbar(im, ax=ax)
-    cb.set_label("power (dB)")
+    cb.set_label(f"power ({unit})")
     tmp = path.with_name(path.name + ".tmp" + suffix)
     path.parent.mkdir(parents=True, exist_ok=True)
 

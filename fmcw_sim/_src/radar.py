@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, model_validator
 from scipy import constants
 
-from .errors import ConfigError, from_pydantic
+from .errors import ConfigError, FieldValueError, from_pydantic
 from .types import Number, Vec3
 
 WINDOWS = ("hann", "hamming", "blackman", "rect")
@@ -102,18 +102,21 @@ class RadarConfig(BaseModel):
     @model_validator(mode="after")
     def _consistent(self) -> "RadarConfig":
         if self.adc_duration_s > self.chirp_interval_s / self.n_tx * (1 + 1e-12):
-            raise ValueError(
+            raise FieldValueError(
+                "chirp_interval_s",
                 f"samples_per_chirp / sample_rate_hz = {self.adc_duration_s * 1e6:.3f} us "
                 f"(the ADC window) must not exceed chirp_interval_s / n_tx = "
                 f"{self.chirp_interval_s / self.n_tx * 1e6:.3f} us"
             )
         if self.active_frame_duration_s > self.frame_period_s * (1 + 1e-12):
-            raise ValueError(
+            raise FieldValueError(
+                "frame_rate_hz",
                 f"chirps_per_frame * chirp_interval_s = {self.active_frame_duration_s * 1e3:.3f} ms "
                 f"must fit in the frame period 1 / frame_rate_hz = {self.frame_period_s * 1e3:.3f} ms"
             )
         if self.range_bins > self.n_range_fft_bins:
-            raise ValueError(
+            raise FieldValueError(
+                "range_bins",
                 f"range_bins = {self.range_bins} exceeds the {self.n_range_fft_bins} range bins "
                 f"that {self.sampling} sampling of {self.samples_per_chirp} samples gives"
             )

@@ -1,0 +1,54 @@
+"""``fmcw-sim`` end to end: render, info and the example scenes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
+
+
+def test_render_with_overrides_adc_and_gif(tmp_path, capsys):
+    out, gif = tmp_path / "a.h5", tmp_path / "a.gif"
+    rc = main(["render", str(ROOT / "scenes" / "point_targets.yaml"), "-o", str(out), "--frames", "3",
+               "--seed", "11", "--adc", "--preview", str(gif), "--no-progress"])
+    assert rc == 0 and "wrote" in capsys.readouterr().out
+    ds = fs.read_dataset(out)
+    assert ds.rd_db.shape[1] == 3 and ds.attrs["seed"] == 11 and ds.adc is not None
+    assert gif.read_bytes()[:4] == b"GIF8"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif", "a.h5"]
+
+
+@pytest.mark.parametrize("scene", SCENES, ids=[p.stem for p in SCENES])
+def test_example_scenes_load_and_render(scene, tmp_path):
+    s = fs.load_scene(scene)
+    frame = fs.render_frame(s, 0)
+    assert np.isfinite(frame.rd_db).all()
+    assert len({int(t) for t in frame.boxes[:, 2]}) == len(s.targets)  # every target inside the map is boxed
+
+
+def test_info_reports_derived_quantities_and_warns(tmp_path, capsys):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "radar: {preset: tef810x-paper}\nframes: 2\ntargets:\n"
+        "  - {type: point, position_m: [15.0, 0, 1], velocity_mps: [0, 0, 0]}\n"
+        "  - {type: point, position_m: [5.0, 0, 1], velocity_mps: [8.0, 0, 0]}\n")
+    assert main(["info", str(scene)]) == 0
+    text = capsys.readouterr().out
+    assert "range_resolution_m" in text and "0.0999" in text and "max_velocity_mps" in text and "6.66" in text
+    assert "targets[0]: range 15.00 m is outside the map" in text
+    # 8 m/s wraps to 8 - 2 * 6.667 = -5.33 m/s
+    assert "targets[1]: radial velocity +8.00 m/s is past" in text and "-5.33 m/s" in text
+
+
+def test_console_script_is_installed():
+    out = subprocess.run(["fmcw-sim", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "render" in out.stdout and "import-adc" in out.stdout
