@@ -76,11 +76,18 @@ def from_pydantic(exc: Any, prefix: str = "", tags: frozenset[str] = frozenset()
     cause = (err.get("ctx") or {}).get("error")
     if isinstance(cause, FieldValueError):
         loc = loc + (cause.field,)
+    kind = err.get("type", "")
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        ctx = err.get("ctx") or {}
+        name = ctx.get("discriminator", "type").strip("'")
+        field = format_loc(loc + (name,), prefix)
+        if kind == "union_tag_not_found":
+            return ConfigError(field, f"required field is missing (allowed: {ctx.get('expected_tags', '')})")
+        return ConfigError(field, f"unknown value {ctx.get('tag')!r} (allowed: {ctx.get('expected_tags', '')})")
     field = format_loc(loc, prefix)
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
-    kind = err.get("type", "")
     if kind == "extra_forbidden":
         msg = "unknown key (not allowed here)"
     elif kind == "missing":

@@ -65,7 +65,7 @@ class AnalyticBackend:
             groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt)))
         for i, t in enumerate(scene.targets):
             if not isinstance(t, PointTarget):
-                groups.append(([i], t.scatterers(t0_s, dt)))
+                groups.append(([i], t.scatterers(t0_s, dt, radar.position_m)))
         items: list[Paths] = []
         owners: list[slice] = [slice(0, 0)] * len(scene.targets)
         start = 0
@@ -159,10 +159,10 @@ def frame_labels(
     rows_t, rows_b = [], []
     for i, (target, sl) in enumerate(zip(scene.targets, owners)):
         cid = CLASSES.index(target.class_name)
-        p = target.position_at(t_mid)
+        p, v = target.reference_state(t_mid)
         d = p - origin
         r = float(np.linalg.norm(d))
-        vr = float(np.dot(d, target.velocity_mps) / r) if r > 0 else 0.0
+        vr = float(np.dot(d, v) / r) if r > 0 else 0.0
         rows_t.append((sequence, frame, i, cid, r, vr))
         tau = paths.delay_s[0, :, sl]
         fd = paths.doppler_hz[0, :, sl]

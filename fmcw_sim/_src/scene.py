@@ -30,7 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, Valida
 
 from .errors import ConfigError, from_pydantic
 from .radar import RadarConfig, radar_from_dict
-from .targets import PointTarget, Target
+from .targets import TARGET_TYPES, PointTarget, Target
 
 #: fidelity levels the renderer implements (later: rd-direct, frame, sample, raytrace, auto)
 FIDELITIES = ("chirp",)
@@ -149,7 +149,7 @@ def scene_from_dict(data: Any) -> Scene:
     try:
         scene = Scene.model_validate({"radar": radar, **data})
     except ValidationError as exc:
-        raise from_pydantic(exc, tags=frozenset({"point"})) from None
+        raise from_pydantic(exc, tags=frozenset(TARGET_TYPES)) from None
     _check_targets_against_radar(scene)
     return scene
 
@@ -189,12 +189,16 @@ def _check_targets_against_radar(scene: Scene) -> None:
     for i, target in enumerate(scene.targets):
         if isinstance(target, PointTarget):
             r = _closest_range_m(target, origin, t_end)
-            if r >= radar.max_range_m:
-                raise ConfigError(
-                    f"targets[{i}].position_m",
-                    f"the target stays at least {r:.3f} m from the radar during the scene, beyond its "
-                    f"unambiguous range (allowed: within {radar.max_range_m:.3f} m at some time)",
-                )
+        else:  # the reference point, sampled over the scene
+            t = np.linspace(0.0, t_end, min(2000, scene.frames + 1))
+            ground, _ = target.ground_track(t)
+            r = float(np.min(np.linalg.norm(ground - origin, axis=-1)))
+        if r >= radar.max_range_m:
+            raise ConfigError(
+                f"targets[{i}].position_m",
+                f"the target stays at least {r:.3f} m from the radar during the scene, beyond its "
+                f"unambiguous range (allowed: within {radar.max_range_m:.3f} m at some time)",
+            )
 
 
 def scene_warnings(scene: Scene) -> list[str]:
@@ -204,21 +208,24 @@ def scene_warnings(scene: Scene) -> list[str]:
     origin = np.asarray(radar.position_m)
     t_mid = radar.active_frame_duration_s / 2.0
     for i, target in enumerate(scene.targets):
-        p = target.position_at(t_mid)
+        p, v = target.reference_state(t_mid)
         d = p - origin
         r = float(np.linalg.norm(d))
-        vr = float(np.dot(d, target.velocity_mps) / r) if r > 0 else 0.0
+        vr = float(np.dot(d, v) / r) if r > 0 else 0.0
         if r >= radar.map_max_range_m:
             out.append(
                 f"targets[{i}]: range {r:.2f} m is outside the map (0 .. {radar.map_max_range_m:.2f} m); "
                 "it is rendered but cropped away"
             )
-        r_end = float(np.linalg.norm(target.position_at(_sequence_end_s(scene)) - origin))
+        p_end, _ = target.reference_state(_sequence_end_s(scene))
+        r_end = float(np.linalg.norm(p_end - origin))
         if max(r, r_end) >= radar.max_range_m:
             out.append(
                 f"targets[{i}]: is beyond the unambiguous range {radar.max_range_m:.2f} m during part of the "
                 "scene (the IF low-pass removes it there)"
             )
+        if r_end >= radar.map_max_range_m > r:
+            out.append(f"targets[{i}]: leaves the map (range {r_end:.2f} m) before the last frame")
         if abs(vr) >= radar.max_velocity_mps:
             wraps = math.floor((vr + radar.max_velocity_mps) / (2 * radar.max_velocity_mps))
             alias = vr - 2 * radar.max_velocity_mps * wraps
@@ -226,7 +233,18 @@ def scene_warnings(scene: Scene) -> list[str]:
                 f"targets[{i}]: radial velocity {vr:+.2f} m/s is past the unambiguous +-{radar.max_velocity_mps:.2f} m/s; "
                 f"it aliases to {alias:+.2f} m/s"
             )
+        elif not isinstance(target, PointTarget) and _max_part_speed(target) >= radar.max_velocity_mps:
+            out.append(
+                f"targets[{i}]: {target.class_name} parts (limbs, wheel tops) reach up to "
+                f"{_max_part_speed(target):.1f} m/s, past +-{radar.max_velocity_mps:.2f} m/s: they alias "
+                "(wrapped, as a real FFT does)"
+            )
     return out
+
+
+def _max_part_speed(target) -> float:
+    """Upper bound on the speed of any part: 2 v for a wheel top, 4 V for a foot."""
+    return 2.0 * target.speed_mps if target.class_name == "cyclist" else 4.0 * target.speed_mps
 
 
 def load_radar(spec: str | Path) -> RadarConfig:

@@ -3,17 +3,24 @@
 A target yields, for absolute times ``t0_s + dt_s``, scatterer positions, velocities
 and RCS. ``t0_s`` is the frame's start and ``dt_s`` the (small) chirp offsets inside
 it, so models can keep their own state at the frame origin exactly (no large-time
-round-off in long sequences).
+round-off in long sequences). RCS may depend on the aspect, hence the radar position.
+
+Moving targets share one heading convention: ``heading_deg`` is the direction of
+motion on the ground, degrees counter-clockwise from +x; with the radar looking
+along +x, 0 walks away from it along boresight and 180 towards it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, model_validator
 
+from .core import cyclist as _cyc
+from .core import walker as _walk
+from .errors import FieldValueError
 from .types import Number, Vec3
 
 #: class names of labels, in class_id order (stable across all datasets)
@@ -63,7 +70,11 @@ class PointTarget(BaseModel):
         t = np.asarray(t_s, dtype=np.float64)[..., None]
         return np.asarray(self.position_m) + np.asarray(self.velocity_mps) * t
 
-    def scatterers(self, t0_s: float, dt_s: np.ndarray) -> Scatterers:
+    def reference_state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of the point the labels describe, at time t_s."""
+        return self.position_at(t_s), np.asarray(self.velocity_mps, dtype=np.float64)
+
+    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None) -> Scatterers:
         """One scatterer at times t0_s + dt_s; shapes (*dt_s.shape, 1, 3)."""
         # position at the frame origin first, then small offsets: exact in float64
         p0 = self.position_at(t0_s)
@@ -89,4 +100,227 @@ def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.nda
     return Scatterers(pos, np.broadcast_to(v, pos.shape), rcs)
 
 
-Target = PointTarget
+# ------------------------------------------------------------ articulated targets
+def _xy(value):
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ValueError(f"must be a ground point [x, y], got {value!r}")
+    return tuple(value)
+
+
+XY = Annotated[tuple[Number, Number], BeforeValidator(_xy)]
+#: finite-difference step for scatterer velocities (s): error ~ h^2 * jerk / 6, below 1e-5 m/s
+_FD_STEP_S = 5e-5
+
+
+class _MovingTarget(BaseModel):
+    """Shared ground motion: start point, heading or waypoints, speed."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    position_m: Vec3
+    heading_deg: Number | None = None
+    speed_mps: Number = Field(default=1.4, ge=0.0)
+    waypoints_m: tuple[XY, ...] | None = None
+
+    @model_validator(mode="after")
+    def _path(self):
+        if self.waypoints_m is not None:
+            if self.heading_deg is not None:
+                raise FieldValueError("heading_deg", "not allowed with waypoints_m: the path sets the heading")
+            if len(self.waypoints_m) == 0:
+                raise FieldValueError("waypoints_m", "give at least one waypoint, or leave the key out")
+            pts = np.vstack([np.asarray(self.position_m[:2]), np.asarray(self.waypoints_m)])
+            if np.any(np.linalg.norm(np.diff(pts, axis=0), axis=1) == 0):
+                raise FieldValueError("waypoints_m", "two consecutive points coincide")
+        return self
+
+    # ground track ----------------------------------------------------------
+    def _polyline(self):
+        start = np.asarray(self.position_m[:2], dtype=np.float64)
+        if self.waypoints_m is None:
+            h = np.deg2rad(self.heading_deg or 0.0)
+            return start[None], np.array([[np.cos(h), np.sin(h)]]), np.array([0.0])
+        pts = np.vstack([start, np.asarray(self.waypoints_m, dtype=np.float64)])
+        seg = np.diff(pts, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        return pts[:-1], seg / length[:, None], np.concatenate([[0.0], np.cumsum(length)[:-1]])
+
+    def ground_track(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Ground point (..., 3) and heading (rad, ...) at times t_s.
+
+        Along the polyline start -> waypoints at ``speed_mps``; past the last waypoint
+        the target keeps going in the last direction.
+        """
+        t = np.asarray(t_s, dtype=np.float64)
+        starts, dirs, s0 = self._polyline()
+        s = self.speed_mps * t
+        k = np.clip(np.searchsorted(s0, s, side="right") - 1, 0, len(s0) - 1)
+        along = (s - s0[k])[..., None]
+        xy = starts[k] + along * dirs[k]
+        out = np.empty(t.shape + (3,))
+        out[..., :2] = xy
+        out[..., 2] = self.position_m[2]
+        return out, np.arctan2(dirs[k][..., 1], dirs[k][..., 0])
+
+    def _to_world(self, body: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Body-frame points (*t, n, 3) -> world, rotating by the heading and adding the track."""
+        ground, heading = self.ground_track(t)
+        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
+        out = np.empty_like(body)
+        out[..., 0] = c * body[..., 0] - s * body[..., 1]
+        out[..., 1] = s * body[..., 0] + c * body[..., 1]
+        out[..., 2] = body[..., 2]
+        return out + ground[..., None, :]
+
+    def _rotate(self, v: np.ndarray, t: np.ndarray) -> np.ndarray:
+        _, heading = self.ground_track(t)
+        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
+        out = np.empty_like(v)
+        out[..., 0] = c * v[..., 0] - s * v[..., 1]
+        out[..., 1] = s * v[..., 0] + c * v[..., 1]
+        out[..., 2] = v[..., 2]
+        return out
+
+    def _body(self, t: np.ndarray) -> dict:
+        raise NotImplementedError
+
+    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0)) -> Scatterers:
+        """Scatterers at t0_s + dt_s; velocities by central differences (step 50 us)."""
+        dt = np.asarray(dt_s, dtype=np.float64)
+        steps = np.array([-_FD_STEP_S, 0.0, _FD_STEP_S]).reshape((3,) + (1,) * dt.ndim)
+        t = t0_s + (dt[None] + steps)  # (3, *time)
+        body = self._body(t)
+        world = self._to_world(body["positions"], t)  # (3, *time, n, 3)
+        pos = world[1]
+        vel = (world[2] - world[0]) / (2 * _FD_STEP_S)
+        rcs = body["rcs_m2"]
+        ell = np.isnan(rcs)  # ellipsoid segments: RCS from the aspect, per chirp
+        if ell.any():
+            los = pos[..., ell, :] - np.asarray(radar_position_m, dtype=np.float64)
+            los /= np.maximum(np.linalg.norm(los, axis=-1, keepdims=True), 1e-12)
+            axes = self._rotate(body["axes"][1][..., ell, :], t[1])
+            full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
+            full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
+            rcs = full
+        return Scatterers(pos, vel, rcs)
+
+    def reference_state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of the label reference point at time t_s (see subclasses)."""
+        t = t_s + np.array([-_FD_STEP_S, 0.0, _FD_STEP_S])
+        p = self._to_world(self._reference_body(t)[:, None, :], t)[:, 0]
+        return p[1], (p[2] - p[0]) / (2 * _FD_STEP_S)
+
+
+class PedestrianTarget(_MovingTarget):
+    """A walking person: Boulic-Thalmann gait, 16 ellipsoid segments.
+
+    Keys: ``position_m`` (ground point at start), ``heading_deg`` or ``waypoints_m``,
+    ``speed_mps``, ``height_m`` (0.5-2.5), ``gait_phase`` (0-1, start in the cycle;
+    0 is the right heel strike), ``arms`` (``swing`` | ``still``),
+    ``points_per_segment`` (scatterers along each segment, RCS shared equally: an
+    extended target's range spread). Labels refer to the torso centre.
+    """
+
+    type: Literal["pedestrian"] = "pedestrian"
+    height_m: Number = Field(default=1.75, ge=0.5, le=2.5)
+    gait_phase: Number = Field(default=0.0, ge=0.0, lt=1.0)
+    arms: Literal["swing", "still"] = "swing"
+    points_per_segment: StrictInt = Field(default=1, ge=1, le=64)
+
+    @model_validator(mode="after")
+    def _walking_model_range(self):
+        ht = _walk.leg_length_m(self.height_m)
+        if self.speed_mps / ht > _walk.MAX_RELATIVE_VELOCITY:
+            raise FieldValueError(
+                "speed_mps",
+                f"{self.speed_mps:g} m/s is a relative velocity V / H_t = {self.speed_mps / ht:.2f} (H_t = "
+                f"0.491 x height = {ht:.3f} m), beyond the walking model's limit 3 (allowed: 0 <= speed_mps <= "
+                f"{3 * ht:.2f} m/s for height_m = {self.height_m:g})")
+        return self
+
+    @property
+    def class_name(self) -> str:
+        return "pedestrian"
+
+    @property
+    def cycle_s(self) -> float:
+        """Gait cycle duration (s), Boulic: 1.346 sqrt(RV) / RV; infinite at speed 0."""
+        return float(_walk.gait_cycle(self.height_m, self.speed_mps)["cycle_s"])
+
+    def cycle_phase(self, t_s: np.ndarray) -> np.ndarray:
+        t = np.asarray(t_s, dtype=np.float64)
+        if self.speed_mps == 0:
+            return np.full(t.shape, self.gait_phase)
+        return self.gait_phase + t / self.cycle_s
+
+    def _joints(self, t: np.ndarray) -> np.ndarray:
+        return _walk.walker_joints(self.height_m, self.speed_mps, self.cycle_phase(t),
+                                   arms_swing=self.arms == "swing")
+
+    def _body(self, t: np.ndarray) -> dict:
+        centres, axes, half, radius = _walk.segment_geometry(self._joints(t), self.height_m)
+        n = self.points_per_segment
+        if n > 1:  # points spread evenly along each segment, sharing its RCS
+            frac = ((np.arange(n) + 0.5) / n - 0.5) * 2  # in (-1, 1)
+            centres = centres[..., :, None, :] + (frac[:, None] * half[:, None, None]) * axes[..., :, None, :]
+            centres = centres.reshape(centres.shape[:-3] + (-1, 3))
+            axes = np.repeat(axes, n, axis=-2)
+            half, radius = np.repeat(half, n), np.repeat(radius, n)
+        return {"positions": centres, "axes": axes, "radius": radius, "half_length": half,
+                "rcs_m2": np.full(centres.shape[-2], np.nan)}
+
+    def scatterers(self, t0_s, dt_s, radar_position_m=(0.0, 0.0, 0.0)) -> Scatterers:
+        sc = super().scatterers(t0_s, dt_s, radar_position_m)
+        n = self.points_per_segment
+        return Scatterers(sc.positions_m, sc.velocities_mps, sc.rcs_m2 / n) if n > 1 else sc
+
+    def _reference_body(self, t: np.ndarray) -> np.ndarray:
+        centres, _, _, _ = _walk.segment_geometry(self._joints(t), self.height_m)
+        return centres[..., 1, :]  # the torso
+
+    def joints_world(self, t_s: np.ndarray) -> np.ndarray:
+        """Joint positions in the world frame, shape (*t, 17, 3) (order ``walker.JOINTS``)."""
+        t = np.asarray(t_s, dtype=np.float64)
+        return self._to_world(self._joints(t), t)
+
+
+class CyclistTarget(_MovingTarget):
+    """A cyclist: frame, rider, pedalling legs and two spoked wheels.
+
+    Keys: ``position_m`` (ground point below the bike's centre at start),
+    ``heading_deg`` or ``waypoints_m``, ``speed_mps``, ``wheel_radius_m``,
+    ``n_spokes`` (per wheel), ``gear_ratio`` (wheel turns per crank turn:
+    cadence = wheel rate / gear ratio), ``coasting`` (pedals still),
+    ``rider_height_m``, ``crank_phase_deg`` and ``wheel_phase_deg`` (start angles).
+    Labels refer to the bike's centre at axle height.
+    """
+
+    type: Literal["cyclist"] = "cyclist"
+    speed_mps: Number = Field(default=4.0, ge=0.0, le=30.0)
+    wheel_radius_m: Number = Field(default=0.34, ge=0.15, le=0.5)
+    n_spokes: StrictInt = Field(default=25, ge=1, le=72)
+    gear_ratio: Number = Field(default=2.5, gt=0.0, le=10.0)
+    coasting: StrictBool = False
+    rider_height_m: Number = Field(default=1.75, ge=1.2, le=2.2)
+    crank_phase_deg: Number = 0.0
+    wheel_phase_deg: Number = 0.0
+
+    @property
+    def class_name(self) -> str:
+        return "cyclist"
+
+    def _body(self, t: np.ndarray) -> dict:
+        return _cyc.cyclist_points(t, speed_mps=self.speed_mps, wheel_radius_m=self.wheel_radius_m,
+                                   n_spokes=self.n_spokes, gear_ratio=self.gear_ratio, coasting=self.coasting,
+                                   rider_height_m=self.rider_height_m,
+                                   crank_phase_rad=np.deg2rad(self.crank_phase_deg),
+                                   wheel_phase_rad=np.deg2rad(self.wheel_phase_deg))
+
+    def _reference_body(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros(np.shape(t) + (3,))
+        out[..., 2] = self.wheel_radius_m
+        return out
+
+
+Target = Annotated[Union[PointTarget, PedestrianTarget, CyclistTarget], Field(discriminator="type")]
+TARGET_TYPES = ("point", "pedestrian", "cyclist")
