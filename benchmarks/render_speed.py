@@ -2,9 +2,11 @@
 
     python benchmarks/render_speed.py [--repeats 15] [--preset tef810x-paper]
 
-Each case renders one full frame: paths, IF synthesis at full accuracy, thermal
-noise, and both the noisy and the clean RD maps (labels included). Point
-scatterers are spread over the map at random ranges and velocities.
+Each case renders one full frame: scatterer kinematics, paths, IF synthesis at full
+accuracy, thermal noise, and both the noisy and the clean RD maps (labels included).
+Point scatterers are spread over the map at random ranges and velocities; the
+articulated cases are one pedestrian (16 segments), one cyclist (25 spokes per
+wheel) and both.
 """
 
 from __future__ import annotations
@@ -33,6 +35,17 @@ def point_cloud_scene(preset: str, n: int, seed: int = 0) -> fs.Scene:
                                "noise": {"thermal": True}})
 
 
+def articulated_scene(preset: str, kinds: tuple[str, ...]) -> fs.Scene:
+    """A pedestrian walking towards the radar and/or a cyclist (25 spokes, ~360 scatterers)."""
+    ped = {"type": "pedestrian", "position_m": [9.0, 0.4, 0.0], "heading_deg": 180.0, "speed_mps": 1.4,
+           "height_m": 1.75}
+    cyc = {"type": "cyclist", "position_m": [4.0, -1.0, 0.0], "heading_deg": 10.0, "speed_mps": 4.0,
+           "n_spokes": 25}
+    targets = [{"pedestrian": ped, "cyclist": cyc}[k] for k in kinds]
+    return fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1000, "seed": 0, "targets": targets,
+                               "noise": {"thermal": True}})
+
+
 def time_frames(scene: fs.Scene, repeats: int) -> list[float]:
     fs.render_frame(scene, 0)  # warm-up (imports, FFT plans)
     out = []
@@ -50,10 +63,14 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     print(f"# render_speed  preset={args.preset}  repeats={args.repeats}  "
           f"python {platform.python_version()}  numpy {np.__version__}  cpu={platform.processor() or platform.machine()}")
-    print(f"{'scatterers':>10} {'median ms/frame':>16} {'min':>8} {'max':>8}")
-    for n in (1, 16, 400):
-        ts = time_frames(point_cloud_scene(args.preset, n), args.repeats)
-        print(f"{n:>10} {statistics.median(ts):>16.2f} {min(ts):>8.2f} {max(ts):>8.2f}")
+    print(f"{'case':>22} {'scatterers':>10} {'median ms/frame':>16} {'min':>8} {'max':>8}")
+    cases = [(f"{n} point(s)", point_cloud_scene(args.preset, n)) for n in (1, 16, 400)]
+    cases += [(" + ".join(k), articulated_scene(args.preset, k))
+              for k in (("pedestrian",), ("cyclist",), ("pedestrian", "cyclist"))]
+    for name, scene in cases:
+        n = fs.AnalyticBackend().paths(scene, 0.0)[0].n_paths
+        ts = time_frames(scene, args.repeats)
+        print(f"{name:>22} {n:>10} {statistics.median(ts):>16.2f} {min(ts):>8.2f} {max(ts):>8.2f}")
 
 
 if __name__ == "__main__":

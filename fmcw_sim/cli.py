@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -28,6 +29,20 @@ def _render(args) -> int:
     scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed)
     path = render_to_file(scene, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
                           resume=not args.no_resume)
+    print(f"wrote {path}" + (f" and {preview}" if preview else ""))
+    return 0
+
+
+def _render_dataset(args) -> int:
+    from ._src.jobs import render_dataset_to_file
+    from ._src.randomize import load_dataset_config, with_overrides
+
+    out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
+    preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
+    config = with_overrides(load_dataset_config(args.config), n_sequences=args.n_sequences, frames=args.frames,
+                            seed=args.seed)
+    path = render_dataset_to_file(config, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
+                                  resume=not args.no_resume)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
     return 0
 
@@ -60,6 +75,24 @@ def _import_adc(args) -> int:
     return 0
 
 
+def _spectrogram(args) -> int:
+    from ._src.jobs import _progress
+    from ._src.scene import load_scene
+    from ._src.spectrogram import compute_spectrogram, save_spectrogram
+
+    png = _out_path(args.output, (".png",), "-o/--output")
+    scene = load_scene(args.scene).with_overrides(seed=args.seed)
+    if args.duration_s is not None and not args.duration_s > 0:
+        raise ConfigError("--duration-s", f"must be > 0 s, got {args.duration_s}")
+    n = scene.frames if args.duration_s is None else max(1, math.ceil(args.duration_s * scene.radar.frame_rate_hz))
+    with _progress(n, "spectrogram", not args.no_progress and n > 1) as advance:
+        spec = compute_spectrogram(scene, duration_s=args.duration_s, clean=args.clean, progress=advance)
+    png, npz = save_spectrogram(spec, png, title=f"{Path(args.scene).name}: range-summed micro-Doppler",
+                                extra={"radar_json": scene.radar.to_json()})
+    print(f"wrote {png} and {npz}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="fmcw-sim", description="Physics-backed FMCW radar simulator.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -74,6 +107,27 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-resume", action="store_true", help="ignore a .partial file of an interrupted run")
     r.set_defaults(func=_render)
+
+    d = sub.add_parser("render-dataset", help="render a randomised dataset from a config of distributions")
+    d.add_argument("config", help="dataset config YAML (see scenes/paper_dataset.yaml)")
+    d.add_argument("-o", "--output", required=True, help="output .h5 file (written atomically, resumable)")
+    d.add_argument("--n-sequences", type=int, help="override the config's n_sequences")
+    d.add_argument("--frames", type=int, help="override the frames per sequence")
+    d.add_argument("--seed", type=int, help="override the config's seed")
+    d.add_argument("--preview", help="preview of sequence 0: .png or .gif")
+    d.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
+    d.add_argument("--no-progress", action="store_true")
+    d.add_argument("--no-resume", action="store_true")
+    d.set_defaults(func=_render_dataset)
+
+    sp = sub.add_parser("spectrogram", help="micro-Doppler spectrogram (range-summed slow-time STFT) of a scene")
+    sp.add_argument("scene")
+    sp.add_argument("-o", "--output", required=True, help="output .png; the arrays go to the .npz beside it")
+    sp.add_argument("--duration-s", type=float, help="render this long (default: the scene's frames)")
+    sp.add_argument("--seed", type=int, help="override the scene's seed")
+    sp.add_argument("--clean", action="store_true", help="use the noise-free signal")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=_spectrogram)
 
     i = sub.add_parser("info", help="derived radar quantities and warnings for a scene")
     i.add_argument("scene")

@@ -56,6 +56,14 @@ def target(key: str, value: str) -> str:
     return sub(line, f"{key}: {value}")
 
 
+def moving(kind: str, **fields) -> str:
+    """A scene with one pedestrian or cyclist whose keys are overridden."""
+    base = {"type": kind, "position_m": "[5.0, 0.0, 0.0]", "heading_deg": "180.0", "speed_mps": "1.2"}
+    base.update({k: str(v) for k, v in fields.items()})
+    body = "\n".join(f"    {k}: {v}" for k, v in base.items())
+    return f"radar: {{preset: tef810x-paper}}\nframes: 2\ntargets:\n  -{body[3:]}\n"
+
+
 # (scene YAML, substring the error line must contain: the field path, or for a
 # whole-document fault the fault or file name)
 SCENE_CASES = [
@@ -101,6 +109,20 @@ SCENE_CASES = [
     pytest.param(sub("{preset: tef810x-paper}", "{preset: tef810x-paper"), "not valid YAML", id="unclosed-bracket"),
     pytest.param("", "mapping", id="empty-file"),
     pytest.param("- radar: {preset: tef810x-paper}\n- frames: 2\n", "mapping", id="scene-is-list"),
+    # pedestrians and cyclists: each names the field and the allowed range
+    pytest.param(moving("pedestrian", height_m=2.8), "targets[0].height_m", id="pedestrian-too-tall"),
+    pytest.param(moving("pedestrian", height_m=0.3), "targets[0].height_m", id="pedestrian-too-short"),
+    pytest.param(moving("pedestrian", speed_mps=3.0, height_m=1.7), "targets[0].speed_mps", id="walking-rv-above-3"),
+    pytest.param(moving("pedestrian", speed_mps=-1.0), "targets[0].speed_mps", id="walking-negative-speed"),
+    pytest.param(moving("pedestrian", gait_phase=1.5), "targets[0].gait_phase", id="gait-phase-past-1"),
+    pytest.param(moving("pedestrian", arms="waving"), "targets[0].arms", id="arms-unknown"),
+    pytest.param(moving("pedestrian", waypoints_m="[[3.0, 1.0]]"), "targets[0].heading_deg",
+                 id="heading-with-waypoints"),
+    pytest.param(moving("cyclist", n_spokes=0), "targets[0].n_spokes", id="zero-spokes"),
+    pytest.param(moving("cyclist", gear_ratio=-2.0), "targets[0].gear_ratio", id="negative-gear-ratio"),
+    pytest.param(moving("cyclist", wheel_radius_m=3.4), "targets[0].wheel_radius_m", id="wheel-radius-in-dm"),
+    pytest.param(moving("cyclist", coasting="maybe"), "targets[0].coasting", id="coasting-not-bool"),
+    pytest.param(moving("cyclist", pedals=2), "targets[0].pedals", id="cyclist-unknown-key"),
     # regressions: these once crashed with a traceback instead of a one-line error
     pytest.param(sub("{preset: tef810x-paper}", "{preset: [tef810x-paper]}"), "radar.preset", id="preset-is-list"),
     pytest.param(BASE + "? [a, b]\n: 1\n", "not valid YAML", id="unhashable-key"),

@@ -13,7 +13,8 @@ import fmcw_sim as fs
 from fmcw_sim.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = sorted((ROOT / "scenes").glob("*.yaml"))
+SCENES = sorted(p for p in (ROOT / "scenes").glob("*.yaml") if not p.stem.endswith("_dataset"))
+CONFIGS = sorted((ROOT / "scenes").glob("*_dataset.yaml"))
 
 
 def test_render_with_overrides_adc_and_gif(tmp_path, capsys):
@@ -33,6 +34,14 @@ def test_example_scenes_load_and_render(scene, tmp_path):
     frame = fs.render_frame(s, 0)
     assert np.isfinite(frame.rd_db).all()
     assert len({int(t) for t in frame.boxes[:, 2]}) == len(s.targets)  # every target inside the map is boxed
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_example_dataset_configs_load(config):
+    from fmcw_sim._src.randomize import load_dataset_config
+
+    cfg = load_dataset_config(config)
+    assert cfg.sequence_scene(0).frames == cfg.frames
 
 
 def test_info_reports_derived_quantities_and_warns(tmp_path, capsys):

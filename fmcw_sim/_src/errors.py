@@ -53,7 +53,7 @@ def format_loc(loc: tuple[Any, ...], prefix: str = "") -> str:
     for item in loc:
         if isinstance(item, int):
             out += f"[{item}]"
-        elif isinstance(item, str) and item.startswith("function-"):
+        elif isinstance(item, str) and (item.startswith("function-") or item == "[key]"):
             continue
         else:
             out += f".{item}" if out else str(item)

@@ -83,6 +83,55 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     return path
 
 
+def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, preview: str | Path | None = None,
+                          progress: bool = False, resume: bool = True) -> Path:
+    """Render a randomised dataset: ``config.n_sequences`` scenes of ``config.frames`` frames.
+
+    Sequence s is the scene ``config.sequence_scene(s)``; its noise is seeded by
+    (seed, s, frame). Atomic and resumable like :func:`render_to_file`; the YAML of
+    every sequence's scene is stored in the dataset ``sequence_scenes``.
+    """
+    import h5py
+
+    radar = config.radar
+    attrs = {
+        "source": "simulated",
+        "scene_yaml": config.to_yaml(),
+        "radar_json": radar.to_json(),
+        "seed": config.seed,
+        "fidelity": "chirp",
+        "backend": AnalyticBackend.name,
+        "generator": f"fmcw_sim {__version__}",
+        "power_unit": "dBm",
+    }
+    n_seq, n_frames = config.n_sequences, config.frames
+    shape = (n_seq, n_frames, radar.n_doppler, radar.range_bins)
+    adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
+    backend = AnalyticBackend()
+    with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
+                       adc_shape=adc_shape, resume=resume) as writer:
+        done = writer.done
+        todo = [s for s in range(n_seq) if not done[s].all()]
+        if "sequence_scenes" not in writer.f:
+            writer.f.create_dataset("sequence_scenes", shape=(n_seq,), dtype=h5py.string_dtype())
+        with _progress(int((~done).sum()), "rendering dataset", progress) as advance:
+            for s in todo:
+                scene = config.sequence_scene(s)
+                writer.f["sequence_scenes"][s] = scene.to_yaml()
+                for f in range(n_frames):
+                    if done[s, f]:
+                        continue
+                    t_start = time.perf_counter()
+                    fr = render_frame(scene, f, sequence=s, with_adc=with_adc, backend=backend)
+                    writer.add_seconds(time.perf_counter() - t_start)
+                    writer.write_frame(s, f, fr.rd_db, fr.rd_clean_db, fr.adc, fr.boxes, fr.targets)
+                    advance()
+        path = writer.commit()
+    if preview is not None:
+        write_preview(path, preview)
+    return path
+
+
 def write_preview(dataset_path: str | Path, preview: str | Path, *, sequence: int = 0) -> Path:
     """Draw a preview of one sequence of a dataset file (PNG: first frame; GIF: all)."""
     from .preview import save_preview

@@ -111,12 +111,20 @@ def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, sequence, frame]))
 
 
-def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None) -> Frame:
-    """Render frame ``frame`` of a scene (frames are independent: any order, any subset)."""
+def render_cubes(scene: Scene, frame: int, *, sequence: int = 0, backend=None):
+    """IF cubes of one frame: noise-free and noisy, with the paths that made them.
+
+    Returns
+    -------
+    clean, noisy : ndarray, shape (n_channels, n_chirps, n_samples)
+        ``noisy is clean`` when the scene has no noise.
+    paths : Paths
+    owners : list of slice
+        Path indices of each target.
+    """
     radar = scene.radar
     backend = backend or AnalyticBackend()
-    t0 = frame * radar.frame_period_s
-    paths, owners = backend.paths(scene, t0)
+    paths, owners = backend.paths(scene, frame * radar.frame_period_s)
     clean = synthesize_if(
         paths.amplitude,
         paths.delay_s,
@@ -127,17 +135,22 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
         n_samples=radar.samples_per_chirp,
         sampling=radar.sampling,
     )  # (n_channels, n_chirps, n_samples)
+    noisy = clean
     if scene.noise.thermal:
-        noise = thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
-                              rng=frame_rng(scene.seed, sequence, frame))
-        noisy = clean + noise
-    else:
-        noisy = clean
+        noisy = clean + thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
+                                      rng=frame_rng(scene.seed, sequence, frame))
+    return clean, noisy, paths, owners
+
+
+def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None) -> Frame:
+    """Render frame ``frame`` of a scene (frames are independent: any order, any subset)."""
+    radar = scene.radar
+    clean, noisy, paths, owners = render_cubes(scene, frame, sequence=sequence, backend=backend)
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
-    spec_clean = range_doppler_spectrum(clean, **kw)  # (n_channels, n_doppler, range_bins)
-    rd_clean = power_db(spec_clean)
-    rd = power_db(range_doppler_spectrum(noisy, **kw)) if scene.noise.thermal else rd_clean
-    targets, boxes = frame_labels(scene, paths, owners, frame=frame, sequence=sequence, t0_s=t0)
+    rd_clean = power_db(range_doppler_spectrum(clean, **kw))  # (n_doppler, range_bins)
+    rd = power_db(range_doppler_spectrum(noisy, **kw)) if noisy is not clean else rd_clean
+    targets, boxes = frame_labels(scene, paths, owners, frame=frame, sequence=sequence,
+                                  t0_s=frame * radar.frame_period_s)
     adc = noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 

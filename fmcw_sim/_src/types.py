@@ -11,7 +11,7 @@ from pydantic import BeforeValidator
 def _number(value: Any) -> float:
     """A real number given as a YAML int or float; never a string or a bool."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"must be a number, got {type(value).__name__}")
+        raise ValueError("must be a number")
     try:
         out = float(value)
     except OverflowError:

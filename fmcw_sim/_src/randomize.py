@@ -1,0 +1,236 @@
+"""Randomised datasets: a config of distributions -> one scene per sequence.
+
+Config (YAML, validated like scenes; unknown keys are errors)::
+
+    radar: {preset: tef810x-paper}
+    frames: 5                 # per sequence
+    n_sequences: 100
+    seed: 0
+    objects: {min: 0, max: 2}                     # objects per sequence, uniform integer
+    class_mix: {pedestrian: 0.5, cyclist: 0.5}    # relative weights
+    start_range_m: {uniform: [2.0, 11.0]}         # from the radar, on the ground
+    azimuth_deg: {uniform: [-30.0, 30.0]}         # bearing of the start point from boresight
+    heading: {towards: 0.5, spread_deg: 15.0}     # P(towards the radar); Gaussian spread
+    pedestrian:
+      height_m: {normal: [1.72, 0.09], clip: [1.5, 2.0]}
+      speed_mps: {uniform: [0.7, 1.8]}
+      arms_still: 0.1                             # probability of still arms
+    cyclist:
+      speed_mps: {uniform: [2.0, 6.0]}
+      rider_height_m: {normal: [1.75, 0.08], clip: [1.55, 2.0]}
+      wheel_radius_m: 0.34
+      n_spokes: 32
+      gear_ratio: {uniform: [1.8, 3.2]}
+      coasting: 0.2                               # probability of coasting
+    noise: {thermal: true}
+
+A distribution is a number (constant), ``{uniform: [lo, hi]}`` or
+``{normal: [mean, std], clip: [lo, hi]}``. Sequence s draws from
+``SeedSequence([seed, s])``: the same seed gives the same dataset, and any
+sequence can be re-created alone.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictInt, Tag, ValidationError, model_validator
+
+from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
+from .errors import ConfigError, FieldValueError, from_pydantic
+from .radar import RadarConfig, radar_from_dict
+from .scene import NoiseConfig, Scene, scene_from_dict
+from .types import Number
+
+_FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class Uniform(BaseModel):
+    model_config = _FROZEN
+    uniform: tuple[Number, Number]
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.uniform[1] < self.uniform[0]:
+            raise FieldValueError("uniform", f"needs [lo, hi] with lo <= hi, got {list(self.uniform)}")
+        return self
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return float(rng.uniform(*self.uniform))
+
+
+class Normal(BaseModel):
+    model_config = _FROZEN
+    normal: tuple[Number, Number]
+    clip: tuple[Number, Number] | None = None
+
+    @model_validator(mode="after")
+    def _std(self):
+        if self.normal[1] < 0:
+            raise FieldValueError("normal", f"needs [mean, std] with std >= 0, got {list(self.normal)}")
+        return self
+
+    def sample(self, rng: np.random.Generator) -> float:
+        x = float(rng.normal(*self.normal))
+        return float(np.clip(x, *self.clip)) if self.clip else x
+
+
+def _dist_tag(value: Any) -> str | None:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return "dist-number"
+    if isinstance(value, (Uniform, Normal)):
+        return "dist-uniform" if isinstance(value, Uniform) else "dist-normal"
+    if isinstance(value, dict) and "uniform" in value:
+        return "dist-uniform"
+    if isinstance(value, dict) and "normal" in value:
+        return "dist-normal"
+    return None
+
+
+#: a number, {uniform: [lo, hi]} or {normal: [mean, std], clip: [lo, hi]}
+Dist = Annotated[
+    Union[Annotated[Number, Tag("dist-number")], Annotated[Uniform, Tag("dist-uniform")],
+          Annotated[Normal, Tag("dist-normal")]],
+    Discriminator(_dist_tag, custom_error_type="distribution",
+                  custom_error_message="must be a number, {uniform: [lo, hi]} or {normal: [mean, std], clip: [lo, hi]}"),
+]
+_DIST_TAGS = frozenset({"dist-number", "dist-uniform", "dist-normal"})
+
+
+def draw(d: Dist, rng: np.random.Generator) -> float:
+    return float(d) if isinstance(d, (int, float)) else d.sample(rng)
+
+
+class Count(BaseModel):
+    model_config = _FROZEN
+    min: StrictInt = Field(default=0, ge=0, le=20)
+    max: StrictInt = Field(default=2, ge=0, le=20)
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.max < self.min:
+            raise FieldValueError("max", f"must be >= min = {self.min}")
+        return self
+
+
+class Heading(BaseModel):
+    model_config = _FROZEN
+    towards: Number = Field(default=0.5, ge=0.0, le=1.0)
+    spread_deg: Number = Field(default=15.0, ge=0.0, le=180.0)
+
+
+class PedestrianDist(BaseModel):
+    model_config = _FROZEN
+    height_m: Dist = Normal(normal=(1.72, 0.09), clip=(1.5, 2.0))
+    speed_mps: Dist = Uniform(uniform=(0.7, 1.8))
+    arms_still: Number = Field(default=0.1, ge=0.0, le=1.0)
+    points_per_segment: StrictInt = Field(default=1, ge=1, le=64)
+
+
+class CyclistDist(BaseModel):
+    model_config = _FROZEN
+    speed_mps: Dist = Uniform(uniform=(2.0, 6.0))
+    rider_height_m: Dist = Normal(normal=(1.75, 0.08), clip=(1.55, 2.0))
+    wheel_radius_m: Dist = 0.34
+    n_spokes: StrictInt = Field(default=32, ge=1, le=72)
+    gear_ratio: Dist = Uniform(uniform=(1.8, 3.2))
+    coasting: Number = Field(default=0.2, ge=0.0, le=1.0)
+
+
+class DatasetConfig(BaseModel):
+    """A validated randomised-dataset config (see the module docstring)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
+    radar: RadarConfig
+    frames: StrictInt = Field(default=5, ge=1, le=100_000)
+    n_sequences: StrictInt = Field(default=100, ge=1, le=10_000_000)
+    seed: StrictInt = Field(default=0, ge=0)
+    objects: Count = Count()
+    class_mix: dict[Literal["pedestrian", "cyclist"], Number] = {"pedestrian": 0.5, "cyclist": 0.5}
+    start_range_m: Dist = Uniform(uniform=(2.0, 11.0))
+    azimuth_deg: Dist = Uniform(uniform=(-30.0, 30.0))
+    heading: Heading = Heading()
+    pedestrian: PedestrianDist = PedestrianDist()
+    cyclist: CyclistDist = CyclistDist()
+    noise: NoiseConfig = NoiseConfig()
+
+    @model_validator(mode="after")
+    def _mix(self):
+        w = list(self.class_mix.values())
+        if not w or min(w) < 0 or sum(w) <= 0:
+            raise FieldValueError("class_mix", f"weights must be >= 0 with a positive sum, got {self.class_mix}")
+        return self
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+    def sequence_scene(self, s: int) -> Scene:
+        """The scene of sequence s, drawn from ``SeedSequence([seed, s])``."""
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, s]))
+        radar = self.radar
+        x0, y0, _ = radar.position_m
+        names = list(self.class_mix)
+        p = np.asarray([self.class_mix[n] for n in names], dtype=float)
+        p /= p.sum()
+        targets = []
+        for _ in range(int(rng.integers(self.objects.min, self.objects.max + 1))):
+            cls = names[int(rng.choice(len(names), p=p))]
+            r = draw(self.start_range_m, rng)
+            az = np.deg2rad(draw(self.azimuth_deg, rng))
+            towards = rng.random() < self.heading.towards
+            heading = np.rad2deg(az) + (180.0 if towards else 0.0) + rng.normal(0.0, self.heading.spread_deg)
+            pos = [x0 + r * np.cos(az), y0 + r * np.sin(az), 0.0]
+            if cls == "pedestrian":
+                d = self.pedestrian
+                h = draw(d.height_m, rng)
+                v = min(max(draw(d.speed_mps, rng), 0.0), 0.999 * MAX_RELATIVE_VELOCITY * leg_length_m(h))
+                targets.append({"type": "pedestrian", "position_m": pos, "heading_deg": float(heading % 360),
+                                "speed_mps": v, "height_m": h, "gait_phase": float(rng.random()),
+                                "arms": "still" if rng.random() < d.arms_still else "swing",
+                                "points_per_segment": d.points_per_segment})
+            else:
+                d = self.cyclist
+                targets.append({"type": "cyclist", "position_m": pos, "heading_deg": float(heading % 360),
+                                "speed_mps": max(draw(d.speed_mps, rng), 0.0),
+                                "rider_height_m": draw(d.rider_height_m, rng),
+                                "wheel_radius_m": draw(d.wheel_radius_m, rng), "n_spokes": d.n_spokes,
+                                "gear_ratio": draw(d.gear_ratio, rng), "coasting": bool(rng.random() < d.coasting),
+                                "crank_phase_deg": float(rng.uniform(0, 360)),
+                                "wheel_phase_deg": float(rng.uniform(0, 360))})
+        return scene_from_dict({"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
+                                "targets": targets, "noise": self.noise.model_dump()})
+
+
+def dataset_config_from_dict(data: Any) -> DatasetConfig:
+    """Validate a dataset config; errors name the field path."""
+    if not isinstance(data, dict):
+        raise ConfigError("", f"a dataset config must be a mapping of keys, got {type(data).__name__}")
+    data = dict(data)
+    if "radar" not in data:
+        raise ConfigError("radar", "required field is missing (give {preset: NAME} or every radar field)")
+    radar = radar_from_dict(data.pop("radar"), prefix="radar")
+    try:
+        return DatasetConfig.model_validate({"radar": radar, **data})
+    except ValidationError as exc:
+        raise from_pydantic(exc, tags=_DIST_TAGS) from None
+
+
+def load_dataset_config(path) -> DatasetConfig:
+    """Read and validate a dataset config YAML file."""
+    from pathlib import Path
+
+    from .scene import parse_yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("", f"config file {str(path)!r} does not exist")
+    return dataset_config_from_dict(parse_yaml(path.read_text(), source=str(path)))
+
+
+def with_overrides(config: DatasetConfig, **changes) -> DatasetConfig:
+    """A re-validated copy with top-level keys replaced (None leaves a key as it is)."""
+    d = config.model_dump(mode="json")
+    d.update({k: v for k, v in changes.items() if v is not None})
+    return dataset_config_from_dict(d)
