@@ -18,16 +18,20 @@ from ._src.core.processing import power_db, range_doppler_map, range_doppler_spe
 from ._src.core.synthesis import synthesize_if, thermal_noise
 from ._src.dataset import Dataset, DatasetWriter, read_dataset
 from ._src.errors import ConfigError, DatasetError, FmcwSimError
-from ._src.jobs import import_adc_to_file, render_to_file, write_preview
+from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
 from ._src.radar import PRESETS, RadarConfig, load_preset, radar_from_dict
 from ._src.render import ALL_BACKENDS, AnalyticBackend, Frame, render_frame
 from ._src.scene import Scene, load_radar, load_scene, scene_from_dict, scene_warnings
-from ._src.targets import CLASSES, PointTarget
+from ._src.randomize import DatasetConfig, dataset_config_from_dict, load_dataset_config
+from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
+from ._src.targets import CLASSES, CyclistTarget, PedestrianTarget, PointTarget
 
 __all__ = [
-    "ALL_BACKENDS", "AnalyticBackend", "CLASSES", "ConfigError", "Dataset", "DatasetError", "DatasetWriter",
-    "FmcwSimError", "Frame", "PRESETS", "Paths", "PointTarget", "RadarConfig", "Scene", "__version__",
+    "ALL_BACKENDS", "AnalyticBackend", "CLASSES", "ConfigError", "CyclistTarget", "Dataset", "DatasetConfig",
+    "DatasetError", "DatasetWriter", "FmcwSimError", "Frame", "PRESETS", "Paths", "PedestrianTarget",
+    "PointTarget", "RadarConfig", "Scene", "Spectrogram", "__version__", "compute_spectrogram",
+    "dataset_config_from_dict", "load_dataset_config", "render_dataset_to_file", "save_spectrogram",
     "import_adc_to_file", "load_adc", "load_preset", "load_radar", "load_scene", "point_scatterer_paths",
     "power_db", "radar_from_dict", "range_doppler_map", "range_doppler_spectrum", "rd_boxes", "read_dataset",
     "render_frame", "render_to_file", "scene_from_dict", "scene_warnings", "synthesize_if", "thermal_noise",

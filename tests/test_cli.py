@@ -61,3 +61,24 @@ def test_info_reports_derived_quantities_and_warns(tmp_path, capsys):
 def test_console_script_is_installed():
     out = subprocess.run(["fmcw-sim", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "render" in out.stdout and "import-adc" in out.stdout
+
+
+def test_spectrogram_writes_png_and_arrays(tmp_path, capsys):
+    png = tmp_path / "walk.png"
+    rc = main(["spectrogram", str(ROOT / "scenes" / "walk_4s.yaml"), "-o", str(png), "--duration-s", "0.5",
+               "--no-progress"])
+    assert rc == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    arr = np.load(tmp_path / "walk.npz")
+    # 0.5 s at 20 frames/s: 10 frames of 5 STFT segments (64 chirps, hop 16)
+    assert arr["power_db"].shape == (50, 128) and arr["times_s"].shape == (50,)
+    assert np.all(np.diff(arr["times_s"]) > 0) and np.isfinite(arr["power_db"]).all()
+    assert arr["velocity_mps"][64] == 0.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.npz", "walk.png"]
+
+
+def test_spectrogram_bad_duration(tmp_path, capsys):
+    rc = main(["spectrogram", str(ROOT / "scenes" / "walk_4s.yaml"), "-o", str(tmp_path / "w.png"),
+               "--duration-s", "-1"])
+    assert rc == 2 and "--duration-s" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
