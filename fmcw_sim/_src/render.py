@@ -35,6 +35,24 @@ def chirp_offsets_s(radar: RadarConfig) -> np.ndarray:
     return n[None, :] + k  # (n_tx, n_chirps)
 
 
+#: instants per frame at which labels are evaluated (first to last chirp, evenly)
+LABEL_INSTANTS = 9
+
+
+def label_offsets_s(radar: RadarConfig) -> np.ndarray:
+    """Instants (relative to the frame start) at which label boxes are evaluated.
+
+    Returns
+    -------
+    ndarray, shape (n_tx, LABEL_INSTANTS)
+        From the first to the last chirp of the frame, per transmitter. The same for
+        every fidelity level, so labels do not depend on the level.
+    """
+    t = np.linspace(0.0, (radar.chirps_per_frame - 1) * radar.chirp_interval_s, LABEL_INSTANTS)
+    k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
+    return t[None, :] + k  # (n_tx, LABEL_INSTANTS)
+
+
 class AnalyticBackend:
     """Point scatterers in free space, direct paths from the radar equation.
 
@@ -46,17 +64,28 @@ class AnalyticBackend:
     fidelities = ("chirp",)
     supports_environment = False
 
-    def paths(self, scene: Scene, t0_s: float) -> tuple[Paths, list[slice]]:
-        """Paths of all targets for one frame starting at absolute time ``t0_s``.
+    def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *,
+              with_velocity: bool = True) -> tuple[Paths, list[slice]]:
+        """Paths of all targets at times ``t0_s + dt_s``.
+
+        Parameters
+        ----------
+        t0_s : float
+            Frame start (absolute time, s).
+        dt_s : ndarray, shape (n_tx, n_times), optional
+            Offsets per transmitter (default: the chirp starts, ``chirp_offsets_s``).
+        with_velocity : bool
+            Compute scatterer velocities (for the Doppler of each path); without, the
+            Doppler is zero and articulated models skip their finite differences.
 
         Returns
         -------
-        paths : Paths, shapes (n_channels, n_chirps, n_paths)
+        paths : Paths, shapes (n_channels, n_times, n_paths)
         owners : list of slice
             The path indices belonging to each target, in scene order.
         """
         radar = scene.radar
-        dt = chirp_offsets_s(radar)
+        dt = chirp_offsets_s(radar) if dt_s is None else dt_s
         tx, rx = radar.antenna_positions_m()
         # point targets are evaluated together, every other model per target
         points = [i for i, t in enumerate(scene.targets) if isinstance(t, PointTarget)]
@@ -65,7 +94,7 @@ class AnalyticBackend:
             groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt)))
         for i, t in enumerate(scene.targets):
             if not isinstance(t, PointTarget):
-                groups.append(([i], t.scatterers(t0_s, dt, radar.position_m)))
+                groups.append(([i], t.scatterers(t0_s, dt, radar.position_m, with_velocity=with_velocity)))
         items: list[Paths] = []
         owners: list[slice] = [slice(0, 0)] * len(scene.targets)
         start = 0
@@ -79,7 +108,7 @@ class AnalyticBackend:
             for k, i in enumerate(members):
                 owners[i] = slice(start + k * per, start + (k + 1) * per)
             start += sc.n
-        return Paths.concatenate(items, radar.n_channels, radar.chirps_per_frame), owners
+        return Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners
 
 
 ALL_BACKENDS = (AnalyticBackend,)
@@ -149,22 +178,23 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     rd_clean = power_db(range_doppler_spectrum(clean, **kw))  # (n_doppler, range_bins)
     rd = power_db(range_doppler_spectrum(noisy, **kw)) if noisy is not clean else rd_clean
-    targets, boxes = frame_labels(scene, paths, owners, frame=frame, sequence=sequence,
-                                  t0_s=frame * radar.frame_period_s)
+    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend)
     adc = noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 
 
-def frame_labels(
-    scene: Scene, paths: Paths, owners: list[slice], *, frame: int, sequence: int, t0_s: float
-) -> tuple[np.ndarray, np.ndarray]:
+def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None) -> tuple[np.ndarray, np.ndarray]:
     """Per-target truth (range, radial velocity at mid-frame) and RD boxes.
 
-    Boxes come from where each target's returns appear: the IF frequency of each path
-    of channel 0 gives its range bin (this includes range-Doppler coupling and range
-    migration over the frame), its Doppler its (unwrapped) velocity bin.
+    Boxes come from where each target's returns appear over the frame (paths at
+    ``LABEL_INSTANTS`` instants from the first to the last chirp): the IF frequency of
+    each path of channel 0 gives its range bin (this includes range-Doppler coupling
+    and range migration), its Doppler its (unwrapped) velocity bin.
     """
     radar = scene.radar
+    backend = backend or AnalyticBackend()
+    t0_s = frame * radar.frame_period_s
+    paths, owners = backend.paths(scene, t0_s, label_offsets_s(radar))
     origin = np.asarray(radar.position_m)
     t_mid = t0_s + radar.active_frame_duration_s / 2.0
     hw = MAINLOBE_HALF_WIDTH_BINS[radar.window]

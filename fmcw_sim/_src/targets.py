@@ -74,7 +74,8 @@ class PointTarget(BaseModel):
         """Position and velocity of the point the labels describe, at time t_s."""
         return self.position_at(t_s), np.asarray(self.velocity_mps, dtype=np.float64)
 
-    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None) -> Scatterers:
+    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None, *, with_velocity: bool = True
+                   ) -> Scatterers:
         """One scatterer at times t0_s + dt_s; shapes (*dt_s.shape, 1, 3)."""
         # position at the frame origin first, then small offsets: exact in float64
         p0 = self.position_at(t0_s)
@@ -184,21 +185,24 @@ class _MovingTarget(BaseModel):
     def _body(self, t: np.ndarray) -> dict:
         raise NotImplementedError
 
-    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0)) -> Scatterers:
-        """Scatterers at t0_s + dt_s; velocities by central differences (step 50 us)."""
+    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0), *,
+                   with_velocity: bool = True) -> Scatterers:
+        """Scatterers at t0_s + dt_s; velocities by central differences (step 50 us),
+        or zero when ``with_velocity`` is false (a third of the cost)."""
         dt = np.asarray(dt_s, dtype=np.float64)
-        steps = np.array([-_FD_STEP_S, 0.0, _FD_STEP_S]).reshape((3,) + (1,) * dt.ndim)
-        t = t0_s + (dt[None] + steps)  # (3, *time)
+        steps = np.array([-_FD_STEP_S, 0.0, _FD_STEP_S] if with_velocity else [0.0])
+        t = t0_s + (dt[None] + steps.reshape((-1,) + (1,) * dt.ndim))  # (3 or 1, *time)
         body = self._body(t)
-        world = self._to_world(body["positions"], t)  # (3, *time, n, 3)
-        pos = world[1]
-        vel = (world[2] - world[0]) / (2 * _FD_STEP_S)
+        world = self._to_world(body["positions"], t)  # (3 or 1, *time, n, 3)
+        mid = 1 if with_velocity else 0  # index of the evaluation time itself
+        pos = world[mid]
+        vel = (world[2] - world[0]) / (2 * _FD_STEP_S) if with_velocity else np.zeros_like(pos)
         rcs = body["rcs_m2"]
         ell = np.isnan(rcs)  # ellipsoid segments: RCS from the aspect, per chirp
         if ell.any():
             los = pos[..., ell, :] - np.asarray(radar_position_m, dtype=np.float64)
             los /= np.maximum(np.linalg.norm(los, axis=-1, keepdims=True), 1e-12)
-            axes = self._rotate(body["axes"][1][..., ell, :], t[1])
+            axes = self._rotate(body["axes"][mid][..., ell, :], t[mid])
             full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
             full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
             rcs = full
@@ -269,8 +273,9 @@ class PedestrianTarget(_MovingTarget):
         return {"positions": centres, "axes": axes, "radius": radius, "half_length": half,
                 "rcs_m2": np.full(centres.shape[-2], np.nan)}
 
-    def scatterers(self, t0_s, dt_s, radar_position_m=(0.0, 0.0, 0.0)) -> Scatterers:
-        sc = super().scatterers(t0_s, dt_s, radar_position_m)
+    def scatterers(self, t0_s, dt_s, radar_position_m=(0.0, 0.0, 0.0), *, with_velocity: bool = True
+                   ) -> Scatterers:
+        sc = super().scatterers(t0_s, dt_s, radar_position_m, with_velocity=with_velocity)
         n = self.points_per_segment
         return Scatterers(sc.positions_m, sc.velocities_mps, sc.rcs_m2 / n) if n > 1 else sc
 
