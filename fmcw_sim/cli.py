@@ -10,6 +10,8 @@ from pathlib import Path
 
 from ._src.errors import ConfigError, FmcwSimError
 
+FIDELITY_CHOICES = ("rd-direct", "frame", "chirp", "sample", "auto")
+
 
 def _out_path(value: str, suffixes: tuple[str, ...], flag: str) -> Path:
     p = Path(value)
@@ -26,7 +28,7 @@ def _render(args) -> int:
 
     out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
-    scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed)
+    scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed, fidelity=args.fidelity)
     path = render_to_file(scene, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
                           resume=not args.no_resume)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
@@ -40,7 +42,7 @@ def _render_dataset(args) -> int:
     out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
     config = with_overrides(load_dataset_config(args.config), n_sequences=args.n_sequences, frames=args.frames,
-                            seed=args.seed)
+                            seed=args.seed, fidelity=args.fidelity)
     path = render_dataset_to_file(config, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
                                   resume=not args.no_resume)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
@@ -57,6 +59,14 @@ def _info(args) -> int:
     print("radar derived quantities:")
     for name, value in radar.derived().items():
         print(f"  {name:26s} {value:.6g}")
+    from ._src.fidelity import predict_errors, resolve_level
+
+    level, why = resolve_level(scene)
+    pred = predict_errors(scene)
+    print(f"fidelity: {scene.fidelity} -> {level} ({why})")
+    print("predicted error on the target region vs sample (dB): "
+          + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
+          + f"; tolerance_db {scene.tolerance_db:g}")
     for w in scene_warnings(scene):
         print(f"warning: {w}")
     return 0
@@ -81,7 +91,7 @@ def _spectrogram(args) -> int:
     from ._src.spectrogram import compute_spectrogram, save_spectrogram
 
     png = _out_path(args.output, (".png",), "-o/--output")
-    scene = load_scene(args.scene).with_overrides(seed=args.seed)
+    scene = load_scene(args.scene).with_overrides(seed=args.seed, fidelity=args.fidelity)
     if args.duration_s is not None and not args.duration_s > 0:
         raise ConfigError("--duration-s", f"must be > 0 s, got {args.duration_s}")
     n = scene.frames if args.duration_s is None else max(1, math.ceil(args.duration_s * scene.radar.frame_rate_hz))
@@ -104,6 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="override the scene's seed")
     r.add_argument("--preview", help="also write a preview image: .png (first frame) or .gif (all frames)")
     r.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
+    r.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-resume", action="store_true", help="ignore a .partial file of an interrupted run")
     r.set_defaults(func=_render)
@@ -116,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--seed", type=int, help="override the config's seed")
     d.add_argument("--preview", help="preview of sequence 0: .png or .gif")
     d.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
+    d.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the config's fidelity level")
     d.add_argument("--no-progress", action="store_true")
     d.add_argument("--no-resume", action="store_true")
     d.set_defaults(func=_render_dataset)
@@ -126,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration-s", type=float, help="render this long (default: the scene's frames)")
     sp.add_argument("--seed", type=int, help="override the scene's seed")
     sp.add_argument("--clean", action="store_true", help="use the noise-free signal")
+    sp.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_spectrogram)
 

@@ -53,13 +53,19 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     progress : bool
         Show a progress bar on stderr.
     """
+    from .fidelity import resolve_level
+
     radar = scene.radar
+    level, why = resolve_level(scene)
     attrs = {
         "source": "simulated",
         "scene_yaml": scene.to_yaml(),
         "radar_json": radar.to_json(),
         "seed": scene.seed,
-        "fidelity": scene.fidelity,
+        "fidelity": level,
+        "fidelity_requested": scene.fidelity,
+        "fidelity_reason": why,
+        "precision": scene.precision,
         "backend": AnalyticBackend.name,
         "generator": f"fmcw_sim {__version__}",
         "power_unit": "dBm",
@@ -73,7 +79,7 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
         with _progress(len(todo), "rendering", progress and len(todo) > 1) as advance:
             for f in todo:
                 t_start = time.perf_counter()
-                fr = render_frame(scene, f, with_adc=with_adc, backend=backend)
+                fr = render_frame(scene, f, with_adc=with_adc, backend=backend, level=level)
                 writer.add_seconds(time.perf_counter() - t_start)
                 writer.write_frame(0, f, fr.rd_db, fr.rd_clean_db, fr.adc, fr.boxes, fr.targets)
                 advance()
@@ -93,13 +99,16 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
     """
     import h5py
 
+    from .fidelity import resolve_level
+
     radar = config.radar
     attrs = {
         "source": "simulated",
         "scene_yaml": config.to_yaml(),
         "radar_json": radar.to_json(),
         "seed": config.seed,
-        "fidelity": "chirp",
+        "fidelity": config.fidelity,
+        "precision": config.precision,
         "backend": AnalyticBackend.name,
         "generator": f"fmcw_sim {__version__}",
         "power_unit": "dBm",
@@ -112,17 +121,20 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
                        adc_shape=adc_shape, resume=resume) as writer:
         done = writer.done
         todo = [s for s in range(n_seq) if not done[s].all()]
-        if "sequence_scenes" not in writer.f:
-            writer.f.create_dataset("sequence_scenes", shape=(n_seq,), dtype=h5py.string_dtype())
+        for name in ("sequence_scenes", "sequence_fidelity"):
+            if name not in writer.f:
+                writer.f.create_dataset(name, shape=(n_seq,), dtype=h5py.string_dtype())
         with _progress(int((~done).sum()), "rendering dataset", progress) as advance:
             for s in todo:
                 scene = config.sequence_scene(s)
+                level = resolve_level(scene)[0]
                 writer.f["sequence_scenes"][s] = scene.to_yaml()
+                writer.f["sequence_fidelity"][s] = level
                 for f in range(n_frames):
                     if done[s, f]:
                         continue
                     t_start = time.perf_counter()
-                    fr = render_frame(scene, f, sequence=s, with_adc=with_adc, backend=backend)
+                    fr = render_frame(scene, f, sequence=s, with_adc=with_adc, backend=backend, level=level)
                     writer.add_seconds(time.perf_counter() - t_start)
                     writer.write_frame(s, f, fr.rd_db, fr.rd_clean_db, fr.adc, fr.boxes, fr.targets)
                     advance()

@@ -23,6 +23,7 @@ Config (YAML, validated like scenes; unknown keys are errors)::
       gear_ratio: {uniform: [1.8, 3.2]}
       coasting: 0.2                               # probability of coasting
     noise: {thermal: true}
+    fidelity: chirp           # or rd-direct, frame, sample, auto (resolved per sequence)
 
 A distribution is a number (constant), ``{uniform: [lo, hi]}`` or
 ``{normal: [mean, std], clip: [lo, hi]}``. Sequence s draws from
@@ -155,6 +156,9 @@ class DatasetConfig(BaseModel):
     pedestrian: PedestrianDist = PedestrianDist()
     cyclist: CyclistDist = CyclistDist()
     noise: NoiseConfig = NoiseConfig()
+    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto"] = "chirp"
+    tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
+    precision: Literal["float64", "float32"] = "float64"
 
     @model_validator(mode="after")
     def _mix(self):
@@ -200,7 +204,8 @@ class DatasetConfig(BaseModel):
                                 "crank_phase_deg": float(rng.uniform(0, 360)),
                                 "wheel_phase_deg": float(rng.uniform(0, 360))})
         return scene_from_dict({"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
-                                "targets": targets, "noise": self.noise.model_dump()})
+                                "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity,
+                                "tolerance_db": self.tolerance_db, "precision": self.precision})
 
 
 def dataset_config_from_dict(data: Any) -> DatasetConfig:

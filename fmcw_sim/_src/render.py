@@ -10,8 +10,9 @@ from scipy import constants
 
 from .core.labels import rd_boxes
 from .core.paths import Paths, point_scatterer_paths
-from .core.processing import power_db, range_doppler_spectrum
-from .core.synthesis import synthesize_if, thermal_noise
+from .core.processing import power_db
+from .core.synthesis import thermal_noise
+from .errors import ConfigError
 from .radar import MAINLOBE_HALF_WIDTH_BINS, RadarConfig
 from .scene import Scene
 from .targets import CLASSES, PointTarget, Scatterers, point_batch_scatterers
@@ -140,46 +141,53 @@ def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, sequence, frame]))
 
 
-def render_cubes(scene: Scene, frame: int, *, sequence: int = 0, backend=None):
-    """IF cubes of one frame: noise-free and noisy, with the paths that made them.
+def render_cubes(scene: Scene, frame: int, *, sequence: int = 0, backend=None, level: str = "chirp"):
+    """IF cubes of one frame: noise-free and noisy.
 
     Returns
     -------
     clean, noisy : ndarray, shape (n_channels, n_chirps, n_samples)
         ``noisy is clean`` when the scene has no noise.
-    paths : Paths
-    owners : list of slice
-        Path indices of each target.
+    level : str
+        A cube level: ``frame``, ``chirp`` or ``sample``.
     """
+    from .fidelity import frame_cube
+
     radar = scene.radar
     backend = backend or AnalyticBackend()
-    paths, owners = backend.paths(scene, frame * radar.frame_period_s)
-    clean = synthesize_if(
-        paths.amplitude,
-        paths.delay_s,
-        paths.doppler_hz,
-        carrier_frequency_hz=radar.carrier_frequency_hz,
-        slope_hz_per_s=radar.slope_hz_per_s,
-        sample_rate_hz=radar.sample_rate_hz,
-        n_samples=radar.samples_per_chirp,
-        sampling=radar.sampling,
-    )  # (n_channels, n_chirps, n_samples)
+    clean = frame_cube(scene, frame, level, backend)
     noisy = clean
     if scene.noise.thermal:
-        noisy = clean + thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
-                                      rng=frame_rng(scene.seed, sequence, frame))
-    return clean, noisy, paths, owners
+        noise = thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
+                              rng=frame_rng(scene.seed, sequence, frame))
+        noisy = clean + noise.astype(clean.dtype)
+    return clean, noisy
 
 
-def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None) -> Frame:
-    """Render frame ``frame`` of a scene (frames are independent: any order, any subset)."""
-    radar = scene.radar
-    clean, noisy, paths, owners = render_cubes(scene, frame, sequence=sequence, backend=backend)
-    kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
-    rd_clean = power_db(range_doppler_spectrum(clean, **kw))  # (n_doppler, range_bins)
-    rd = power_db(range_doppler_spectrum(noisy, **kw)) if noisy is not clean else rd_clean
+def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None,
+                 level: str | None = None) -> Frame:
+    """Render frame ``frame`` of a scene (frames are independent: any order, any subset).
+
+    Parameters
+    ----------
+    level : str, optional
+        Fidelity level (``rd-direct``, ``frame``, ``chirp``, ``sample``); default the
+        scene's, with ``auto`` resolved by prediction (resolve once and pass it when
+        rendering many frames).
+    with_adc : bool
+        Also return the noisy IF cube (not available at ``rd-direct``, which makes none).
+    """
+    from .fidelity import frame_signals, resolve_level
+
+    level = level or resolve_level(scene)[0]
+    if with_adc and level == "rd-direct":
+        raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; for --adc use frame, chirp or sample")
+    backend = backend or AnalyticBackend()
+    sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend)
+    rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
+    rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
     targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend)
-    adc = noisy.astype(np.complex64) if with_adc else None
+    adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 
 

@@ -28,12 +28,14 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError
 
+from .types import Number
+
 from .errors import ConfigError, from_pydantic
 from .radar import RadarConfig, radar_from_dict
 from .targets import TARGET_TYPES, PointTarget, Target
 
-#: fidelity levels the renderer implements (later: rd-direct, frame, sample, raytrace, auto)
-FIDELITIES = ("chirp",)
+#: fidelity levels (see fmcw_sim._src.fidelity), cheapest first, and ``auto``
+FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto")
 
 
 class NoiseConfig(BaseModel):
@@ -51,7 +53,10 @@ class Scene(BaseModel):
     radar: RadarConfig
     frames: StrictInt = Field(ge=1, le=10_000_000)
     seed: StrictInt = Field(default=0, ge=0)
-    fidelity: Literal["chirp"] = "chirp"
+    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto"] = "chirp"
+    #: error budget (dB on the target region) for ``fidelity: auto``
+    tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
+    precision: Literal["float64", "float32"] = "float64"
     targets: tuple[Target, ...] = ()
     noise: NoiseConfig = NoiseConfig()
     # reserved for the ray-tracing issue; only an empty section is accepted now

@@ -36,7 +36,7 @@ class Spectrogram:
 
 def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean: bool = False,
                         range_m: tuple[float, float] | None = None, segment: int | None = None,
-                        hop: int | None = None, progress=None) -> Spectrogram:
+                        hop: int | None = None, progress=None, level: str | None = None) -> Spectrogram:
     """Render a scene and compute its range-summed slow-time STFT, frame by frame.
 
     Within each frame the chirps are cut into segments (default half a frame, hop an
@@ -52,6 +52,9 @@ def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean:
         Render this long (default: the scene's frames).
     clean : bool
         Use the noise-free IF signal.
+    level : str, optional
+        Cube fidelity level (``frame``, ``chirp``, ``sample``); default the scene's
+        (``auto`` resolved, ``rd-direct`` raised to ``frame``: an STFT needs chirps).
     range_m : (lo, hi), optional
         Range interval to sum over.
     """
@@ -70,11 +73,16 @@ def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean:
             raise ValueError(f"range_m {range_m} holds no range bin of the map (0 .. {radar.map_max_range_m:.2f} m)")
     w_r = window(radar.window, radar.samples_per_chirp)
     scale = (np.sqrt(2.0) if radar.sampling == "real" else 1.0) / w_r.sum()
+    if level is None:
+        from .fidelity import resolve_level
+
+        level = resolve_level(scene)[0]
+        level = "frame" if level == "rd-direct" else level
     backend = AnalyticBackend()
     columns, times = [], []
     starts = np.arange(0, n - segment + 1, hop)
     for f in range(scene.frames):
-        c, noisy, _, _ = render_cubes(scene, f, backend=backend)
+        c, noisy = render_cubes(scene, f, backend=backend, level=level)
         cube = c if clean else noisy
         if radar.sampling == "real":
             prof = np.fft.rfft(cube * w_r, axis=-1)[..., :radar.range_bins]

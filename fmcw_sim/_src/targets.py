@@ -48,10 +48,10 @@ class Scatterers:
 
 
 class PointTarget(BaseModel):
-    """A point scatterer moving at constant velocity.
+    """A point scatterer with constant velocity (or constant acceleration).
 
-    Keys: ``position_m`` at t = 0 (m; boresight +x, z up), ``velocity_mps`` (m/s),
-    ``rcs_dbsm`` (dBsm, 10 log10 of m^2).
+    Keys: ``position_m`` and ``velocity_mps`` at t = 0 (m, m/s; boresight +x, z up),
+    ``acceleration_mps2`` (default 0), ``rcs_dbsm`` (dBsm, 10 log10 of m^2).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -59,6 +59,7 @@ class PointTarget(BaseModel):
     type: Literal["point"] = "point"
     position_m: Vec3
     velocity_mps: Vec3 = (0.0, 0.0, 0.0)
+    acceleration_mps2: Vec3 = (0.0, 0.0, 0.0)
     rcs_dbsm: Number = Field(default=0.0, ge=-200.0, le=100.0)
 
     @property
@@ -68,22 +69,21 @@ class PointTarget(BaseModel):
     def position_at(self, t_s: float | np.ndarray) -> np.ndarray:
         """Position at absolute time(s), shape (*t.shape, 3)."""
         t = np.asarray(t_s, dtype=np.float64)[..., None]
-        return np.asarray(self.position_m) + np.asarray(self.velocity_mps) * t
+        return (np.asarray(self.position_m) + np.asarray(self.velocity_mps) * t
+                + 0.5 * np.asarray(self.acceleration_mps2) * t * t)
+
+    def velocity_at(self, t_s: float | np.ndarray) -> np.ndarray:
+        t = np.asarray(t_s, dtype=np.float64)[..., None]
+        return np.asarray(self.velocity_mps) + np.asarray(self.acceleration_mps2) * t
 
     def reference_state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Position and velocity of the point the labels describe, at time t_s."""
-        return self.position_at(t_s), np.asarray(self.velocity_mps, dtype=np.float64)
+        return self.position_at(t_s), self.velocity_at(t_s)
 
     def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None, *, with_velocity: bool = True
                    ) -> Scatterers:
         """One scatterer at times t0_s + dt_s; shapes (*dt_s.shape, 1, 3)."""
-        # position at the frame origin first, then small offsets: exact in float64
-        p0 = self.position_at(t0_s)
-        v = np.asarray(self.velocity_mps, dtype=np.float64)
-        dt = np.asarray(dt_s, dtype=np.float64)[..., None, None]
-        pos = p0 + v * dt  # (*time, 1, 3)
-        vel = np.broadcast_to(v, pos.shape)
-        return Scatterers(pos, vel, np.full((1,), 10.0 ** (self.rcs_dbsm / 10.0)))
+        return point_batch_scatterers([self], t0_s, dt_s)
 
 
 def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.ndarray) -> Scatterers:
@@ -94,11 +94,15 @@ def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.nda
     """
     p = np.array([t.position_m for t in targets], dtype=np.float64).reshape(-1, 3)
     v = np.array([t.velocity_mps for t in targets], dtype=np.float64).reshape(-1, 3)
-    p0 = p + v * t0_s  # positions at the frame origin
+    a = np.array([t.acceleration_mps2 for t in targets], dtype=np.float64).reshape(-1, 3)
+    # state at the frame origin first, then small offsets: exact in float64
+    p0 = p + v * t0_s + 0.5 * a * t0_s * t0_s
+    v0 = v + a * t0_s
     dt = np.asarray(dt_s, dtype=np.float64)[..., None, None]
-    pos = p0 + v * dt  # (*time, n_targets, 3)
+    pos = p0 + v0 * dt + 0.5 * a * dt * dt  # (*time, n_targets, 3)
+    vel = v0 + a * dt if np.any(a) else np.broadcast_to(v0, pos.shape)
     rcs = 10.0 ** (np.array([t.rcs_dbsm for t in targets], dtype=np.float64) / 10.0)
-    return Scatterers(pos, np.broadcast_to(v, pos.shape), rcs)
+    return Scatterers(pos, vel, rcs)
 
 
 # ------------------------------------------------------------ articulated targets

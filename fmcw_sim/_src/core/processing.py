@@ -50,13 +50,14 @@ def range_doppler_spectrum(
         ``|X|^2`` is power (W for a cube in sqrt(W)).
     """
     n_chirps, n_samples = cube.shape[-2:]
-    w_r = window(window_name, n_samples)
-    w_d = window(window_name, n_chirps)
-    scale = 1.0 / (w_r.sum() * w_d.sum())
+    real_dtype = np.float32 if cube.dtype in (np.float32, np.complex64) else np.float64  # keep single precision
+    w_r = window(window_name, n_samples).astype(real_dtype)
+    w_d = window(window_name, n_chirps).astype(real_dtype)
+    scale = real_dtype(1.0 / (float(w_r.sum()) * float(w_d.sum())))
     if sampling == "real":
         # a real tone sqrt(2 P) cos(.) puts half its amplitude in the positive bin:
         # sqrt(2) restores |X|^2 = P there
-        scale *= np.sqrt(2.0)
+        scale = scale * real_dtype(np.sqrt(2.0))
         spec = np.fft.rfft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)
     else:
         spec = np.fft.fft(cube * w_r, axis=-1)[..., :range_bins]  # (..., n_chirps, range_bins)

@@ -177,3 +177,75 @@ def thermal_noise(
     out.imag = rng.standard_normal(shape)
     out *= sigma
     return out
+
+
+def synthesize_if_frame(
+    amplitude: np.ndarray,
+    delay_s: np.ndarray,
+    doppler_hz: np.ndarray,
+    *,
+    carrier_frequency_hz: float,
+    slope_hz_per_s: float,
+    sample_rate_hz: float,
+    n_samples: int,
+    sampling: str,
+    reference_chirp: int | None = None,
+    dtype=np.complex128,
+) -> np.ndarray:
+    """IF samples with each path's beat frequency held constant over the frame.
+
+    Per chirp, phase and amplitude stay exact (from that chirp's delay); the IF
+    frequency (beat + Doppler term) of each path is the one of ``reference_chirp``
+    (default: the middle chirp). The sum over paths is then one matrix product,
+    (n_chirps x n_paths) by (n_paths x n_samples) per channel. Neglects range
+    migration inside the frame: the error grows with the migration in bins squared.
+
+    Shapes as :func:`synthesize_if`.
+    """
+    n_ch, n_chirps, n_paths = amplitude.shape
+    ref = n_chirps // 2 if reference_chirp is None else reference_chirp
+    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
+    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
+    a = np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
+    phase0 = f0 * delay_s - 0.5 * slope_hz_per_s * delay_s * delay_s  # (n_ch, n_chirps, n_paths), cycles
+    coef = (a * _cis(phase0)).astype(dtype)
+    tau_r, fd_r = delay_s[:, ref], doppler_hz[:, ref]  # (n_ch, n_paths)
+    nu = (slope_hz_per_s * tau_r - fd_r * (f0 / carrier_frequency_hz)) / sample_rate_hz
+    tone = _powers(_cis(nu), n_samples).astype(dtype)  # (n_ch, n_paths, n_samples)
+    x = np.einsum("cns,csm->cnm", coef, tone, optimize=True)  # (n_ch, n_chirps, n_samples)
+    return np.sqrt(2.0) * x.real if sampling == "real" else x
+
+
+def synthesize_if_sampled(
+    amplitude: np.ndarray,
+    delay_s: np.ndarray,
+    *,
+    carrier_frequency_hz: float,
+    slope_hz_per_s: float,
+    sample_rate_hz: float,
+    sampling: str,
+) -> np.ndarray:
+    r"""IF samples from a delay evaluated at every ADC sample: the reference model.
+
+    .. math:: x(t) = a(t) \exp\big(j 2\pi [f_0 \tau(t) + S t\,\tau(t) - S \tau(t)^2 / 2]\big)
+
+    the exact dechirped phase for a delay that changes during the chirp (range
+    migration, intra-chirp Doppler and its change, residual video phase), with no
+    linearisation. One exponential per sample and path.
+
+    Parameters
+    ----------
+    amplitude, delay_s : ndarray, shape (n_channels, n_chirps, n_samples, n_paths)
+
+    Returns
+    -------
+    ndarray, shape (n_channels, n_chirps, n_samples)
+    """
+    n_samples = delay_s.shape[2]
+    t = np.arange(n_samples) / sample_rate_hz  # (n_samples,)
+    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
+    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
+    a = np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
+    cyc = f0 * delay_s + slope_hz_per_s * delay_s * (t[:, None] - 0.5 * delay_s)
+    x = np.einsum("cnms,cnms->cnm", a, _cis(cyc))
+    return np.sqrt(2.0) * x.real if sampling == "real" else x

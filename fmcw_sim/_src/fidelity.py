@@ -1,0 +1,238 @@
+"""Fidelity levels: how exactly a frame is synthesised, from cheapest to reference.
+
+=============  ======================================================  ==========================================
+level          approximation                                           breaks when
+=============  ======================================================  ==========================================
+``rd-direct``  no IF cube: each scatterer's range and velocity are      a scatterer migrates across range bins or
+               frozen at mid-frame and its windowed range and           changes velocity by a bin within one frame
+               Doppler responses are written straight into the map      (limbs, wheels, accelerating targets)
+``frame``      IF cube; beat frequency of each scatterer constant over  a scatterer migrates by a sizeable part of a
+               the frame, exact per-chirp phase and amplitude           range bin within the frame (fast targets)
+``chirp``      stop-and-hop: exact position at every chirp start, the   never in practice: the neglected range
+               Doppler term inside each chirp                           migration inside one chirp is ~1e-3 bin
+``sample``     position at every ADC sample: range migration and        (the reference)
+               Doppler change inside the chirp, residual video phase
+``auto``       the cheapest level whose *predicted* error meets the
+               scene's ``tolerance_db`` (see :func:`predict_errors`)
+=============  ======================================================  ==========================================
+
+``precision: float32`` runs the synthesis and FFTs in single precision (phases are
+always formed in float64 first); errors stay near 1e-4 dB on the target region.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core.processing import power_db, range_doppler_spectrum
+from .core.rd_direct import rd_direct_spectrum, spectral_noise
+from .core.synthesis import synthesize_if, synthesize_if_frame, synthesize_if_sampled, thermal_noise
+from .scene import Scene
+
+#: levels in order of cost (cheapest first); ``auto`` resolves to one of them
+LEVELS = ("rd-direct", "frame", "chirp", "sample")
+CUBE_LEVELS = ("frame", "chirp", "sample")
+
+#: elements (channels x chirps x samples x paths) per block of the sample-level synthesis
+_SAMPLE_BLOCK = 1 << 21
+
+
+def _dtype(scene: Scene):
+    return np.complex64 if scene.precision == "float32" else np.complex128
+
+
+def _radar_kw(radar) -> dict:
+    return dict(carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+                sample_rate_hz=radar.sample_rate_hz, sampling=radar.sampling)
+
+
+def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
+    """Noise-free IF cube (n_channels, n_chirps, n_samples) of one frame at a cube level."""
+    from .render import chirp_offsets_s
+
+    radar = scene.radar
+    t0 = frame * radar.frame_period_s
+    kw = _radar_kw(radar)
+    if level == "chirp":
+        p, _ = backend.paths(scene, t0)
+        x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
+    elif level == "frame":
+        p, _ = backend.paths(scene, t0)
+        x = synthesize_if_frame(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
+                                dtype=_dtype(scene), **kw)
+    elif level == "sample":
+        n_tx, n_ch = radar.n_tx, radar.n_channels
+        n_c, n_s = radar.chirps_per_frame, radar.samples_per_chirp
+        dt = chirp_offsets_s(radar)  # (n_tx, n_chirps)
+        ts = np.arange(n_s) / radar.sample_rate_hz
+        x = None
+        block = n_c
+        c0 = 0
+        while c0 < n_c:
+            sl = slice(c0, min(c0 + block, n_c))
+            offs = (dt[:, sl, None] + ts).reshape(n_tx, -1)  # (n_tx, chirps_in_block * n_samples)
+            p, _ = backend.paths(scene, t0, offs, with_velocity=False)
+            nb = sl.stop - sl.start
+            shape = (n_ch, nb, n_s, p.n_paths)  # (n_ch, chirps, samples, paths)
+            part = synthesize_if_sampled(p.amplitude.reshape(shape), p.delay_s.reshape(shape), **kw)
+            if x is None:
+                x = np.zeros((n_ch, n_c, n_s), dtype=part.dtype)
+                block = max(1, _SAMPLE_BLOCK // max(1, n_ch * n_s * p.n_paths))
+            x[:, sl] = part
+            c0 = sl.stop
+    else:
+        raise ValueError(f"{level!r} is not a cube level ({', '.join(CUBE_LEVELS)})")
+    if scene.precision == "float32":
+        x = x.astype(np.float32 if radar.sampling == "real" else np.complex64)
+    return x
+
+
+def rd_direct_spectra(scene: Scene, frame: int, backend) -> np.ndarray:
+    """Noise-free normalised RD spectrum (n_channels, n_doppler, range_bins), level ``rd-direct``."""
+    radar = scene.radar
+    n_c = radar.chirps_per_frame
+    ref = n_c // 2
+    k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
+    p, _ = backend.paths(scene, frame * radar.frame_period_s, ref * radar.chirp_interval_s + k)
+    f0 = radar.carrier_frequency_hz - radar.bandwidth_hz / 2.0
+    tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
+    taudot = -fd / radar.carrier_frequency_hz
+    edge = radar.sample_rate_hz / (2.0 if radar.sampling == "real" else 1.0)
+    a = np.where(radar.slope_hz_per_s * tau < edge, a, 0.0)
+    mu = f0 * taudot * radar.chirp_interval_s  # cycles per chirp
+    nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample
+    phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau - mu * ref
+    return rd_direct_spectrum(a, phase0, mu, nu, window_name=radar.window, n_chirps=n_c,
+                              n_samples=radar.samples_per_chirp, range_bins=radar.range_bins,
+                              sampling=radar.sampling, dtype=_dtype(scene))
+
+
+@dataclass(frozen=True)
+class FrameSignals:
+    """Noise-free and noisy RD spectra of one frame, and the noisy cube when one exists."""
+
+    spec_clean: np.ndarray
+    spec_noisy: np.ndarray
+    cube_noisy: np.ndarray | None
+
+
+def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None) -> FrameSignals:
+    """Synthesise one frame at ``level`` (not ``auto``): spectra (n_ch, n_doppler, range_bins)."""
+    from .render import AnalyticBackend, frame_rng
+
+    radar = scene.radar
+    backend = backend or AnalyticBackend()
+    kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
+    rng = frame_rng(scene.seed, sequence, frame)
+    if level == "rd-direct":
+        clean = rd_direct_spectra(scene, frame, backend)
+        noisy = clean
+        if scene.noise.thermal:
+            noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
+                                           n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,
+                                           rng=rng, dtype=clean.dtype, **kw)
+        return FrameSignals(clean, noisy, None)
+    cube = frame_cube(scene, frame, level, backend)
+    spec_clean = range_doppler_spectrum(cube, **kw)
+    if not scene.noise.thermal:
+        return FrameSignals(spec_clean, spec_clean, cube)
+    noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling, rng=rng)
+    noisy = cube + noise.astype(cube.dtype)
+    return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise.astype(cube.dtype), **kw), noisy)
+
+
+# ------------------------------------------------------------------------ auto
+#: dB of error on the target region per (bins of range migration)^2 and per (bins of
+#: Doppler drift)^2 within a frame; calibrated on benchmarks/fidelity_tradeoff.py
+#: scenes with a safety factor (see that script and the README)
+K_MIGRATION_DB = 0.45
+K_DRIFT_DB = 0.08
+#: floor for float32 (rounding of complex64 products and FFTs)
+FLOAT32_DB = 0.002
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Predicted error of each level against ``sample`` and the scene figures behind it."""
+
+    errors_db: dict[str, float]
+    migration_bins: float
+    drift_bins: float
+    chirp_migration_bins: float
+
+    def pick(self, tolerance_db: float) -> tuple[str, str]:
+        """The cheapest level within tolerance, and why."""
+        for level in LEVELS:
+            if self.errors_db[level] <= tolerance_db:
+                cheaper = [f"{lv} {self.errors_db[lv]:.2f} dB" for lv in LEVELS[:LEVELS.index(level)]]
+                why = (f"predicted error {self.errors_db[level]:.3f} dB <= tolerance {tolerance_db:g} dB "
+                       f"(range migration {self.migration_bins:.2f} bins, Doppler drift {self.drift_bins:.2f} "
+                       f"bins per frame)")
+                if cheaper:
+                    why += "; cheaper levels predicted over tolerance: " + ", ".join(cheaper)
+                return level, why
+        return "sample", "every approximation is predicted over tolerance: the reference"
+
+
+def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.0) -> Prediction:
+    """Predict each level's error on the target region from the scene's motion.
+
+    For up to ``n_frames`` frames spread over the scene, every scatterer's range and
+    radial velocity at the first and last chirp give its range migration and its
+    Doppler drift in bins over the frame; scatterers more than ``relevance_db`` below
+    the strongest return of the frame are ignored (they lie outside the region the
+    error is measured on). The errors then follow the leading-order loss of a
+    window mainlobe swept over a fraction x of a bin, ~K x^2 dB:
+
+    - ``rd-direct``: K_m migration^2 + K_d drift^2
+    - ``frame``: K_m migration^2
+    - ``chirp``: K_m (migration inside one ADC window)^2
+    - ``sample``: 0
+
+    plus a float32 floor. Only kinematics are evaluated (three instants per frame),
+    never a synthesis.
+    """
+    from .render import AnalyticBackend
+
+    radar = scene.radar
+    backend = AnalyticBackend()
+    last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
+    frames = np.unique(np.linspace(0, scene.frames - 1, min(n_frames, scene.frames)).round().astype(int))
+    mig = drift = chirp_mig = 0.0
+    if scene.targets:
+        for f in frames:
+            t0 = f * radar.frame_period_s
+            p, _ = backend.paths(scene, t0, np.tile([0.0, last], (radar.n_tx, 1)))
+            pw = p.amplitude[0] ** 2  # (2, n_paths)
+            keep = pw.max(axis=0) >= pw.max() * 10 ** (-relevance_db / 10)
+            if not keep.any():
+                continue
+            r = p.delay_s[0][:, keep] * 299792458.0 / 2.0
+            v = -p.doppler_hz[0][:, keep] * radar.wavelength_m / 2.0
+            mig = max(mig, float(np.max(np.abs(r[1] - r[0]))) / radar.range_resolution_m)
+            drift = max(drift, float(np.max(np.abs(v[1] - v[0]))) / radar.velocity_resolution_mps)
+            vmax = float(np.max(np.abs(v)))
+            chirp_mig = max(chirp_mig, vmax * radar.adc_duration_s / radar.range_resolution_m)
+    f32 = FLOAT32_DB if scene.precision == "float32" else 0.0
+    errors = {
+        "rd-direct": K_MIGRATION_DB * mig**2 + K_DRIFT_DB * drift**2 + f32,
+        "frame": K_MIGRATION_DB * mig**2 + f32,
+        "chirp": K_MIGRATION_DB * chirp_mig**2 + f32,
+        "sample": f32,
+    }
+    return Prediction(errors, mig, drift, chirp_mig)
+
+
+def resolve_level(scene: Scene) -> tuple[str, str]:
+    """The level a scene renders at, and why (``auto`` asks :func:`predict_errors`)."""
+    if scene.fidelity != "auto":
+        return scene.fidelity, "set in the scene"
+    return predict_errors(scene).pick(scene.tolerance_db)
+
+
+def clean_map_db(scene: Scene, frame: int, level: str, backend=None) -> np.ndarray:
+    """Noise-free RD map (dBm) of one frame at a level, float64: for comparisons."""
+    return power_db(frame_signals(scene.with_overrides(noise={"thermal": False}), frame, level,
+                                  backend=backend).spec_clean.astype(np.complex128))
