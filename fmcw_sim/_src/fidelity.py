@@ -89,19 +89,30 @@ def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
     return x
 
 
-def rd_direct_spectra(scene: Scene, frame: int, backend) -> np.ndarray:
-    """Noise-free normalised RD spectrum (n_channels, n_doppler, range_bins), level ``rd-direct``."""
+def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np.ndarray:
+    """Noise-free normalised RD spectrum (n_channels, n_doppler, range_bins), level ``rd-direct``.
+
+    ``label_paths`` (paths at the label chirps, which include the middle chirp) saves
+    evaluating the kinematics again.
+    """
+    from .render import label_chirps
+
     radar = scene.radar
     n_c = radar.chirps_per_frame
     ref = n_c // 2
-    k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
-    p, _ = backend.paths(scene, frame * radar.frame_period_s, ref * radar.chirp_interval_s + k)
+    if label_paths is not None:
+        i = int(np.flatnonzero(label_chirps(radar) == ref)[0])
+        tau, fd, a = label_paths.delay_s[:, i], label_paths.doppler_hz[:, i], label_paths.amplitude[:, i]
+    else:
+        k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
+        p, _ = backend.paths(scene, frame * radar.frame_period_s, ref * radar.chirp_interval_s + k)
+        tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
     f0 = radar.carrier_frequency_hz - radar.bandwidth_hz / 2.0
-    tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
     taudot = -fd / radar.carrier_frequency_hz
     edge = radar.sample_rate_hz / (2.0 if radar.sampling == "real" else 1.0)
     a = np.where(radar.slope_hz_per_s * tau < edge, a, 0.0)
-    mu = f0 * taudot * radar.chirp_interval_s  # cycles per chirp
+    # the phase at each chirp's centre advances at the sweep's centre frequency f_c
+    mu = radar.carrier_frequency_hz * taudot * radar.chirp_interval_s  # cycles per chirp
     nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample
     phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau - mu * ref
     return rd_direct_spectrum(a, phase0, mu, nu, window_name=radar.window, n_chirps=n_c,
@@ -118,8 +129,12 @@ class FrameSignals:
     cube_noisy: np.ndarray | None
 
 
-def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None) -> FrameSignals:
-    """Synthesise one frame at ``level`` (not ``auto``): spectra (n_ch, n_doppler, range_bins)."""
+def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None,
+                  label_paths=None) -> FrameSignals:
+    """Synthesise one frame at ``level`` (not ``auto``): spectra (n_ch, n_doppler, range_bins).
+
+    ``label_paths``: the frame's paths at the label chirps, if already computed.
+    """
     from .render import AnalyticBackend, frame_rng
 
     radar = scene.radar
@@ -127,7 +142,7 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     rng = frame_rng(scene.seed, sequence, frame)
     if level == "rd-direct":
-        clean = rd_direct_spectra(scene, frame, backend)
+        clean = rd_direct_spectra(scene, frame, backend, label_paths)
         noisy = clean
         if scene.noise.thermal:
             noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
@@ -144,11 +159,20 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
 
 
 # ------------------------------------------------------------------------ auto
-#: dB of error on the target region per (bins of range migration)^2 and per (bins of
-#: Doppler drift)^2 within a frame; calibrated on benchmarks/fidelity_tradeoff.py
-#: scenes with a safety factor (see that script and the README)
-K_MIGRATION_DB = 0.45
-K_DRIFT_DB = 0.08
+# Error model: mean |dB error| on the target region against ``sample`` as a function
+# of what each approximation neglects, fitted on point targets (single scatterers
+# swept in speed 0.3-6 m/s and acceleration 2-50 m/s^2 on the paper preset) so that
+# every measured point lies below the curve, then checked on the pedestrian and
+# cyclist scenes of benchmarks/fidelity_tradeoff.py:
+#   range migration m (bins per frame):  0.60 m^2 + 0.25 m^4   (frame, rd-direct)
+#   Doppler drift d (bins per frame):    0.07 d^0.8 (frame: its beat frequency keeps
+#                                        the mid-frame Doppler term),
+#                                        0.12 d^2 + 0.09 d^4 (rd-direct)
+#   quadratic phase inside a chirp q = S (2 v / c) T_adc^2 (cycles): 15 q + 0.005 (chirp)
+MIGRATION_DB = (0.60, 0.25)
+DRIFT_FRAME_DB = (0.07, 0.8)
+DRIFT_RD_DB = (0.12, 0.09)
+CHIRP_DB = (15.0, 0.005)
 #: floor for float32 (rounding of complex64 products and FFTs)
 FLOAT32_DB = 0.002
 
@@ -160,7 +184,7 @@ class Prediction:
     errors_db: dict[str, float]
     migration_bins: float
     drift_bins: float
-    chirp_migration_bins: float
+    chirp_phase_cycles: float
 
     def pick(self, tolerance_db: float) -> tuple[str, str]:
         """The cheapest level within tolerance, and why."""
@@ -177,22 +201,15 @@ class Prediction:
 
 
 def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.0) -> Prediction:
-    """Predict each level's error on the target region from the scene's motion.
+    """Predict each level's mean error on the target region from the scene's motion.
 
     For up to ``n_frames`` frames spread over the scene, every scatterer's range and
-    radial velocity at the first and last chirp give its range migration and its
-    Doppler drift in bins over the frame; scatterers more than ``relevance_db`` below
-    the strongest return of the frame are ignored (they lie outside the region the
-    error is measured on). The errors then follow the leading-order loss of a
-    window mainlobe swept over a fraction x of a bin, ~K x^2 dB:
-
-    - ``rd-direct``: K_m migration^2 + K_d drift^2
-    - ``frame``: K_m migration^2
-    - ``chirp``: K_m (migration inside one ADC window)^2
-    - ``sample``: 0
-
-    plus a float32 floor. Only kinematics are evaluated (three instants per frame),
-    never a synthesis.
+    radial velocity at the first and last chirp give its range migration and Doppler
+    drift in bins over the frame. Per target they are combined as a power-weighted
+    RMS over its scatterers within ``relevance_db`` of its strongest one (the region
+    the error is measured on); the worst target and frame count. Only kinematics at
+    two instants per frame are evaluated, never a synthesis. See the constants above
+    for the error model.
     """
     from .render import AnalyticBackend
 
@@ -200,29 +217,31 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     backend = AnalyticBackend()
     last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
     frames = np.unique(np.linspace(0, scene.frames - 1, min(n_frames, scene.frames)).round().astype(int))
-    mig = drift = chirp_mig = 0.0
-    if scene.targets:
-        for f in frames:
-            t0 = f * radar.frame_period_s
-            p, _ = backend.paths(scene, t0, np.tile([0.0, last], (radar.n_tx, 1)))
-            pw = p.amplitude[0] ** 2  # (2, n_paths)
-            keep = pw.max(axis=0) >= pw.max() * 10 ** (-relevance_db / 10)
-            if not keep.any():
+    mig = drift = vmax = 0.0
+    for f in frames if scene.targets else []:
+        p, owners = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
+        for sl in owners:
+            pw = p.amplitude[0, :, sl].max(axis=0) ** 2  # (n_paths,)
+            if pw.size == 0 or pw.max() == 0:
                 continue
-            r = p.delay_s[0][:, keep] * 299792458.0 / 2.0
-            v = -p.doppler_hz[0][:, keep] * radar.wavelength_m / 2.0
-            mig = max(mig, float(np.max(np.abs(r[1] - r[0]))) / radar.range_resolution_m)
-            drift = max(drift, float(np.max(np.abs(v[1] - v[0]))) / radar.velocity_resolution_mps)
-            vmax = float(np.max(np.abs(v)))
-            chirp_mig = max(chirp_mig, vmax * radar.adc_duration_s / radar.range_resolution_m)
+            w = np.where(pw >= pw.max() * 10 ** (-relevance_db / 10), pw, 0.0)
+            r = p.delay_s[0, :, sl] * 299792458.0 / 2.0  # (2, n_paths)
+            v = -p.doppler_hz[0, :, sl] * radar.wavelength_m / 2.0
+            m = np.abs(r[1] - r[0]) / radar.range_resolution_m
+            d = np.abs(v[1] - v[0]) / radar.velocity_resolution_mps
+            mig = max(mig, float(np.sqrt(np.sum(w * m * m) / w.sum())))
+            drift = max(drift, float(np.sqrt(np.sum(w * d * d) / w.sum())))
+            vmax = max(vmax, float(np.sqrt(np.sum(w * v[0] ** 2) / w.sum())))
+    q = radar.slope_hz_per_s * 2.0 * vmax / 299792458.0 * radar.adc_duration_s**2
     f32 = FLOAT32_DB if scene.precision == "float32" else 0.0
+    migration = MIGRATION_DB[0] * mig**2 + MIGRATION_DB[1] * mig**4
     errors = {
-        "rd-direct": K_MIGRATION_DB * mig**2 + K_DRIFT_DB * drift**2 + f32,
-        "frame": K_MIGRATION_DB * mig**2 + f32,
-        "chirp": K_MIGRATION_DB * chirp_mig**2 + f32,
+        "rd-direct": migration + DRIFT_RD_DB[0] * drift**2 + DRIFT_RD_DB[1] * drift**4 + f32,
+        "frame": migration + DRIFT_FRAME_DB[0] * drift ** DRIFT_FRAME_DB[1] + f32,
+        "chirp": CHIRP_DB[0] * q + (CHIRP_DB[1] if scene.targets else 0.0) + f32,
         "sample": f32,
     }
-    return Prediction(errors, mig, drift, chirp_mig)
+    return Prediction(errors, mig, drift, q)
 
 
 def resolve_level(scene: Scene) -> tuple[str, str]:

@@ -40,18 +40,24 @@ def chirp_offsets_s(radar: RadarConfig) -> np.ndarray:
 LABEL_INSTANTS = 9
 
 
+def label_chirps(radar: RadarConfig) -> np.ndarray:
+    """Chirp indices at which label boxes are evaluated: about LABEL_INSTANTS from the
+    first to the last chirp, always including the middle chirp ``n // 2`` (the
+    reference of the ``rd-direct`` level, which reuses these paths)."""
+    n = radar.chirps_per_frame
+    return np.unique(np.concatenate([np.linspace(0, n - 1, LABEL_INSTANTS).round(), [n // 2]])).astype(int)
+
+
 def label_offsets_s(radar: RadarConfig) -> np.ndarray:
     """Instants (relative to the frame start) at which label boxes are evaluated.
 
     Returns
     -------
-    ndarray, shape (n_tx, LABEL_INSTANTS)
-        From the first to the last chirp of the frame, per transmitter. The same for
-        every fidelity level, so labels do not depend on the level.
+    ndarray, shape (n_tx, len(label_chirps(radar)))
+        Chirp starts of :func:`label_chirps`, per transmitter. The same for every
+        fidelity level, so labels do not depend on the level.
     """
-    t = np.linspace(0.0, (radar.chirps_per_frame - 1) * radar.chirp_interval_s, LABEL_INSTANTS)
-    k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
-    return t[None, :] + k  # (n_tx, LABEL_INSTANTS)
+    return chirp_offsets_s(radar)[:, label_chirps(radar)]
 
 
 class AnalyticBackend:
@@ -183,26 +189,30 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
     if with_adc and level == "rd-direct":
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; for --adc use frame, chirp or sample")
     backend = backend or AnalyticBackend()
-    sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend)
+    radar = scene.radar
+    labelled = backend.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar))
+    sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend, label_paths=labelled[0])
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
-    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend)
+    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend, paths=labelled)
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 
 
-def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None) -> tuple[np.ndarray, np.ndarray]:
+def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None,
+                 paths: tuple[Paths, list[slice]] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-target truth (range, radial velocity at mid-frame) and RD boxes.
 
     Boxes come from where each target's returns appear over the frame (paths at
     ``LABEL_INSTANTS`` instants from the first to the last chirp): the IF frequency of
     each path of channel 0 gives its range bin (this includes range-Doppler coupling
-    and range migration), its Doppler its (unwrapped) velocity bin.
+    and range migration), its Doppler its (unwrapped) velocity bin. ``paths`` may
+    pass those label paths when already computed.
     """
     radar = scene.radar
     backend = backend or AnalyticBackend()
     t0_s = frame * radar.frame_period_s
-    paths, owners = backend.paths(scene, t0_s, label_offsets_s(radar))
+    paths, owners = paths or backend.paths(scene, t0_s, label_offsets_s(radar))
     origin = np.asarray(radar.position_m)
     t_mid = t0_s + radar.active_frame_duration_s / 2.0
     hw = MAINLOBE_HALF_WIDTH_BINS[radar.window]

@@ -284,8 +284,8 @@ class PedestrianTarget(_MovingTarget):
         return Scatterers(sc.positions_m, sc.velocities_mps, sc.rcs_m2 / n) if n > 1 else sc
 
     def _reference_body(self, t: np.ndarray) -> np.ndarray:
-        centres, _, _, _ = _walk.segment_geometry(self._joints(t), self.height_m)
-        return centres[..., 1, :]  # the torso
+        return _walk.torso_centre(self.height_m, self.speed_mps, self.cycle_phase(t),
+                                  arms_swing=self.arms == "swing")
 
     def joints_world(self, t_s: np.ndarray) -> np.ndarray:
         """Joint positions in the world frame, shape (*t, 17, 3) (order ``walker.JOINTS``)."""

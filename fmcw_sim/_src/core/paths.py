@@ -110,17 +110,20 @@ def point_scatterer_paths(
     n_rx = rx_m.shape[0]
     rmin = wavelength_m if min_range_m is None else float(min_range_m)
 
-    # one-way vectors antenna -> scatterer
-    d_tx = positions_m - tx_m[:, None, None, :]  # (n_tx, n_chirps, n_s, 3)
-    d_rx = positions_m[:, None] - rx_m[None, :, None, None, :]  # (n_tx, n_rx, n_chirps, n_s, 3)
-    r_tx = np.linalg.norm(d_tx, axis=-1)  # (n_tx, n_chirps, n_s)
-    r_rx = np.linalg.norm(d_rx, axis=-1)  # (n_tx, n_rx, n_chirps, n_s)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rdot_tx = np.einsum("tcsi,tcsi->tcs", d_tx, velocities_mps) / r_tx
-        rdot_rx = np.einsum("trcsi,tcsi->trcs", d_rx, velocities_mps) / r_rx
-    # a scatterer exactly on an antenna has no defined radial direction: rate 0
-    rdot_tx = np.where(r_tx > 0, rdot_tx, 0.0)
-    rdot_rx = np.where(r_rx > 0, rdot_rx, 0.0)
+    def dist_rate(antennas):  # distance (n_a, *time, n_s) and its rate from each antenna
+        d = positions_m[None] - antennas.reshape((-1,) + (1,) * (positions_m.ndim - 1) + (3,))
+        r = np.sqrt(np.sum(d * d, axis=-1))
+        rdot = np.sum(d * velocities_mps[None], axis=-1)
+        np.divide(rdot, r, out=rdot, where=r > 0)  # a scatterer on an antenna: rate 0
+        rdot[r == 0] = 0.0
+        return r, rdot
+
+    # one-way distances antenna -> scatterer; transmitter k sees the positions of its own chirps
+    r_tx, rdot_tx = dist_rate(tx_m)  # (n_tx, n_tx, n_chirps, n_s): [k, k] is the one used
+    idx = np.arange(n_tx)
+    r_tx, rdot_tx = r_tx[idx, idx], rdot_tx[idx, idx]  # (n_tx, n_chirps, n_s)
+    r_rx, rdot_rx = dist_rate(rx_m)  # (n_rx, n_tx, n_chirps, n_s)
+    r_rx, rdot_rx = r_rx.swapaxes(0, 1), rdot_rx.swapaxes(0, 1)  # (n_tx, n_rx, n_chirps, n_s)
 
     delay = (r_tx[:, None] + r_rx) / constants.c  # (n_tx, n_rx, n_chirps, n_s)
     doppler = -(rdot_tx[:, None] + rdot_rx) / wavelength_m

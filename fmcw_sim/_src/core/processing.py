@@ -83,9 +83,10 @@ def power_db(spectrum: np.ndarray, *, floor_db: float = FLOOR_DBM, offset_db: fl
     -------
     ndarray, shape (..., n_doppler, n_range), float64
     """
-    p = np.mean(np.abs(spectrum) ** 2, axis=channel_axis)
+    p = spectrum.real**2 + spectrum.imag**2
+    p = p.mean(axis=channel_axis) if p.shape[channel_axis] > 1 else np.squeeze(p, axis=channel_axis)
     floor = 10.0 ** ((floor_db - offset_db) / 10.0)
-    return 10.0 * np.log10(np.maximum(p, floor)) + offset_db
+    return 10.0 * np.log10(np.maximum(p, floor).astype(np.float64)) + offset_db
 
 
 def range_doppler_map(

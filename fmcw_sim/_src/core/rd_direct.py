@@ -49,6 +49,46 @@ def window_dtft(name: str, n: int, f: np.ndarray) -> np.ndarray:
     return out
 
 
+def window_response(name: str, n: int, f: np.ndarray, n_bins: int) -> np.ndarray:
+    r"""G(f - k / n) for k = 0 .. n_bins - 1 (the windowed DFT of a tone of frequency f).
+
+    Parameters
+    ----------
+    f : ndarray, shape (...)
+        Tone frequencies (cycles per sample or per chirp).
+
+    Returns
+    -------
+    ndarray, shape (..., n_bins), complex128
+
+    Notes
+    -----
+    With x = f - k/n, :math:`\sin(\pi x n) = (-1)^k \sin(\pi f n)` and the phase
+    factorises, so :math:`D(f - k/n) = e^{j\pi f (n-1)} \sin(\pi f n) \cdot
+    (-1)^k e^{-j\pi k (n-1)/n} / \sin(\pi (f - k/n))`, and the denominator is
+    :math:`\sin\pi f \cos(\pi k/n) - \cos\pi f \sin(\pi k/n)`: one outer product
+    instead of transcendental functions per (tone, bin). The window's shifted kernels
+    are the same values at neighbouring k.
+    """
+    c = COSINE_SUM[name]
+    half = len(c) - 1
+    f = np.asarray(f, dtype=np.float64)
+    fr = (f - np.round(f))[..., None]  # D has period 1
+    k = np.arange(-half, n_bins + half)  # margin for the shifted kernels
+    ck, sk = np.cos(np.pi * k / n), np.sin(np.pi * k / n)
+    den = np.sin(np.pi * fr) * ck - np.cos(np.pi * fr) * sk  # sin(pi (f - k/n)), (..., K)
+    sign = np.where(k % 2 == 0, 1.0, -1.0) * np.exp(-1j * np.pi * k * (n - 1) / n)
+    num = np.exp(1j * np.pi * fr * (n - 1)) * np.sin(np.pi * fr * n)  # (..., 1)
+    d = num * sign / np.where(den == 0.0, 1.0, den)
+    small = np.abs(den) < 1e-12
+    if small.any():  # f - k/n an integer: every term of the sum is 1
+        d = np.where(small, n * np.exp(1j * np.pi * (fr - k / n) * (n - 1)), d)
+    out = c[0] * d[..., half:half + n_bins]
+    for j in range(1, half + 1):  # D(f + j/n - k/n) = D(f - (k - j)/n)
+        out = out + 0.5 * c[j] * (d[..., half - j:half - j + n_bins] + d[..., half + j:half + j + n_bins])
+    return out
+
+
 def rd_direct_spectrum(
     amplitude: np.ndarray,
     phase0_cycles: np.ndarray,
@@ -87,18 +127,20 @@ def rd_direct_spectrum(
     """
     c = COSINE_SUM[window_name]
     norm = c[0] ** 2 * n_chirps * n_samples  # sum of each periodic window is c0 * n
-    k = np.arange(range_bins) / n_samples  # (range_bins,)
-    l = (np.arange(n_chirps) - n_chirps // 2) / n_chirps  # fftshifted Doppler frequencies
+    shift = n_chirps // 2  # fftshift: index l holds Doppler frequency (l - shift) / N
 
-    def term(a, p0, mu, nu):
-        r = window_dtft(window_name, n_samples, nu[..., None] - k)  # (n_ch, n_paths, range_bins)
-        d = window_dtft(window_name, n_chirps, mu[..., None] - l)  # (n_ch, n_paths, n_chirps)
-        d = d * (a * np.exp(2j * np.pi * np.mod(p0, 1.0)))[..., None]
-        return np.einsum("csd,csr->cdr", d.astype(dtype), r.astype(dtype), optimize=True)
+    def factors(a, p0, mu, nu):
+        r = window_response(window_name, n_samples, nu, range_bins)  # (n_ch, n_paths, range_bins)
+        d = window_response(window_name, n_chirps, mu + shift / n_chirps, n_chirps)  # (n_ch, n_paths, n_chirps)
+        d *= (a * np.exp(2j * np.pi * np.mod(p0, 1.0)))[..., None]
+        return d, r
 
-    x = term(amplitude, phase0_cycles, chirp_cycles, sample_cycles)
+    d, r = factors(amplitude, phase0_cycles, chirp_cycles, sample_cycles)
     if sampling == "real":  # sqrt(2) Re(x) = (x + x*) / sqrt(2), and the chain scales by sqrt(2)
-        x = x + term(amplitude, -phase0_cycles, -chirp_cycles, -sample_cycles)
+        d2, r2 = factors(amplitude, -phase0_cycles, -chirp_cycles, -sample_cycles)
+        d, r = np.concatenate([d, d2], axis=1), np.concatenate([r, r2], axis=1)
+    # coherent sum over paths: (n_ch, n_chirps, paths) @ (n_ch, paths, range_bins)
+    x = np.matmul(d.astype(dtype).transpose(0, 2, 1), r.astype(dtype))
     return x / norm
 
 
@@ -129,21 +171,26 @@ def spectral_noise(shape: tuple[int, int, int], *, noise_power_w: float, window_
     n_r = range_bins + 2 * half
     scale = np.sqrt(noise_power_w * n_chirps * n_samples / 2.0)  # per real and imaginary part
     # raw (unshifted) Doppler order here; column `half` is range bin 0
-    white = (rng.standard_normal((n_ch, n_chirps, n_r)) + 1j * rng.standard_normal((n_ch, n_chirps, n_r))) * scale
+    single = np.dtype(dtype) == np.complex64
+    white = rng.standard_normal((n_ch, n_chirps, n_r, 2), dtype=np.float32 if single else np.float64)
+    white = white.view(np.complex64 if single else np.complex128)[..., 0] * scale
     if sampling == "real":
         # a real cube's 2-D spectrum is Hermitian, X[-l, -k] = X[l, k]*: range bin 0 is
         # the Doppler DFT of a real sequence, and bins -1, -2 mirror bins 1, 2
-        dc = rng.standard_normal((n_ch, n_chirps)) * np.sqrt(noise_power_w * n_samples)
+        dc = rng.standard_normal((n_ch, n_chirps)) * np.sqrt(noise_power_w * n_samples)  # (n_ch, n_chirps)
         white[..., half] = np.fft.fft(dc, axis=-1)
         flip = (-np.arange(n_chirps)) % n_chirps
         for j in range(1, half + 1):
             white[..., half - j] = np.conj(white[:, flip, half + j])
-    out = np.zeros((n_ch, n_chirps, range_bins), dtype=np.complex128)
+    out = taps[half] * white[..., half:half + range_bins]
     for i, t in enumerate(taps):  # along range, bins shifted by i - half
-        out += t * white[..., i:i + range_bins]
-    tmp = np.zeros_like(out)
-    for i, t in enumerate(taps):  # along Doppler, circular
-        tmp += t * np.roll(out, i - half, axis=1)
+        if i != half:
+            out = out + t * white[..., i:i + range_bins]
+    wrap = np.concatenate([out[:, n_chirps - half:], out, out[:, :half]], axis=1) if half else out
+    tmp = taps[half] * out
+    for i, t in enumerate(taps):  # along Doppler, circularly
+        if i != half:
+            tmp = tmp + t * wrap[:, i:i + n_chirps]
     tmp = np.fft.fftshift(tmp, axes=1)
     norm = c[0] ** 2 * n_chirps * n_samples
     if sampling == "real":

@@ -194,9 +194,9 @@ def synthesize_if_frame(
 ) -> np.ndarray:
     """IF samples with each path's beat frequency held constant over the frame.
 
-    Per chirp, phase and amplitude stay exact (from that chirp's delay); the IF
-    frequency (beat + Doppler term) of each path is the one of ``reference_chirp``
-    (default: the middle chirp). The sum over paths is then one matrix product,
+    Per chirp, amplitude and the phase at the chirp's centre stay exact (from that
+    chirp's delay); the IF frequency (beat + Doppler term) of each path is the one of
+    ``reference_chirp`` (default: the middle chirp). The sum over paths is then one matrix product,
     (n_chirps x n_paths) by (n_paths x n_samples) per channel. Neglects range
     migration inside the frame: the error grows with the migration in bins squared.
 
@@ -207,10 +207,11 @@ def synthesize_if_frame(
     f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
     edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
     a = np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
-    phase0 = f0 * delay_s - 0.5 * slope_hz_per_s * delay_s * delay_s  # (n_ch, n_chirps, n_paths), cycles
-    coef = (a * _cis(phase0)).astype(dtype)
-    tau_r, fd_r = delay_s[:, ref], doppler_hz[:, ref]  # (n_ch, n_paths)
-    nu = (slope_hz_per_s * tau_r - fd_r * (f0 / carrier_frequency_hz)) / sample_rate_hz
+    nu_n = (slope_hz_per_s * delay_s - doppler_hz * (f0 / carrier_frequency_hz)) / sample_rate_hz  # per chirp
+    nu = nu_n[:, ref]  # (n_ch, n_paths): the frame's constant IF frequency
+    # phase exact at the centre of each chirp, where the Doppler processing measures it
+    phase = f0 * delay_s - 0.5 * slope_hz_per_s * delay_s * delay_s + (nu_n - nu[:, None]) * (n_samples / 2)
+    coef = (a * _cis(phase)).astype(dtype)  # (n_ch, n_chirps, n_paths)
     tone = _powers(_cis(nu), n_samples).astype(dtype)  # (n_ch, n_paths, n_samples)
     x = np.einsum("cns,csm->cnm", coef, tone, optimize=True)  # (n_ch, n_chirps, n_samples)
     return np.sqrt(2.0) * x.real if sampling == "real" else x

@@ -154,7 +154,7 @@ def _flexion_curves(rv: float, rds: float, arms_swing: bool):
     return curves
 
 
-def _rot_sagittal(phi: np.ndarray, vx: float, vz: float) -> np.ndarray:
+def _sagittal(phi: np.ndarray, vx, vz) -> np.ndarray:
     """Rotate (vx, 0, vz) forward by phi (rad) about the lateral axis: (0,0,-1) -> (sin, 0, -cos)."""
     c, s = np.cos(phi), np.sin(phi)
     out = np.zeros(phi.shape + (3,))
@@ -163,29 +163,24 @@ def _rot_sagittal(phi: np.ndarray, vx: float, vz: float) -> np.ndarray:
     return out
 
 
-def _rot_z(psi: np.ndarray, v: np.ndarray) -> np.ndarray:
-    c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
-    out = v.copy()
-    out[..., 0] = c[..., 0] * v[..., 0] - s[..., 0] * v[..., 1]
-    out[..., 1] = s[..., 0] * v[..., 0] + c[..., 0] * v[..., 1]
-    return out
+def _rz_rx(psi: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Rotation matrices Rz(psi) Rx(alpha), shape (..., 3, 3)."""
+    cp, sp, ca, sa = np.cos(psi), np.sin(psi), np.cos(alpha), np.sin(alpha)
+    r = np.zeros(psi.shape + (3, 3))
+    r[..., 0, 0], r[..., 0, 1], r[..., 0, 2] = cp, -sp * ca, sp * sa
+    r[..., 1, 0], r[..., 1, 1], r[..., 1, 2] = sp, cp * ca, -cp * sa
+    r[..., 2, 1], r[..., 2, 2] = sa, ca
+    return r
 
 
-def _rot_x(alpha: np.ndarray, v: np.ndarray) -> np.ndarray:
-    c, s = np.cos(alpha), np.sin(alpha)
-    out = v.copy()
-    out[..., 1] = c * v[..., 1] - s * v[..., 2]
-    out[..., 2] = s * v[..., 1] + c * v[..., 2]
-    return out
-
-
-def _rot_y_forward(beta: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Lean forward by beta: (0, 0, 1) -> (sin, 0, cos)."""
-    c, s = np.cos(beta), np.sin(beta)
-    out = v.copy()
-    out[..., 0] = c * v[..., 0] + s * v[..., 2]
-    out[..., 2] = -s * v[..., 0] + c * v[..., 2]
-    return out
+def _rz_lean(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """Rz(theta) times a forward lean by beta ((0,0,1) -> (sin, 0, cos)), shape (..., 3, 3)."""
+    ct, st, cb, sb = np.cos(theta), np.sin(theta), np.cos(beta), np.sin(beta)
+    r = np.zeros(theta.shape + (3, 3))
+    r[..., 0, 0], r[..., 0, 1], r[..., 0, 2] = ct * cb, -st, ct * sb
+    r[..., 1, 0], r[..., 1, 1], r[..., 1, 2] = st * cb, ct, st * sb
+    r[..., 2, 0], r[..., 2, 2] = -sb, cb
+    return r
 
 
 def walker_joints(height_m: float, speed_mps: float, cycle_phase: np.ndarray, *, arms_swing: bool = True
@@ -224,21 +219,13 @@ def _pelvis_height(height_m: float, speed_mps: float, arms_swing: bool) -> float
     return float(-lowest)
 
 
-def _joints_raw(height_m: float, speed_mps: float, phase: np.ndarray, arms_swing: bool) -> np.ndarray:
-    h = height_m
-    cyc = gait_cycle(h, speed_mps)
-    rv, rds, ht = cyc["rv"], cyc["relative_support"], cyc["leg_length_m"]
-    curves = _flexion_curves(round(rv, 12), round(rds, 12), arms_swing)
+def _trunk(rv: float, rds: float, ht: float, t: np.ndarray, curves) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pelvis centre (..., 3) and the pelvis and upper-body rotations (..., 3, 3) at phase t."""
     deg = np.pi / 180.0
-    t = np.mod(phase, 1.0)
-    shape = t.shape
-    out = np.zeros(shape + (len(JOINTS), 3))
-
-    # pelvis translation (units of H_t) and rotations
-    av = 0.015 * rv
+    av = 0.015 * rv  # translations in units of H_t
     al = -0.032 if rv > 0.5 else -0.128 * rv**2 + 0.128 * rv
     af = -0.021 if rv > 0.5 else -0.084 * rv**2 + 0.084 * rv
-    pelvis = np.zeros(shape + (3,))
+    pelvis = np.zeros(t.shape + (3,))
     pelvis[..., 0] = af * np.sin(2 * np.pi * (2 * t + 2 * (0.625 - rds))) * ht
     pelvis[..., 1] = al * np.sin(2 * np.pi * (t - 0.1)) * ht
     pelvis[..., 2] = (-av + av * np.sin(2 * np.pi * (2 * t - 0.35))) * ht
@@ -251,53 +238,70 @@ def _joints_raw(height_m: float, speed_mps: float, phase: np.ndarray, arms_swing
                    a_list + a_list * np.cos(2 * np.pi * 10 / 7 * (t - 0.65))))) * deg
     torsion = 4 * rv * np.cos(2 * np.pi * t) * deg  # right hip forward at right heel strike
     thorax = -curves["thorax"](t) * deg  # the shoulders counter-rotate
+    return pelvis, _rz_rx(torsion, lst), _rz_lean(thorax, lean)
+
+
+def torso_centre(height_m: float, speed_mps: float, cycle_phase: np.ndarray, *, arms_swing: bool = True
+                 ) -> np.ndarray:
+    """Centre of the torso segment in the body frame (as :func:`walker_joints`), (..., 3).
+
+    The trunk alone: cheaper than all joints, for the label reference point.
+    """
+    cyc = gait_cycle(height_m, speed_mps)
+    curves = _flexion_curves(round(cyc["rv"], 12), round(cyc["relative_support"], 12), arms_swing)
+    t = np.mod(np.asarray(cycle_phase, dtype=np.float64), 1.0)
+    pelvis, _, r_upper = _trunk(cyc["rv"], cyc["relative_support"], cyc["leg_length_m"], t, curves)
+    out = pelvis + 0.5 * LENGTH_FRACTION["torso"] * height_m * r_upper[..., :, 2]
+    out[..., 2] += _pelvis_height(height_m, speed_mps, arms_swing)
+    return out
+
+
+def _joints_raw(height_m: float, speed_mps: float, phase: np.ndarray, arms_swing: bool) -> np.ndarray:
+    h = height_m
+    cyc = gait_cycle(h, speed_mps)
+    rv, rds, ht = cyc["rv"], cyc["relative_support"], cyc["leg_length_m"]
+    curves = _flexion_curves(round(rv, 12), round(rds, 12), arms_swing)
+    deg = np.pi / 180.0
+    t = np.mod(phase, 1.0)
+    shape = t.shape
+    out = np.zeros(shape + (len(JOINTS), 3))
+
+    pelvis, r_pelvis, r_upper = _trunk(rv, rds, ht, t, curves)
 
     L = {k: v * h for k, v in LENGTH_FRACTION.items()}
     ha = ANKLE_HEIGHT_FRACTION * h
+    # both sides at once: axis 0 is (right, left); the left runs half a cycle later
+    tt = np.stack([t, np.mod(t + 0.5, 1.0)])
+    sgn = np.array([-1.0, 1.0]).reshape((2,) + (1,) * t.ndim)
+    hip_a, knee_a, ankle_a = (curves[k](tt) * deg for k in ("hip", "knee", "ankle"))
+    shank_phi = hip_a - knee_a
+    leg = np.zeros((2,) + shape + (4, 3))  # hip, knee, ankle, toe relative to the pelvis centre
+    leg[..., 0, 1] = sgn * L["hip"]
+    leg[..., 1, :] = leg[..., 0, :] + _sagittal(hip_a, 0.0, -L["thigh"])
+    leg[..., 2, :] = leg[..., 1, :] + _sagittal(shank_phi, 0.0, -L["shank"])
+    leg[..., 3, :] = leg[..., 2, :] + _sagittal(shank_phi + ankle_a, L["foot"], -ha)
+    if arms_swing:
+        a_s = 9.88 * rv
+        sh_a = (3.0 - a_s / 2 - a_s * np.cos(2 * np.pi * tt)) * deg
+        el_a = curves["elbow"](tt) * deg
+    else:
+        sh_a = np.full(tt.shape, 3.0 * deg)
+        el_a = np.full(tt.shape, 10.0 * deg)
+    arm = np.zeros((2,) + shape + (3, 3))  # shoulder, elbow, hand
+    arm[..., 0, 1] = sgn * L["shoulder"]
+    arm[..., 0, 2] = L["torso"]
+    arm[..., 1, :] = arm[..., 0, :] + _sagittal(sh_a, 0.0, -L["upper_arm"])
+    arm[..., 2, :] = arm[..., 1, :] + _sagittal(sh_a + el_a, 0.0, -L["lower_arm"])
+    leg = np.einsum("...ij,s...kj->s...ki", r_pelvis, leg) + pelvis[..., None, :]
+    arm = np.einsum("...ij,s...kj->s...ki", r_upper, arm) + pelvis[..., None, :]
     out[..., _J["pelvis"], :] = pelvis
-
-    def pelvis_frame(v):  # rotate by list then torsion, about the pelvis centre
-        return _rot_z(torsion, _rot_x(lst, v))
-
-    def upper_frame(v):
-        return _rot_z(thorax, _rot_y_forward(lean, v))
-
-    for side, sgn, tt in (("r", -1.0, t), ("l", 1.0, np.mod(t + 0.5, 1.0))):
-        hip_a = curves["hip"](tt) * deg
-        knee_a = curves["knee"](tt) * deg
-        ankle_a = curves["ankle"](tt) * deg
-        hip_off = np.zeros(shape + (3,))
-        hip_off[..., 1] = sgn * L["hip"]
-        hip = pelvis + pelvis_frame(hip_off)
-        knee = hip + pelvis_frame(_rot_sagittal(hip_a, 0.0, -L["thigh"]))
-        shank_phi = hip_a - knee_a
-        ankle = knee + pelvis_frame(_rot_sagittal(shank_phi, 0.0, -L["shank"]))
-        toe = ankle + pelvis_frame(_rot_sagittal(shank_phi + ankle_a, L["foot"], -ha))
-        out[..., _J[f"{side}_hip"], :] = hip
-        out[..., _J[f"{side}_knee"], :] = knee
-        out[..., _J[f"{side}_ankle"], :] = ankle
-        out[..., _J[f"{side}_toe"], :] = toe
-        if arms_swing:
-            a_s = 9.88 * rv
-            sh_a = (3.0 - a_s / 2 - a_s * np.cos(2 * np.pi * tt)) * deg
-            el_a = curves["elbow"](tt) * deg
-        else:
-            sh_a = np.full(shape, 3.0 * deg)
-            el_a = np.full(shape, 10.0 * deg)
-        sh_off = np.zeros(shape + (3,))
-        sh_off[..., 1] = sgn * L["shoulder"]
-        sh_off[..., 2] = L["torso"]
-        shoulder = pelvis + upper_frame(sh_off)
-        elbow = shoulder + upper_frame(_rot_sagittal(sh_a, 0.0, -L["upper_arm"]))
-        hand = elbow + upper_frame(_rot_sagittal(sh_a + el_a, 0.0, -L["lower_arm"]))
-        out[..., _J[f"{side}_shoulder"], :] = shoulder
-        out[..., _J[f"{side}_elbow"], :] = elbow
-        out[..., _J[f"{side}_hand"], :] = hand
-    up = np.zeros(shape + (3,))
-    up[..., 2] = L["torso"]
-    out[..., _J["neck"], :] = pelvis + upper_frame(up)
-    up[..., 2] = L["torso"] + L["head"]
-    out[..., _J["head_top"], :] = pelvis + upper_frame(up)
+    for i, side in enumerate("rl"):
+        for k, name in enumerate(("hip", "knee", "ankle", "toe")):
+            out[..., _J[f"{side}_{name}"], :] = leg[i, ..., k, :]
+        for k, name in enumerate(("shoulder", "elbow", "hand")):
+            out[..., _J[f"{side}_{name}"], :] = arm[i, ..., k, :]
+    out[..., _J["neck"], :] = pelvis + L["torso"] * r_upper[..., :, 2]
+    out[..., _J["head_top"], :] = pelvis + (L["torso"] + L["head"]) * r_upper[..., :, 2]
     return out
 
 

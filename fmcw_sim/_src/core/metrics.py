@@ -1,0 +1,61 @@
+"""Errors of one RD map against a reference. Pure functions, explicit dynamic ranges."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: float) -> np.ndarray:
+    """Mask of the bins inside the label boxes whose reference power is within
+    ``region_db`` of the strongest bin of their box (where a target is visible).
+
+    Parameters
+    ----------
+    reference_db : ndarray, shape (n_doppler, n_range)
+    boxes : ndarray, shape (n_boxes, 8)
+        Rows (sequence, frame, target, class_id, doppler_lo, doppler_hi, range_lo, range_hi).
+    """
+    mask = np.zeros(reference_db.shape, bool)
+    for target in np.unique(boxes[:, 2]) if len(boxes) else []:
+        m = np.zeros_like(mask)
+        for b in boxes[boxes[:, 2] == target]:
+            m[b[4]:b[5] + 1, b[6]:b[7] + 1] = True
+        if m.any():
+            mask |= m & (reference_db >= reference_db[m].max() - region_db)
+    return mask
+
+
+def map_errors(reference_db: np.ndarray, test_db: np.ndarray, boxes: np.ndarray, *, region_db: float,
+               dynamic_range_db: float) -> dict[str, float]:
+    """Error figures of ``test_db`` against ``reference_db`` (same shape, dB).
+
+    Returns
+    -------
+    dict
+        ``max_db``, ``mean_db``: largest and mean |difference| over the target region
+        (:func:`target_region` with ``region_db``); ``peak_bins``: largest distance
+        (Doppler circular) between the strongest bins of each target's box in the two
+        maps; ``psnr_db``: 20 log10(dynamic_range_db / RMSE) over the whole map with
+        both maps clipped to [reference max - dynamic_range_db, reference max].
+    """
+    region = target_region(reference_db, boxes, region_db=region_db)
+    diff = np.abs(test_db.astype(np.float64) - reference_db.astype(np.float64))
+    out = {"max_db": float(diff[region].max()) if region.any() else 0.0,
+           "mean_db": float(diff[region].mean()) if region.any() else 0.0}
+    n_d = reference_db.shape[0]
+    peak = 0.0
+    for target in np.unique(boxes[:, 2]) if len(boxes) else []:
+        m = np.zeros(reference_db.shape, bool)
+        for b in boxes[boxes[:, 2] == target]:
+            m[b[4]:b[5] + 1, b[6]:b[7] + 1] = True
+        ia = np.unravel_index(np.argmax(np.where(m, reference_db, -np.inf)), m.shape)
+        ib = np.unravel_index(np.argmax(np.where(m, test_db, -np.inf)), m.shape)
+        dd = abs(ia[0] - ib[0])
+        peak = max(peak, float(np.hypot(min(dd, n_d - dd), ia[1] - ib[1])))
+    out["peak_bins"] = peak
+    top = float(reference_db.max())
+    lo = top - dynamic_range_db
+    err = np.clip(test_db, lo, top) - np.clip(reference_db, lo, top)
+    rmse = float(np.sqrt(np.mean(err.astype(np.float64) ** 2)))
+    out["psnr_db"] = float("inf") if rmse == 0 else 20 * np.log10(dynamic_range_db / rmse)
+    return out

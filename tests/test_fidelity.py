@@ -1,0 +1,177 @@
+"""Fidelity levels: each against closed forms, against each other, and ``auto``.
+
+Closed forms as in test_closed_forms.py (NOTES.md §2). The error figures are those of
+benchmarks/fidelity_tradeoff.py: mean |dB error| over the target region (bins of the
+label boxes within 20 dB of their box's peak) against the float64 ``sample`` level.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim._src.core.metrics import map_errors
+from fmcw_sim._src.core.processing import noise_gain
+from fmcw_sim._src.fidelity import LEVELS, clean_map_db, predict_errors, resolve_level
+from fmcw_sim._src.render import AnalyticBackend, frame_labels
+
+from conftest import on_boresight, peak, point_scene
+from test_closed_forms import expected_bins
+
+REGION_DB = 20.0
+
+
+def errors(scene, level, frame=0, precision="float64"):
+    b = AnalyticBackend()
+    ref = clean_map_db(scene, frame, "sample", b)
+    test = clean_map_db(scene.with_overrides(precision=precision), frame, level, b)
+    return map_errors(ref, test, frame_labels(scene, frame=frame, backend=b)[1], region_db=REGION_DB,
+                      dynamic_range_db=60.0)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_every_level_puts_a_point_target_at_its_closed_form_bins(preset, level):
+    radar = fs.load_preset(preset)
+    r = (round(0.37 * radar.range_bins) + 0.3) * radar.range_resolution_m
+    v = (round(-0.2 * radar.n_doppler) + 0.4) * radar.velocity_resolution_mps
+    scene = point_scene(preset, [on_boresight(radar, r, v)])
+    got_d, got_r = peak(fs.render_frame(scene, 0, level=level).rd_clean_db)
+    exp_d, exp_r = expected_bins(radar, r, v)
+    assert got_r == pytest.approx(exp_r, abs=0.1) and got_d == pytest.approx(exp_d, abs=0.1)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_every_level_aliases_past_vmax(level):
+    radar = fs.load_preset("tef810x-paper")
+    v = 1.2 * radar.max_velocity_mps
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 5.0, v)])
+    got_d, _ = peak(fs.render_frame(scene, 0, level=level).rd_clean_db)
+    assert got_d == pytest.approx(expected_bins(radar, 5.0, v)[0] - radar.n_doppler, abs=0.1)
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_every_level_has_the_closed_form_noise_floor_and_snr(preset, level):
+    """Noise: k T0 F B_n per sample, through the windows' ENBW (Harris 1978); rd-direct
+    draws it in the RD domain, with the window's correlation between neighbouring bins."""
+    radar = fs.load_preset(preset)
+    scene = point_scene(preset, [], thermal=True, frames=3)
+    m, n = radar.samples_per_chirp, radar.chirps_per_frame
+    expect = radar.noise_power_w * noise_gain(radar.window, m) * noise_gain(radar.window, n) / (m * n)
+    if radar.sampling == "real":
+        expect *= 2
+    maps = [10 ** ((fs.render_frame(scene, f, level=level).rd_db.astype(float) - 30) / 10) for f in range(3)]
+    assert 10 * np.log10(np.mean(maps)) == pytest.approx(10 * np.log10(expect), abs=0.15)
+    # neighbouring Doppler bins of windowed noise are correlated; the power (|X|^2)
+    # correlation is |rho|^2 with rho = -2/3 for Hann (sum c_k c_{k+1} / sum c_k^2)
+    x = np.concatenate([mp[:, 5:-5] for mp in maps], axis=1)
+    rho = np.corrcoef(x[:-1].ravel(), x[1:].ravel())[0, 1]
+    assert rho == pytest.approx((2 / 3) ** 2 if radar.window == "hann" else 0.0, abs=0.05)
+
+
+@pytest.mark.parametrize("level", LEVELS[:-1])
+def test_levels_agree_exactly_for_static_targets(preset, level):
+    """Nothing moves, so nothing is approximated: every level equals ``sample``."""
+    radar = fs.load_preset(preset)
+    scene = point_scene(preset, [on_boresight(radar, r, 0.0, rcs_dbsm=-3.0 * i) for i, r in
+                                 enumerate((1.3, 2.05, 3.7))])
+    assert errors(scene, level)["max_db"] < 1e-3
+
+
+def pedestrian_scene(**kw):
+    return fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 20, "seed": 1, "fidelity": "auto",
+                               "targets": [{"type": "pedestrian", "position_m": [9.0, 0.4, 0.0], "heading_deg": 180.0,
+                                            "speed_mps": 1.4, "height_m": 1.75}], "noise": {"thermal": True}, **kw})
+
+
+def test_frame_and_rd_direct_on_the_pedestrian_are_within_half_a_db():
+    """The issue's bar: a cheap level within 0.5 dB on the pedestrian (its speed is
+    measured by benchmarks/fidelity_tradeoff.py: 100-200x faster than sample)."""
+    scene = pedestrian_scene()
+    for f in (0, 7):
+        assert errors(scene, "frame", f)["mean_db"] <= 0.5
+        assert errors(scene, "rd-direct", f)["mean_db"] <= 0.5
+        assert errors(scene, "chirp", f)["mean_db"] <= 0.05
+
+
+AUTO_SCENES = {
+    "static points": point_scene("tef810x-paper", [{"position_m": [4.0, 0.0, 1.0]}, {"position_m": [7.2, 1.0, 1.0]}]),
+    "moving points": point_scene("tef810x-paper", [
+        {"position_m": [3.0, 0.0, 1.0], "velocity_mps": [-1.5, 0.0, 0.0]},
+        {"position_m": [8.0, 0.5, 1.0], "velocity_mps": [2.5, 0.0, 0.0]}]),
+    "fast point": point_scene("tef810x-paper", [{"position_m": [3.0, 0.0, 1.0], "velocity_mps": [6.0, 0.0, 0.0]}]),
+    "accelerating point": point_scene("tef810x-paper", [
+        {"position_m": [5.0, 0.0, 1.0], "velocity_mps": [0.5, 0.0, 0.0], "acceleration_mps2": [30.0, 0.0, 0.0]}]),
+    "pedestrian": pedestrian_scene(),
+}
+
+
+def check_auto(scene, tolerance_db=0.5, margin_db=0.125, frames=(0,)):
+    """auto's level meets the tolerance (measured); no cheaper level meets it with more
+    than ``margin_db`` to spare (a quarter of the tolerance)."""
+    scene = scene.with_overrides(fidelity="auto", tolerance_db=tolerance_db)
+    level, why = resolve_level(scene)
+    measured = {lv: max(errors(scene, lv, f)["mean_db"] for f in frames) for lv in LEVELS}
+    assert measured[level] <= tolerance_db, (level, measured, why)
+    for cheaper in LEVELS[:LEVELS.index(level)]:
+        assert measured[cheaper] > tolerance_db - margin_db, (cheaper, measured, why)
+    return level
+
+
+@pytest.mark.parametrize("name", list(AUTO_SCENES))
+def test_auto_picks_the_cheapest_level_that_meets_the_tolerance(name):
+    check_auto(AUTO_SCENES[name])
+
+
+def test_auto_follows_the_tolerance():
+    scene = AUTO_SCENES["fast point"]
+    assert check_auto(scene, tolerance_db=2.0) in ("rd-direct", "frame")
+    assert check_auto(scene, tolerance_db=0.2, margin_db=0.05) == "chirp"
+
+
+@pytest.mark.slow
+def test_auto_on_every_benchmark_scene():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import fidelity_tradeoff
+
+    for name, scene in fidelity_tradeoff.scenes().items():
+        check_auto(scene, frames=fidelity_tradeoff.error_frames(scene, 5))
+
+
+def test_prediction_uses_kinematics_only_and_names_its_reasons(capsys):
+    scene = pedestrian_scene()
+    pred = predict_errors(scene)
+    assert pred.errors_db["sample"] == 0.0
+    assert pred.errors_db["rd-direct"] >= pred.errors_db["frame"] >= 0.0
+    from fmcw_sim.cli import main
+
+    path = Path(__file__).resolve().parents[1] / "scenes" / "pedestrian_towards.yaml"
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "fidelity: chirp -> chirp" in out and "predicted error" in out
+
+
+@pytest.mark.parametrize("level", ["rd-direct", "frame", "chirp"])
+def test_float32_matches_float64(level):
+    scene = pedestrian_scene()
+    b = AnalyticBackend()
+    ref = clean_map_db(scene, 3, level, b)
+    f32 = clean_map_db(scene.with_overrides(precision="float32"), 3, level, b)
+    e = map_errors(ref, f32, frame_labels(scene, frame=3, backend=b)[1], region_db=REGION_DB, dynamic_range_db=60.0)
+    assert e["max_db"] < 0.01
+
+
+def test_rd_direct_has_no_adc_cube(tmp_path):
+    scene = AUTO_SCENES["static points"].with_overrides(fidelity="rd-direct")
+    with pytest.raises(fs.ConfigError, match="fidelity"):
+        fs.render_frame(scene, 0, with_adc=True)
+
+
+def test_render_records_the_level_auto_picked(tmp_path):
+    out = fs.render_to_file(pedestrian_scene(frames=2), tmp_path / "a.h5")
+    ds = fs.read_dataset(out)
+    assert ds.attrs["fidelity_requested"] == "auto" and ds.attrs["fidelity"] in LEVELS
+    assert "predicted error" in ds.attrs["fidelity_reason"]
