@@ -182,7 +182,7 @@ class Prediction:
     """Predicted error of each level against ``sample`` and the scene figures behind it."""
 
     errors_db: dict[str, float]
-    migration_bins: float
+    migration_bins: float  # worst target's
     drift_bins: float
     chirp_phase_cycles: float
 
@@ -200,6 +200,16 @@ class Prediction:
         return "sample", "every approximation is predicted over tolerance: the reference"
 
 
+def _level_errors(mig: float, drift: float, q: float) -> dict[str, float]:
+    migration = MIGRATION_DB[0] * mig**2 + MIGRATION_DB[1] * mig**4
+    return {
+        "rd-direct": migration + DRIFT_RD_DB[0] * drift**2 + DRIFT_RD_DB[1] * drift**4,
+        "frame": migration + DRIFT_FRAME_DB[0] * drift ** DRIFT_FRAME_DB[1],
+        "chirp": CHIRP_DB[0] * q + CHIRP_DB[1],
+        "sample": 0.0,
+    }
+
+
 def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.0) -> Prediction:
     """Predict each level's mean error on the target region from the scene's motion.
 
@@ -207,9 +217,10 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     radial velocity at the first and last chirp give its range migration and Doppler
     drift in bins over the frame. Per target they are combined as a power-weighted
     RMS over its scatterers within ``relevance_db`` of its strongest one (the region
-    the error is measured on); the worst target and frame count. Only kinematics at
-    two instants per frame are evaluated, never a synthesis. See the constants above
-    for the error model.
+    the error is measured on) and turned into errors by the model above; targets are
+    averaged weighted by their number of relevant scatterers (their share of the
+    region), and the worst frame counts. Only kinematics at two instants per frame
+    are evaluated, never a synthesis.
     """
     from .render import AnalyticBackend
 
@@ -217,9 +228,11 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     backend = AnalyticBackend()
     last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
     frames = np.unique(np.linspace(0, scene.frames - 1, min(n_frames, scene.frames)).round().astype(int))
-    mig = drift = vmax = 0.0
+    worst = dict.fromkeys(LEVELS, 0.0)
+    mig_all = drift_all = q_all = 0.0
     for f in frames if scene.targets else []:
         p, owners = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
+        per_target, weights = [], []
         for sl in owners:
             pw = p.amplitude[0, :, sl].max(axis=0) ** 2  # (n_paths,)
             if pw.size == 0 or pw.max() == 0:
@@ -229,19 +242,20 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
             v = -p.doppler_hz[0, :, sl] * radar.wavelength_m / 2.0
             m = np.abs(r[1] - r[0]) / radar.range_resolution_m
             d = np.abs(v[1] - v[0]) / radar.velocity_resolution_mps
-            mig = max(mig, float(np.sqrt(np.sum(w * m * m) / w.sum())))
-            drift = max(drift, float(np.sqrt(np.sum(w * d * d) / w.sum())))
-            vmax = max(vmax, float(np.sqrt(np.sum(w * v[0] ** 2) / w.sum())))
-    q = radar.slope_hz_per_s * 2.0 * vmax / 299792458.0 * radar.adc_duration_s**2
+            mig = float(np.sqrt(np.sum(w * m * m) / w.sum()))
+            drift = float(np.sqrt(np.sum(w * d * d) / w.sum()))
+            vr = float(np.sqrt(np.sum(w * v[0] ** 2) / w.sum()))
+            q = radar.slope_hz_per_s * 2.0 * vr / 299792458.0 * radar.adc_duration_s**2
+            per_target.append(_level_errors(mig, drift, q))
+            weights.append(float(np.count_nonzero(w)))
+            mig_all, drift_all, q_all = max(mig_all, mig), max(drift_all, drift), max(q_all, q)
+        if per_target:
+            wsum = sum(weights)
+            for level in LEVELS:
+                mean = sum(wt * e[level] for wt, e in zip(weights, per_target)) / wsum
+                worst[level] = max(worst[level], mean)
     f32 = FLOAT32_DB if scene.precision == "float32" else 0.0
-    migration = MIGRATION_DB[0] * mig**2 + MIGRATION_DB[1] * mig**4
-    errors = {
-        "rd-direct": migration + DRIFT_RD_DB[0] * drift**2 + DRIFT_RD_DB[1] * drift**4 + f32,
-        "frame": migration + DRIFT_FRAME_DB[0] * drift ** DRIFT_FRAME_DB[1] + f32,
-        "chirp": CHIRP_DB[0] * q + (CHIRP_DB[1] if scene.targets else 0.0) + f32,
-        "sample": f32,
-    }
-    return Prediction(errors, mig, drift, q)
+    return Prediction({lv: e + f32 for lv, e in worst.items()}, mig_all, drift_all, q_all)
 
 
 def resolve_level(scene: Scene) -> tuple[str, str]:
