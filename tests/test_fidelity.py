@@ -25,9 +25,9 @@ from test_closed_forms import expected_bins
 REGION_DB = 20.0
 
 
-def errors(scene, level, frame=0, precision="float64"):
+def errors(scene, level, frame=0, precision="float64", ref=None):
     b = AnalyticBackend()
-    ref = clean_map_db(scene, frame, "sample", b)
+    ref = clean_map_db(scene, frame, "sample", b) if ref is None else ref
     test = clean_map_db(scene.with_overrides(precision=precision), frame, level, b)
     return map_errors(ref, test, frame_labels(scene, frame=frame, backend=b)[1], region_db=REGION_DB,
                       dynamic_range_db=60.0)
@@ -114,7 +114,8 @@ def check_auto(scene, tolerance_db=0.5, margin_db=0.125, frames=(0,)):
     than ``margin_db`` to spare (a quarter of the tolerance)."""
     scene = scene.with_overrides(fidelity="auto", tolerance_db=tolerance_db)
     level, why = resolve_level(scene)
-    measured = {lv: max(errors(scene, lv, f)["mean_db"] for f in frames) for lv in LEVELS}
+    refs = {f: clean_map_db(scene, f, "sample", AnalyticBackend()) for f in frames}
+    measured = {lv: max(errors(scene, lv, f, ref=refs[f])["mean_db"] for f in frames) for lv in LEVELS}
     assert measured[level] <= tolerance_db, (level, measured, why)
     for cheaper in LEVELS[:LEVELS.index(level)]:
         assert measured[cheaper] > tolerance_db - margin_db, (cheaper, measured, why)

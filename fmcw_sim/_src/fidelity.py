@@ -95,13 +95,13 @@ def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np
     ``label_paths`` (paths at the label chirps, which include the middle chirp) saves
     evaluating the kinematics again.
     """
-    from .render import label_chirps
+    from .render import label_mid_index
 
     radar = scene.radar
     n_c = radar.chirps_per_frame
     ref = n_c // 2
     if label_paths is not None:
-        i = int(np.flatnonzero(label_chirps(radar) == ref)[0])
+        i = label_mid_index(radar)
         tau, fd, a = label_paths.delay_s[:, i], label_paths.doppler_hz[:, i], label_paths.amplitude[:, i]
     else:
         k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Iterator
 
 import numpy as np
@@ -44,8 +45,18 @@ def label_chirps(radar: RadarConfig) -> np.ndarray:
     """Chirp indices at which label boxes are evaluated: about LABEL_INSTANTS from the
     first to the last chirp, always including the middle chirp ``n // 2`` (the
     reference of the ``rd-direct`` level, which reuses these paths)."""
-    n = radar.chirps_per_frame
+    return _label_chirps(radar.chirps_per_frame).copy()
+
+
+@lru_cache(maxsize=64)
+def _label_chirps(n: int) -> np.ndarray:
     return np.unique(np.concatenate([np.linspace(0, n - 1, LABEL_INSTANTS).round(), [n // 2]])).astype(int)
+
+
+def label_mid_index(radar: RadarConfig) -> int:
+    """Position of the middle chirp ``n // 2`` (the labels' reference instant) in ``label_chirps``."""
+    n = radar.chirps_per_frame
+    return int(np.flatnonzero(_label_chirps(n) == n // 2)[0])
 
 
 def label_offsets_s(radar: RadarConfig) -> np.ndarray:
@@ -72,7 +83,8 @@ class AnalyticBackend:
     supports_environment = False
 
     def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *,
-              with_velocity: bool = True) -> tuple[Paths, list[slice]]:
+              with_velocity: bool = True, states: list | None = None, state_index: int = 0
+              ) -> tuple[Paths, list[slice]]:
         """Paths of all targets at times ``t0_s + dt_s``.
 
         Parameters
@@ -84,6 +96,10 @@ class AnalyticBackend:
         with_velocity : bool
             Compute scatterer velocities (for the Doppler of each path); without, the
             Doppler is zero and articulated models skip their finite differences.
+        states : list, optional
+            Filled with ``(target index, (position, velocity) or None)``: each
+            target's label reference state at the instant ``dt_s[0, state_index]``,
+            taken from the scatterers just evaluated where the model can.
 
         Returns
         -------
@@ -114,6 +130,8 @@ class AnalyticBackend:
             per = sc.n // len(members)  # scatterers per member target
             for k, i in enumerate(members):
                 owners[i] = slice(start + k * per, start + (k + 1) * per)
+                if states is not None:
+                    states.append((i, scene.targets[i].reference_from(sc, k, per, state_index)))
             start += sc.n
         return Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners
 
@@ -143,8 +161,9 @@ class Frame:
 
 
 def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
-    """Independent, reproducible noise stream per (seed, sequence, frame)."""
-    return np.random.default_rng(np.random.SeedSequence([seed, sequence, frame]))
+    """Independent, reproducible noise stream per (seed, sequence, frame) (SFC64: the
+    fastest of numpy's generators for the millions of normals a frame draws)."""
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence([seed, sequence, frame])))
 
 
 def render_cubes(scene: Scene, frame: int, *, sequence: int = 0, backend=None, level: str = "chirp"):
@@ -190,37 +209,43 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; for --adc use frame, chirp or sample")
     backend = backend or AnalyticBackend()
     radar = scene.radar
-    labelled = backend.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar))
+    states: list = []
+    labelled = backend.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar), states=states,
+                             state_index=label_mid_index(radar))
     sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend, label_paths=labelled[0])
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
-    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend, paths=labelled)
+    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend, paths=labelled,
+                                  states=dict(states))
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 
 
 def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None,
-                 paths: tuple[Paths, list[slice]] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Per-target truth (range, radial velocity at mid-frame) and RD boxes.
+                 paths: tuple[Paths, list[slice]] | None = None, states: dict | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-target truth (range, radial velocity at the middle chirp n // 2) and RD boxes.
 
     Boxes come from where each target's returns appear over the frame (paths at
     ``LABEL_INSTANTS`` instants from the first to the last chirp): the IF frequency of
     each path of channel 0 gives its range bin (this includes range-Doppler coupling
-    and range migration), its Doppler its (unwrapped) velocity bin. ``paths`` may
-    pass those label paths when already computed.
+    and range migration), its Doppler its (unwrapped) velocity bin. ``paths`` and
+    ``states`` (target index -> reference position and velocity at mid-frame, or
+    None) pass what :meth:`AnalyticBackend.paths` already computed.
     """
     radar = scene.radar
     backend = backend or AnalyticBackend()
     t0_s = frame * radar.frame_period_s
     paths, owners = paths or backend.paths(scene, t0_s, label_offsets_s(radar))
     origin = np.asarray(radar.position_m)
-    t_mid = t0_s + radar.active_frame_duration_s / 2.0
+    t_mid = t0_s + (radar.chirps_per_frame // 2) * radar.chirp_interval_s  # the middle chirp
     hw = MAINLOBE_HALF_WIDTH_BINS[radar.window]
     n_fft = radar.samples_per_chirp
     rows_t, rows_b = [], []
     for i, (target, sl) in enumerate(zip(scene.targets, owners)):
         cid = CLASSES.index(target.class_name)
-        p, v = target.reference_state(t_mid)
+        known = (states or {}).get(i)
+        p, v = known if known is not None else target.reference_state(t_mid)
         d = p - origin
         r = float(np.linalg.norm(d))
         vr = float(np.dot(d, v) / r) if r > 0 else 0.0

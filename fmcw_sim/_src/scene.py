@@ -211,7 +211,7 @@ def scene_warnings(scene: Scene) -> list[str]:
     radar = scene.radar
     out = []
     origin = np.asarray(radar.position_m)
-    t_mid = radar.active_frame_duration_s / 2.0
+    t_mid = (radar.chirps_per_frame // 2) * radar.chirp_interval_s
     for i, target in enumerate(scene.targets):
         p, v = target.reference_state(t_mid)
         d = p - origin

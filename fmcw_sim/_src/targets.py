@@ -80,6 +80,10 @@ class PointTarget(BaseModel):
         """Position and velocity of the point the labels describe, at time t_s."""
         return self.position_at(t_s), self.velocity_at(t_s)
 
+    def reference_from(self, scatterers: Scatterers, k: int, per: int, index: int):
+        """Reference state from already evaluated scatterers: None (cheap to recompute)."""
+        return None
+
     def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None, *, with_velocity: bool = True
                    ) -> Scatterers:
         """One scatterer at times t0_s + dt_s; shapes (*dt_s.shape, 1, 3)."""
@@ -212,6 +216,10 @@ class _MovingTarget(BaseModel):
             rcs = full
         return Scatterers(pos, vel, rcs)
 
+    def reference_from(self, scatterers: Scatterers, k: int, per: int, index: int):
+        """Reference state from scatterers evaluated at times ``[..., index]``, or None to recompute."""
+        return None
+
     def reference_state(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Position and velocity of the label reference point at time t_s (see subclasses)."""
         t = t_s + np.array([-_FD_STEP_S, 0.0, _FD_STEP_S])
@@ -282,6 +290,14 @@ class PedestrianTarget(_MovingTarget):
         sc = super().scatterers(t0_s, dt_s, radar_position_m, with_velocity=with_velocity)
         n = self.points_per_segment
         return Scatterers(sc.positions_m, sc.velocities_mps, sc.rcs_m2 / n) if n > 1 else sc
+
+    def reference_from(self, scatterers: Scatterers, k: int, per: int, index: int):
+        """The torso centre: the mean of the torso's points (segment 1; symmetric
+        about its centre) of transmitter 0 at time index ``index``."""
+        n = self.points_per_segment
+        pos = scatterers.positions_m[0, index, n:2 * n].mean(axis=0)
+        vel = scatterers.velocities_mps[0, index, n:2 * n].mean(axis=0)
+        return pos, vel
 
     def _reference_body(self, t: np.ndarray) -> np.ndarray:
         return _walk.torso_centre(self.height_m, self.speed_mps, self.cycle_phase(t),

@@ -28,6 +28,10 @@ import numpy as np
 
 #: periodic cosine-sum windows w[m] = sum_k c_k cos(2 pi k m / M)
 COSINE_SUM = {"rect": (1.0,), "hann": (0.5, -0.5), "hamming": (0.54, -0.46), "blackman": (0.42, -0.5, 0.08)}
+#: a real ADC's mirror image at -nu lies 2 nu M bins from the tone; beyond this many
+#: bins its response is below 1e-6 of the peak (-120 dB: Hann and Blackman sidelobes
+#: fall as k^-3 and faster) and is left out. None: always kept (slowly decaying sidelobes).
+MIRROR_CUTOFF_BINS = {"rect": None, "hann": 60.0, "hamming": None, "blackman": 30.0}
 
 
 def dirichlet(f: np.ndarray, n: int) -> np.ndarray:
@@ -137,8 +141,14 @@ def rd_direct_spectrum(
 
     d, r = factors(amplitude, phase0_cycles, chirp_cycles, sample_cycles)
     if sampling == "real":  # sqrt(2) Re(x) = (x + x*) / sqrt(2), and the chain scales by sqrt(2)
-        d2, r2 = factors(amplitude, -phase0_cycles, -chirp_cycles, -sample_cycles)
-        d, r = np.concatenate([d, d2], axis=1), np.concatenate([r, r2], axis=1)
+        cutoff = MIRROR_CUTOFF_BINS[window_name]
+        nu = np.abs(sample_cycles - np.round(sample_cycles))  # in [0, 0.5]
+        gap = np.minimum(2.0 * nu, 1.0 - 2.0 * nu) * n_samples  # tone to mirror, bins (via DC or Nyquist)
+        near = np.ones(amplitude.shape[1], bool) if cutoff is None else np.any(gap < cutoff, axis=0)
+        if near.any():
+            d2, r2 = factors(amplitude[:, near], -phase0_cycles[:, near], -chirp_cycles[:, near],
+                             -sample_cycles[:, near])
+            d, r = np.concatenate([d, d2], axis=1), np.concatenate([r, r2], axis=1)
     # coherent sum over paths: (n_ch, n_chirps, paths) @ (n_ch, paths, range_bins)
     x = np.matmul(d.astype(dtype).transpose(0, 2, 1), r.astype(dtype))
     return x / norm
