@@ -64,6 +64,9 @@ def _info(args) -> int:
     level, why = resolve_level(scene)
     pred = predict_errors(scene)
     print(f"fidelity: {scene.fidelity} -> {level} ({why})")
+    if scene.fidelity != "auto":
+        auto, auto_why = pred.pick(scene.tolerance_db)
+        print(f"fidelity auto would pick {auto}: {auto_why}")
     print("predicted error on the target region vs sample (dB): "
           + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
           + f"; tolerance_db {scene.tolerance_db:g}")
