@@ -97,3 +97,18 @@ def test_virtual_array_phase_follows_angle():
     phase = 2 * np.pi * radar.carrier_frequency_hz * paths.delay_s[:, 0, 0]  # (8 channels,)
     step = np.angle(np.exp(-1j * np.diff(phase)))
     assert np.allclose(step, np.pi * np.sin(theta), atol=0.01)
+
+
+@pytest.mark.parametrize("name", ["rect", "hann", "hamming", "blackman"])
+def test_window_response_equals_the_dtft_of_the_periodic_window(name):
+    """G(f) = sum_m w[m] exp(j 2 pi f m), evaluated by brute force for scipy's window."""
+    from fmcw_sim._src.core.processing import window
+    from fmcw_sim._src.core.rd_direct import window_dtft, window_response
+
+    n = 64
+    w = window(name, n)
+    f = np.array([0.0, 0.0137, 0.25, 3.0 / n, -0.31, 0.5])
+    k = np.arange(40)
+    brute = np.exp(2j * np.pi * (f[:, None, None] - k[None, :, None] / n) * np.arange(n)) @ w
+    np.testing.assert_allclose(window_dtft(name, n, f[:, None] - k / n), brute, atol=1e-9)
+    np.testing.assert_allclose(window_response(name, n, f, 40), brute, atol=1e-9)

@@ -28,7 +28,8 @@ import numpy as np
 
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
-from .core.synthesis import synthesize_if, synthesize_if_frame, synthesize_if_sampled, thermal_noise
+from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
+                             synthesize_if_sampled, thermal_noise)
 from .scene import Scene
 
 #: levels in order of cost (cheapest first); ``auto`` resolves to one of them
@@ -107,10 +108,11 @@ def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np
         k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
         p, _ = backend.paths(scene, frame * radar.frame_period_s, ref * radar.chirp_interval_s + k)
         tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
-    f0 = radar.carrier_frequency_hz - radar.bandwidth_hz / 2.0
+    f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, radar.samples_per_chirp,
+                        radar.sample_rate_hz)
     taudot = -fd / radar.carrier_frequency_hz
-    edge = radar.sample_rate_hz / (2.0 if radar.sampling == "real" else 1.0)
-    a = np.where(radar.slope_hz_per_s * tau < edge, a, 0.0)
+    a = if_lowpass(a, tau, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
+                   sampling=radar.sampling)
     # the phase at each chirp's centre advances at the sweep's centre frequency f_c
     mu = radar.carrier_frequency_hz * taudot * radar.chirp_interval_s  # cycles per chirp
     nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample

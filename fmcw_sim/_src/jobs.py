@@ -156,11 +156,6 @@ def write_preview(dataset_path: str | Path, preview: str | Path, *, sequence: in
                         ds.classes or CLASSES, title=title, unit=str(ds.attrs.get("power_unit", "dB")))
 
 
-def frame_times_s(scene: Scene) -> np.ndarray:
-    """Start time of each frame (s)."""
-    return np.arange(scene.frames) * scene.radar.frame_period_s
-
-
 def import_adc_to_file(capture: str | Path, radar, out: str | Path, *, codes: str = "auto", iq_order: str = "iq",
                        with_adc: bool = False, preview: str | Path | None = None) -> Path:
     """Process a raw TI capture into a dataset (``source: measured``, no boxes).

@@ -41,8 +41,8 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictInt, Tag
 
 from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
 from .errors import ConfigError, FieldValueError, from_pydantic
-from .radar import RadarConfig, radar_from_dict
-from .scene import NoiseConfig, Scene, scene_from_dict
+from .radar import RadarConfig
+from .scene import NoiseConfig, Scene, scene_from_dict, split_radar
 from .types import Number
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -210,12 +210,7 @@ class DatasetConfig(BaseModel):
 
 def dataset_config_from_dict(data: Any) -> DatasetConfig:
     """Validate a dataset config; errors name the field path."""
-    if not isinstance(data, dict):
-        raise ConfigError("", f"a dataset config must be a mapping of keys, got {type(data).__name__}")
-    data = dict(data)
-    if "radar" not in data:
-        raise ConfigError("radar", "required field is missing (give {preset: NAME} or every radar field)")
-    radar = radar_from_dict(data.pop("radar"), prefix="radar")
+    radar, data = split_radar(data, "dataset config")
     try:
         return DatasetConfig.model_validate({"radar": radar, **data})
     except ValidationError as exc:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Iterator
 
 import numpy as np
 from scipy import constants
@@ -267,11 +266,3 @@ def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None,
     targets = np.asarray(rows_t, dtype=np.float64).reshape(-1, len(TARGET_COLUMNS))
     boxes = np.asarray(rows_b, dtype=np.int32).reshape(-1, len(BOX_COLUMNS))
     return targets, boxes
-
-
-def iter_frames(scene: Scene, frames: list[int] | range | None = None, *, sequence: int = 0,
-                with_adc: bool = False) -> Iterator[tuple[int, Frame]]:
-    """Yield ``(index, Frame)`` for the given frame indices (default: all)."""
-    backend = AnalyticBackend()
-    for f in frames if frames is not None else range(scene.frames):
-        yield f, render_frame(scene, f, sequence=sequence, with_adc=with_adc, backend=backend)

@@ -128,6 +128,19 @@ def parse_yaml(text: str, *, source: str = "<string>") -> Any:
 
 
 # ----------------------------------------------------------------------- loading
+def split_radar(data: Any, what: str) -> tuple[RadarConfig, dict]:
+    """Check that a document is a mapping with a ``radar`` section; build the radar.
+
+    Returns the radar and the rest of the document (a copy without ``radar``).
+    """
+    if not isinstance(data, dict):
+        raise ConfigError("", f"a {what} must be a mapping of keys, got {type(data).__name__}")
+    data = dict(data)
+    if "radar" not in data:
+        raise ConfigError("radar", "required field is missing (give {preset: NAME} or every radar field)")
+    return radar_from_dict(data.pop("radar"), prefix="radar"), data
+
+
 def scene_from_dict(data: Any) -> Scene:
     """Validate a scene given as plain data.
 
@@ -136,12 +149,7 @@ def scene_from_dict(data: Any) -> Scene:
     ConfigError
         Naming the field path (``targets[0].rcs_dbsm``) and what is allowed.
     """
-    if not isinstance(data, dict):
-        raise ConfigError("", f"a scene must be a mapping of keys, got {type(data).__name__}")
-    data = dict(data)
-    if "radar" not in data:
-        raise ConfigError("radar", "required field is missing (give {preset: NAME} or every radar field)")
-    radar = radar_from_dict(data.pop("radar"), prefix="radar")
+    radar, data = split_radar(data, "scene")
     env = data.get("environment")
     if env is not None and env != {}:
         raise ConfigError("environment", "environments need the ray-traced backend, which is not available yet; remove the section")

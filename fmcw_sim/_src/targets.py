@@ -121,6 +121,16 @@ XY = Annotated[tuple[Number, Number], BeforeValidator(_xy)]
 _FD_STEP_S = 5e-5
 
 
+def _rotate_z(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotate vectors (*t, n, 3) about +z by angle (*t,) (rad)."""
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    out = np.empty_like(v)
+    out[..., 0] = c * v[..., 0] - s * v[..., 1]
+    out[..., 1] = s * v[..., 0] + c * v[..., 1]
+    out[..., 2] = v[..., 2]
+    return out
+
+
 class _MovingTarget(BaseModel):
     """Shared ground motion: start point, heading or waypoints, speed."""
 
@@ -174,21 +184,11 @@ class _MovingTarget(BaseModel):
     def _to_world(self, body: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Body-frame points (*t, n, 3) -> world, rotating by the heading and adding the track."""
         ground, heading = self.ground_track(t)
-        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
-        out = np.empty_like(body)
-        out[..., 0] = c * body[..., 0] - s * body[..., 1]
-        out[..., 1] = s * body[..., 0] + c * body[..., 1]
-        out[..., 2] = body[..., 2]
-        return out + ground[..., None, :]
+        return _rotate_z(body, heading) + ground[..., None, :]
 
     def _rotate(self, v: np.ndarray, t: np.ndarray) -> np.ndarray:
-        _, heading = self.ground_track(t)
-        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
-        out = np.empty_like(v)
-        out[..., 0] = c * v[..., 0] - s * v[..., 1]
-        out[..., 1] = s * v[..., 0] + c * v[..., 1]
-        out[..., 2] = v[..., 2]
-        return out
+        """Body-frame vectors (*t, n, 3) -> world directions (heading only)."""
+        return _rotate_z(v, self.ground_track(t)[1])
 
     def _body(self, t: np.ndarray) -> dict:
         raise NotImplementedError

@@ -47,6 +47,22 @@ import numpy as np
 _PATH_CHUNK = 512
 
 
+def sweep_start_hz(carrier_frequency_hz: float, slope_hz_per_s: float, n_samples: int, sample_rate_hz: float
+                   ) -> float:
+    """f0 = f_c - B / 2: the frequency at the first ADC sample (f_c is the sweep's centre)."""
+    return carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
+
+
+def if_lowpass(amplitude: np.ndarray, delay_s: np.ndarray, *, slope_hz_per_s: float, sample_rate_hz: float,
+               sampling: str, edge_hz: float | None = None) -> np.ndarray:
+    """Amplitudes with the paths an ideal IF low-pass removes set to zero.
+
+    The edge defaults to the unambiguous range: f_s / 2 for a real ADC, f_s complex.
+    """
+    edge = edge_hz if edge_hz is not None else (sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz)
+    return np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
+
+
 def _powers(base: np.ndarray, n: int) -> np.ndarray:
     """base**k for k = 0..n-1 along a new last axis, by cumulative product."""
     out = np.empty(base.shape + (n,), dtype=np.complex128)
@@ -99,20 +115,17 @@ def synthesize_if(
     n_ch, n_chirps, n_paths = amplitude.shape
     if sampling not in ("real", "complex"):
         raise ValueError(f"sampling must be 'real' or 'complex', got {sampling!r}")
-    edge = if_passband_hz
-    if edge is None:
-        edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
-    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz  # sweep start
+    f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
     q_len = max(1, math.isqrt(n_samples - 1) + 1)  # Q = ceil(sqrt(M))
     p_len = -(-n_samples // q_len)  # P = ceil(M / Q)
     acc = np.zeros((n_ch * n_chirps, p_len, q_len), dtype=np.complex128)  # (batch, P, Q)
     for lo in range(0, n_paths, _PATH_CHUNK):
         sl = slice(lo, lo + _PATH_CHUNK)
-        a = amplitude[..., sl]
         tau = delay_s[..., sl]
         fd = doppler_hz[..., sl]
         beat = slope_hz_per_s * tau
-        a = np.where(beat < edge, a, 0.0)
+        a = if_lowpass(amplitude[..., sl], tau, slope_hz_per_s=slope_hz_per_s, sample_rate_hz=sample_rate_hz,
+                       sampling=sampling, edge_hz=if_passband_hz)
         nu = (beat - fd * (f0 / carrier_frequency_hz)) / sample_rate_hz  # IF frequency, cycles per sample
         phase0 = f0 * tau - 0.5 * slope_hz_per_s * tau * tau  # cycles
         w = _cis(nu)  # (n_ch, n_chirps, s)
@@ -145,10 +158,9 @@ def synthesize_if_direct(
     Slow (memory n_channels x n_chirps x n_paths x n_samples); for tests only.
     """
     t = np.arange(n_samples) / sample_rate_hz
-    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
+    f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
     beat = slope_hz_per_s * delay_s
-    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
-    a = np.where(beat < edge, amplitude, 0.0)
+    a = if_lowpass(amplitude, delay_s, slope_hz_per_s=slope_hz_per_s, sample_rate_hz=sample_rate_hz, sampling=sampling)
     cyc = (f0 * delay_s - 0.5 * slope_hz_per_s * delay_s**2)[..., None] \
         + (beat - doppler_hz * f0 / carrier_frequency_hz)[..., None] * t
     x = (a[..., None] * np.exp(2j * np.pi * np.mod(cyc, 1.0))).sum(axis=2)
@@ -204,9 +216,8 @@ def synthesize_if_frame(
     """
     n_ch, n_chirps, n_paths = amplitude.shape
     ref = n_chirps // 2 if reference_chirp is None else reference_chirp
-    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
-    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
-    a = np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
+    f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
+    a = if_lowpass(amplitude, delay_s, slope_hz_per_s=slope_hz_per_s, sample_rate_hz=sample_rate_hz, sampling=sampling)
     nu_n = (slope_hz_per_s * delay_s - doppler_hz * (f0 / carrier_frequency_hz)) / sample_rate_hz  # per chirp
     nu = nu_n[:, ref]  # (n_ch, n_paths): the frame's constant IF frequency
     # phase exact at the centre of each chirp, where the Doppler processing measures it
@@ -244,9 +255,8 @@ def synthesize_if_sampled(
     """
     n_samples = delay_s.shape[2]
     t = np.arange(n_samples) / sample_rate_hz  # (n_samples,)
-    f0 = carrier_frequency_hz - 0.5 * slope_hz_per_s * n_samples / sample_rate_hz
-    edge = sample_rate_hz / 2.0 if sampling == "real" else sample_rate_hz
-    a = np.where(slope_hz_per_s * delay_s < edge, amplitude, 0.0)
+    f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
+    a = if_lowpass(amplitude, delay_s, slope_hz_per_s=slope_hz_per_s, sample_rate_hz=sample_rate_hz, sampling=sampling)
     cyc = f0 * delay_s + slope_hz_per_s * delay_s * (t[:, None] - 0.5 * delay_s)
     x = np.einsum("cnms,cnms->cnm", a, _cis(cyc))
     return np.sqrt(2.0) * x.real if sampling == "real" else x
