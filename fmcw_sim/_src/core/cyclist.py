@@ -164,7 +164,7 @@ def cyclist_points(t_s: np.ndarray, *, speed_mps: float, wheel_radius_m: float, 
     # cranks and pedals
     pc = crank_phase_rad - omega_c * t
     cranks, ankles, knees, toes = [], [], [], []
-    for side, sgn, off in (("r", -1.0, 0.0), ("l", 1.0, np.pi)):
+    for sgn, off in ((-1.0, 0.0), (1.0, np.pi)):  # right, then left crank
         a = pc + off
         radial = np.stack([g["crank"] * np.cos(a), np.zeros(shape), g["crank"] * np.sin(a)], -1)
         pedal = g["bb"] + radial + np.array([0.0, sgn * 0.12, 0.0])
