@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import constants
 
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
@@ -122,6 +123,21 @@ def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np
                               sampling=radar.sampling, dtype=_dtype(scene))
 
 
+def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Noise-free IF cube of one frame at a cube level and its thermal noise (None
+    when the scene has none), drawn from the frame's own stream (seed, sequence, frame)."""
+    from .render import AnalyticBackend, frame_rng
+
+    radar = scene.radar
+    cube = frame_cube(scene, frame, level, backend or AnalyticBackend())
+    if not scene.noise.thermal:
+        return cube, None
+    noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
+                          rng=frame_rng(scene.seed, sequence, frame))
+    return cube, noise.astype(cube.dtype)
+
+
 @dataclass(frozen=True)
 class FrameSignals:
     """Noise-free and noisy RD spectra of one frame, and the noisy cube when one exists."""
@@ -142,22 +158,19 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
     radar = scene.radar
     backend = backend or AnalyticBackend()
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
-    rng = frame_rng(scene.seed, sequence, frame)
     if level == "rd-direct":
         clean = rd_direct_spectra(scene, frame, backend, label_paths)
         noisy = clean
         if scene.noise.thermal:
             noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
                                            n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,
-                                           rng=rng, dtype=clean.dtype, **kw)
+                                           rng=frame_rng(scene.seed, sequence, frame), dtype=clean.dtype, **kw)
         return FrameSignals(clean, noisy, None)
-    cube = frame_cube(scene, frame, level, backend)
+    cube, noise = frame_cubes(scene, frame, level, sequence=sequence, backend=backend)
     spec_clean = range_doppler_spectrum(cube, **kw)
-    if not scene.noise.thermal:
+    if noise is None:
         return FrameSignals(spec_clean, spec_clean, cube)
-    noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling, rng=rng)
-    noisy = cube + noise.astype(cube.dtype)
-    return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise.astype(cube.dtype), **kw), noisy)
+    return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise, **kw), cube + noise)
 
 
 # ------------------------------------------------------------------------ auto
@@ -240,14 +253,14 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
             if pw.size == 0 or pw.max() == 0:
                 continue
             w = np.where(pw >= pw.max() * 10 ** (-relevance_db / 10), pw, 0.0)
-            r = p.delay_s[0, :, sl] * 299792458.0 / 2.0  # (2, n_paths)
+            r = p.delay_s[0, :, sl] * constants.c / 2.0  # (2, n_paths)
             v = -p.doppler_hz[0, :, sl] * radar.wavelength_m / 2.0
             m = np.abs(r[1] - r[0]) / radar.range_resolution_m
             d = np.abs(v[1] - v[0]) / radar.velocity_resolution_mps
             mig = float(np.sqrt(np.sum(w * m * m) / w.sum()))
             drift = float(np.sqrt(np.sum(w * d * d) / w.sum()))
             vr = float(np.sqrt(np.sum(w * v[0] ** 2) / w.sum()))
-            q = radar.slope_hz_per_s * 2.0 * vr / 299792458.0 * radar.adc_duration_s**2
+            q = radar.slope_hz_per_s * 2.0 * vr / constants.c * radar.adc_duration_s**2
             per_target.append(_level_errors(mig, drift, q))
             weights.append(float(np.count_nonzero(w)))
             mig_all, drift_all, q_all = max(mig_all, mig), max(drift_all, drift), max(q_all, q)

@@ -11,7 +11,6 @@ from scipy import constants
 from .core.labels import rd_boxes
 from .core.paths import Paths, point_scatterer_paths
 from .core.processing import power_db
-from .core.synthesis import thermal_noise
 from .errors import ConfigError
 from .radar import MAINLOBE_HALF_WIDTH_BINS, RadarConfig
 from .scene import Scene
@@ -166,26 +165,17 @@ def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
 
 
 def render_cubes(scene: Scene, frame: int, *, sequence: int = 0, backend=None, level: str = "chirp"):
-    """IF cubes of one frame: noise-free and noisy.
+    """IF cubes of one frame at a cube level (``frame``, ``chirp`` or ``sample``).
 
     Returns
     -------
     clean, noisy : ndarray, shape (n_channels, n_chirps, n_samples)
         ``noisy is clean`` when the scene has no noise.
-    level : str
-        A cube level: ``frame``, ``chirp`` or ``sample``.
     """
-    from .fidelity import frame_cube
+    from .fidelity import frame_cubes
 
-    radar = scene.radar
-    backend = backend or AnalyticBackend()
-    clean = frame_cube(scene, frame, level, backend)
-    noisy = clean
-    if scene.noise.thermal:
-        noise = thermal_noise(clean.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
-                              rng=frame_rng(scene.seed, sequence, frame))
-        noisy = clean + noise.astype(clean.dtype)
-    return clean, noisy
+    clean, noise = frame_cubes(scene, frame, level, sequence=sequence, backend=backend)
+    return clean, (clean if noise is None else clean + noise)
 
 
 def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool = False, backend=None,
