@@ -35,7 +35,7 @@ from .scene import Scene
 
 #: levels in order of cost (cheapest first); ``auto`` resolves to one of them
 LEVELS = ("rd-direct", "frame", "chirp", "sample")
-CUBE_LEVELS = ("frame", "chirp", "sample")
+CUBE_LEVELS = ("frame", "chirp", "sample", "raytrace")
 
 #: elements (channels x chirps x samples x paths) per block of the sample-level synthesis
 _SAMPLE_BLOCK = 1 << 21
@@ -57,7 +57,7 @@ def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
     radar = scene.radar
     t0 = frame * radar.frame_period_s
     kw = _radar_kw(radar)
-    if level == "chirp":
+    if level in ("chirp", "raytrace"):  # ray-traced paths are synthesised stop-and-hop per chirp
         p, _ = backend.paths(scene, t0)
         x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
     elif level == "frame":
@@ -127,10 +127,10 @@ def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, back
                 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Noise-free IF cube of one frame at a cube level and its thermal noise (None
     when the scene has none), drawn from the frame's own stream (seed, sequence, frame)."""
-    from .render import AnalyticBackend, frame_rng
+    from .render import backend_for, frame_rng
 
     radar = scene.radar
-    cube = frame_cube(scene, frame, level, backend or AnalyticBackend())
+    cube = frame_cube(scene, frame, level, backend or backend_for(scene))
     if not scene.noise.thermal:
         return cube, None
     noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
@@ -153,10 +153,10 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
 
     ``label_paths``: the frame's paths at the label chirps, if already computed.
     """
-    from .render import AnalyticBackend, frame_rng
+    from .render import backend_for, frame_rng
 
     radar = scene.radar
-    backend = backend or AnalyticBackend()
+    backend = backend or backend_for(scene)
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     if level == "rd-direct":
         clean = rd_direct_spectra(scene, frame, backend, label_paths)
@@ -275,6 +275,9 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
 
 def resolve_level(scene: Scene) -> tuple[str, str]:
     """The level a scene renders at, and why (``auto`` asks :func:`predict_errors`)."""
+    if scene.fidelity == "raytrace":
+        env = scene.environment
+        return "raytrace", ("set in the scene" if env is None or env.is_empty else "the scene has an environment")
     if scene.fidelity != "auto":
         return scene.fidelity, "set in the scene"
     return predict_errors(scene).pick(scene.tolerance_db)

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import __version__
 from .dataset import DatasetWriter, read_dataset
-from .render import AnalyticBackend, render_frame
+from .render import backend_for, AnalyticBackend, render_frame
 from .scene import Scene
 from .targets import CLASSES
 
@@ -66,13 +66,13 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
         "fidelity_requested": scene.fidelity,
         "fidelity_reason": why,
         "precision": scene.precision,
-        "backend": AnalyticBackend.name,
+        "backend": "raytrace" if level == "raytrace" else AnalyticBackend.name,
         "generator": f"fmcw_sim {__version__}",
         "power_unit": "dBm",
     }
     shape = (1, scene.frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
-    backend = AnalyticBackend()
+    backend = backend_for(scene)
     with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
                        adc_shape=adc_shape, resume=resume) as writer:
         todo = [f for f in range(scene.frames) if not writer.done[0, f]]

@@ -69,6 +69,41 @@ def label_offsets_s(radar: RadarConfig) -> np.ndarray:
     return chirp_offsets_s(radar)[:, label_chirps(radar)]
 
 
+def scene_scatterers(scene: Scene, t0_s: float, dt_s: np.ndarray, *, with_velocity: bool = True,
+                     states: list | None = None, state_index: int = 0) -> tuple[list[Scatterers], list[slice]]:
+    """Scatterers of every target at ``t0_s + dt_s`` (dt_s: (n_tx, n_times)).
+
+    Point targets are evaluated together (one group), every other model per target.
+
+    Returns
+    -------
+    groups : list of Scatterers
+        Shapes (n_tx, n_times, n_group, 3); concatenated in order they give the
+        scatterer index used by ``owners``.
+    owners : list of slice
+        The scatterer indices of each target, in scene order.
+    states : see :meth:`AnalyticBackend.paths`.
+    """
+    radar = scene.radar
+    points = [i for i, t in enumerate(scene.targets) if isinstance(t, PointTarget)]
+    groups: list[tuple[list[int], Scatterers]] = []
+    if points:
+        groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt_s)))
+    for i, t in enumerate(scene.targets):
+        if not isinstance(t, PointTarget):
+            groups.append(([i], t.scatterers(t0_s, dt_s, radar.position_m, with_velocity=with_velocity)))
+    owners: list[slice] = [slice(0, 0)] * len(scene.targets)
+    start = 0
+    for members, sc in groups:
+        per = sc.n // len(members)  # scatterers per member target
+        for k, i in enumerate(members):
+            owners[i] = slice(start + k * per, start + (k + 1) * per)
+            if states is not None:
+                states.append((i, scene.targets[i].reference_from(sc, k, per, state_index)))
+        start += sc.n
+    return [sc for _, sc in groups], owners
+
+
 class AnalyticBackend:
     """Point scatterers in free space, direct paths from the radar equation.
 
@@ -108,33 +143,29 @@ class AnalyticBackend:
         radar = scene.radar
         dt = chirp_offsets_s(radar) if dt_s is None else dt_s
         tx, rx = radar.antenna_positions_m()
-        # point targets are evaluated together, every other model per target
-        points = [i for i, t in enumerate(scene.targets) if isinstance(t, PointTarget)]
-        groups: list[tuple[list[int], Scatterers]] = []
-        if points:
-            groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt)))
-        for i, t in enumerate(scene.targets):
-            if not isinstance(t, PointTarget):
-                groups.append(([i], t.scatterers(t0_s, dt, radar.position_m, with_velocity=with_velocity)))
+        groups, owners = scene_scatterers(scene, t0_s, dt, with_velocity=with_velocity, states=states,
+                                          state_index=state_index)
         items: list[Paths] = []
-        owners: list[slice] = [slice(0, 0)] * len(scene.targets)
-        start = 0
-        for members, sc in groups:
+        for sc in groups:
             items.append(point_scatterer_paths(
                 sc.positions_m, sc.velocities_mps, sc.rcs_m2, tx, rx,
                 wavelength_m=radar.wavelength_m, tx_power_w=radar.tx_power_w,
                 antenna_gain=radar.antenna_gain_linear,
             ))
-            per = sc.n // len(members)  # scatterers per member target
-            for k, i in enumerate(members):
-                owners[i] = slice(start + k * per, start + (k + 1) * per)
-                if states is not None:
-                    states.append((i, scene.targets[i].reference_from(sc, k, per, state_index)))
-            start += sc.n
         return Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners
 
 
 ALL_BACKENDS = (AnalyticBackend,)
+
+
+def backend_for(scene: Scene):
+    """The backend a scene needs: the ray tracer only for ``fidelity: raytrace`` (Sionna RT
+    is imported then, and never for a free-space scene at an analytic level)."""
+    if scene.fidelity == "raytrace":
+        from .raytrace.backend import RaytraceBackend
+
+        return RaytraceBackend()
+    return AnalyticBackend()
 
 
 @dataclass(frozen=True)
@@ -196,15 +227,17 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
     level = level or resolve_level(scene)[0]
     if with_adc and level == "rd-direct":
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; for --adc use frame, chirp or sample")
-    backend = backend or AnalyticBackend()
+    backend = backend or backend_for(scene)
     radar = scene.radar
     states: list = []
-    labelled = backend.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar), states=states,
+    labeller = getattr(backend, "label_backend", backend)
+    labelled = labeller.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar), states=states,
                              state_index=label_mid_index(radar))
-    sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend, label_paths=labelled[0])
+    sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend,
+                        label_paths=labelled[0] if labeller is backend else None)
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
-    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=backend, paths=labelled,
+    targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=labeller, paths=labelled,
                                   states=dict(states))
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
@@ -223,7 +256,7 @@ def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, backend=None,
     None) pass what :meth:`AnalyticBackend.paths` already computed.
     """
     radar = scene.radar
-    backend = backend or AnalyticBackend()
+    backend = getattr(backend, "label_backend", backend) or AnalyticBackend()
     t0_s = frame * radar.frame_period_s
     paths, owners = paths or backend.paths(scene, t0_s, label_offsets_s(radar))
     origin = np.asarray(radar.position_m)

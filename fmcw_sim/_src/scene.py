@@ -32,10 +32,43 @@ from .types import Number
 
 from .errors import ConfigError, from_pydantic
 from .radar import RadarConfig, radar_from_dict
+from .environment import Environment, mesh_world
+from .materials import material_properties
 from .targets import TARGET_TYPES, PointTarget, Target
 
-#: fidelity levels (see fmcw_sim._src.fidelity), cheapest first, and ``auto``
-FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto")
+#: fidelity levels (see fmcw_sim._src.fidelity), cheapest first, ``auto`` and the ray tracer
+FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto", "raytrace")
+
+
+class RaytraceConfig(BaseModel):
+    """Settings of ``fidelity: raytrace`` (Sionna RT), all optional.
+
+    ``retrace_every_chirps``: paths are traced again every this many chirps (each trace
+    at the middle chirp of its block); in between, each path keeps its geometry and
+    only its length follows the scatterer (see ``extrapolation``). Default: from
+    ``retrace_wavelengths``, the largest distance any part may move between traces.
+    ``extrapolation``: ``kinematic`` moves each path's length with the scatterer's
+    true displacement projected on the path's directions at the scatterer;
+    ``doppler`` keeps each path's Doppler from the trace (constant rate).
+    ``max_depth``: interactions per path including the scattering on the target
+    (1: direct paths only; 3: one bounce on each leg). ``samples_per_point``: rays
+    launched from each scattering point. ``polarization`` of the radar's antennas.
+    ``clutter``: also trace the static environment's returns (radar -> surfaces ->
+    radar) with ``clutter_max_depth`` bounces. ``device``: ``auto`` uses CUDA when
+    Dr.Jit finds a GPU, else the CPU (LLVM).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    retrace_every_chirps: StrictInt | None = Field(default=None, ge=1, le=100_000)
+    retrace_wavelengths: Number = Field(default=4.0, gt=0.0, le=1e6)
+    extrapolation: Literal["kinematic", "doppler"] = "kinematic"
+    max_depth: StrictInt = Field(default=3, ge=1, le=8)
+    samples_per_point: StrictInt = Field(default=10_000, ge=100, le=100_000_000)
+    polarization: Literal["V", "H"] = "V"
+    clutter: StrictBool = True
+    clutter_max_depth: StrictInt = Field(default=2, ge=1, le=8)
+    clutter_samples: StrictInt = Field(default=200_000, ge=1000, le=100_000_000)
+    device: Literal["auto", "cpu", "cuda"] = "auto"
 
 
 class NoiseConfig(BaseModel):
@@ -53,18 +86,26 @@ class Scene(BaseModel):
     radar: RadarConfig
     frames: StrictInt = Field(ge=1, le=10_000_000)
     seed: StrictInt = Field(default=0, ge=0)
-    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto"] = "chirp"
+    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto", "raytrace"] = "chirp"
     #: error budget (dB on the target region) for ``fidelity: auto``
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
     precision: Literal["float64", "float32"] = "float64"
     targets: tuple[Target, ...] = ()
     noise: NoiseConfig = NoiseConfig()
-    # reserved for the ray-tracing issue; only an empty section is accepted now
-    environment: None = None
+    environment: Environment | None = None
+    raytrace: RaytraceConfig = RaytraceConfig()
+    #: folder that relative mesh paths are resolved against (the scene file's)
+    base_dir: str = "."
+
+    @property
+    def ray_traced(self) -> bool:
+        return self.fidelity == "raytrace"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (radar fully expanded) that :func:`scene_from_dict` accepts."""
-        d = self.model_dump(mode="json", exclude={"environment"})
+        d = self.model_dump(mode="json", exclude_none=False)
+        if d.get("environment") is None:
+            d.pop("environment", None)
         return d
 
     def to_yaml(self) -> str:
@@ -141,8 +182,11 @@ def split_radar(data: Any, what: str) -> tuple[RadarConfig, dict]:
     return radar_from_dict(data.pop("radar"), prefix="radar"), data
 
 
-def scene_from_dict(data: Any) -> Scene:
+def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
     """Validate a scene given as plain data.
+
+    ``base_dir``: where relative mesh files are looked for (default: the document's
+    own ``base_dir`` key, else the working directory).
 
     Raises
     ------
@@ -150,10 +194,10 @@ def scene_from_dict(data: Any) -> Scene:
         Naming the field path (``targets[0].rcs_dbsm``) and what is allowed.
     """
     radar, data = split_radar(data, "scene")
-    env = data.get("environment")
-    if env is not None and env != {}:
-        raise ConfigError("environment", "environments need the ray-traced backend, which is not available yet; remove the section")
-    data.pop("environment", None)
+    if base_dir is not None:
+        data["base_dir"] = str(base_dir)
+    if data.get("environment") in ({}, None):
+        data.pop("environment", None)
     targets = data.get("targets")
     if targets is None:
         data.pop("targets", None)
@@ -164,6 +208,33 @@ def scene_from_dict(data: Any) -> Scene:
     except ValidationError as exc:
         raise from_pydantic(exc, tags=frozenset(TARGET_TYPES)) from None
     _check_targets_against_radar(scene)
+    scene = _check_environment(scene)
+    return scene
+
+
+def _check_environment(scene: Scene) -> Scene:
+    """Materials defined at the carrier, mesh files readable with plausible units; an
+    environment makes ``auto`` pick the ray tracer and is an error at analytic levels."""
+    env = scene.environment
+    if env is None or env.is_empty:
+        return scene
+    if scene.fidelity == "auto":
+        scene = scene.model_copy(update={"fidelity": "raytrace"})
+    elif scene.fidelity != "raytrace":
+        raise ConfigError("fidelity", f"{scene.fidelity!r} renders free space only; a scene with an environment "
+                          "needs fidelity: raytrace (or auto)")
+    f_hz = scene.radar.carrier_frequency_hz
+    for field, obj in env.surfaces():
+        try:
+            material_properties(obj.material, f_hz, env.materials)
+        except (KeyError, ValueError) as exc:
+            raise ConfigError(f"{field}.material", str(exc.args[0])) from None
+        if field.startswith("environment.meshes"):
+            try:
+                mesh_world(obj, Path(scene.base_dir), field)
+            except ValueError as exc:
+                what = "units" if "units" in str(exc) and "plausible" in str(exc) else "file"
+                raise ConfigError(f"{field}.{what}", str(exc)) from None
     return scene
 
 
@@ -176,7 +247,7 @@ def load_scene(path: str | Path) -> Scene:
         raise ConfigError("", f"scene file {str(path)!r} does not exist") from None
     except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
         raise ConfigError("", f"scene file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
-    return scene_from_dict(parse_yaml(text, source=str(path)))
+    return scene_from_dict(parse_yaml(text, source=str(path)), base_dir=path.parent)
 
 
 def _sequence_end_s(scene: Scene) -> float:

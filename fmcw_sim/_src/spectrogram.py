@@ -11,7 +11,7 @@ import numpy as np
 
 from .core.processing import window
 from .core.stft import slow_time_stft
-from .render import AnalyticBackend, render_cubes
+from .render import backend_for, AnalyticBackend, render_cubes
 from .scene import Scene
 
 
@@ -78,7 +78,7 @@ def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean:
 
         level = resolve_level(scene)[0]
         level = "frame" if level == "rd-direct" else level
-    backend = AnalyticBackend()
+    backend = backend_for(scene)
     columns, times = [], []
     starts = np.arange(0, n - segment + 1, hop)
     for f in range(scene.frames):

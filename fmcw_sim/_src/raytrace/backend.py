@@ -1,0 +1,418 @@
+"""Ray-traced backend: Sionna RT paths through the scene's environment.
+
+Contract: like :class:`~fmcw_sim._src.render.AnalyticBackend`, ``paths(scene, t0, dt)``
+returns :class:`~fmcw_sim._src.core.paths.Paths` (amplitude, delay, Doppler per virtual
+channel and chirp), which go through the same IF synthesis and processing.
+
+How the paths are made
+----------------------
+* **Targets.** Every scatterer of every target (point, pedestrian segment, cyclist
+  spoke...) is a scattering point of one Sionna RT ``SensingTarget``. ``RCSSolver``
+  traces from each point to the radar: both legs may be direct, reflected or
+  refracted (``max_depth``), and a leg that an environment object blocks is absent
+  (shadowing). Sionna's coefficient for a unit-RCS point is, in free space,
+  ``lambda / ((4 pi)^1.5 R^2)``; multiplied by ``sqrt(P_t) G sqrt(sigma(t))`` it is
+  the radar-equation amplitude of the analytic backend. ``sigma(t)`` (ellipsoid
+  aspect etc.) comes from the target model at each chirp, so the RCS is the same as
+  the analytic backend's.
+* **Motion.** Paths are traced again every ``retrace_every_chirps`` chirps, at the
+  middle chirp of each block. In between, a path keeps its vertices and only its
+  length follows its scatterer: ``dL = dp . (u_in + u_out)`` with ``u_in``, ``u_out``
+  the unit vectors from the neighbouring vertices to the scattering point, and
+  ``dp`` the scatterer's true displacement (``extrapolation: kinematic``) or its
+  velocity at the trace times the elapsed time (``doppler``). The Doppler of each
+  path is ``-v . (u_in + u_out) / lambda``: per limb, per spoke.
+* **Clutter.** The static environment's monostatic returns (radar -> surfaces ->
+  radar, ``PathSolver`` with specular reflection and refraction) are traced once and
+  enter every chirp at zero Doppler.
+* **Channels.** One trace from the radar's centre; each virtual channel adds the
+  plane-wave delay of its antennas along the path's departure and arrival directions
+  (Sionna's synthetic-array model).
+* **Precision.** Sionna RT on a CPU is float32; path lengths are recomputed in float64
+  from the traced vertices with the scatterer's exact position (the length is
+  stationary in the reflection points, so their float32 rounding enters to second
+  order only).
+
+Labels stay those of the targets themselves (the analytic direct-path geometry):
+ghosts from bounces are not labelled.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import constants
+
+from ..core.paths import Paths
+from ..environment import rectangle, rotation_matrix, mesh_world
+from ..errors import ConfigError
+from ..materials import ITU_MATERIALS, material_properties
+from .llvm import RayTracingUnavailable, configure_llvm
+
+#: Sionna RT's code of the scattering event on a sensing target (InteractionType.SENSING)
+_SENSING = 16
+#: a scattering point's stand-in mesh: a 1 mm cube far below the scene
+_ANCHOR_DEPTH_M = 100.0
+
+_SIONNA = None
+
+
+def import_sionna(device: str = "auto"):
+    """Import Sionna RT once, choosing the Dr.Jit variant for ``device``.
+
+    ``auto``: CUDA when Dr.Jit finds a GPU, else the CPU through LLVM (a suitable
+    libLLVM is located first). Raises :class:`RayTracingUnavailable` naming what to
+    install.
+    """
+    global _SIONNA
+    if _SIONNA is not None:
+        return _SIONNA
+    try:
+        import drjit as dr
+        import mitsuba as mi
+    except ImportError as exc:
+        raise RayTracingUnavailable(f"fidelity: raytrace needs Sionna RT: pip install sionna-rt ({exc})") from None
+    if mi.variant() is None:
+        cuda = device != "cpu" and dr.has_backend(dr.JitBackend.CUDA)
+        if device == "cuda" and not cuda:
+            raise RayTracingUnavailable("raytrace.device: cuda was asked for but Dr.Jit finds no CUDA GPU; use auto or cpu")
+        if cuda:
+            mi.set_variant("cuda_ad_mono_polarized")
+        else:
+            configure_llvm()
+            try:
+                mi.set_variant("llvm_ad_mono_polarized")
+            except Exception as exc:  # Dr.Jit fails to load libLLVM
+                raise RayTracingUnavailable(f"Dr.Jit's CPU backend failed to start with "
+                                            f"DRJIT_LIBLLVM_PATH; install libLLVM 19+ ({exc})") from None
+    try:
+        import sionna.rt as rt
+        from sionna.rt import rcs
+    except ImportError as exc:
+        raise RayTracingUnavailable(f"fidelity: raytrace needs Sionna RT: pip install sionna-rt ({exc})") from None
+    _SIONNA = (rt, rcs, mi, dr)
+    return _SIONNA
+
+
+def retrace_interval(scene) -> int:
+    """Chirps per trace: ``raytrace.retrace_every_chirps``, or the most chirps over which
+    no part moves more than ``retrace_wavelengths`` wavelengths (at least 1)."""
+    from ..scene import _max_part_speed
+    from ..targets import PointTarget
+
+    radar, rt = scene.radar, scene.raytrace
+    n = radar.chirps_per_frame
+    if rt.retrace_every_chirps is not None:
+        return min(rt.retrace_every_chirps, n)
+    vmax = 0.0
+    for t in scene.targets:
+        if isinstance(t, PointTarget):
+            vmax = max(vmax, float(np.linalg.norm(t.velocity_mps)) + 0.5 * float(np.linalg.norm(t.acceleration_mps2))
+                       * radar.frame_period_s * scene.frames)
+        else:
+            vmax = max(vmax, _max_part_speed(t))
+    if vmax == 0.0:
+        return n
+    return int(min(n, max(1, math.floor(rt.retrace_wavelengths * radar.wavelength_m / (vmax * radar.chirp_interval_s)))))
+
+
+@dataclass
+class _Legs:
+    """Traced target paths at one instant (n paths)."""
+
+    point: np.ndarray  # (n,) scatterer index
+    coef: np.ndarray  # (n,) complex, Sionna's coefficient for a unit-RCS point
+    length_m: np.ndarray  # (n,) float64 path length at the trace positions
+    w: np.ndarray  # (n, 3) u_in + u_out at the scattering point
+    dep: np.ndarray  # (n, 3) departure direction at the radar (transmit leg)
+    arr: np.ndarray  # (n, 3) direction from the radar to the last vertex (receive leg)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-15)
+
+
+class _World:
+    """A Sionna RT scene for one fmcw_sim scene: environment, radar and scattering points."""
+
+    def __init__(self, scene, n_points: int):
+        rt, rcs, mi, dr = import_sionna(scene.raytrace.device)
+        self.mi, self.dr, self.rt, self.rcs_mod = mi, dr, rt, rcs
+        self.scene = scene
+        radar = scene.radar
+        self.radar_pos = np.asarray(radar.position_m, dtype=np.float64)
+        s = rt.load_scene()  # empty
+        s.frequency = radar.carrier_frequency_hz
+        arr = rt.PlanarArray(num_rows=1, num_cols=1, pattern="iso", polarization=scene.raytrace.polarization)
+        s.tx_array, s.rx_array = arr, arr
+        self._tmp = tempfile.TemporaryDirectory(prefix="fmcw_sim_rt_")
+        objects = self._environment_objects(rt, mi)
+        if objects:
+            s.edit(add=objects)
+        p = [float(x) for x in self.radar_pos]
+        s.add(rt.Transmitter("radar_tx", position=mi.Point3f(*p)))
+        s.add(rt.Receiver("radar_rx", position=mi.Point3f(*p)))
+        self.sionna_scene = s
+        self.n_points = n_points
+        self.anchor = self.radar_pos - np.array([0.0, 0.0, _ANCHOR_DEPTH_M])
+        self.model = None
+        if n_points:
+            def unit_rcs(k_i, k_s, seed):
+                return dr.ones(mi.Float, dr.width(k_i))
+
+            self.model = rcs.ScatteringModel(self._points(np.zeros((n_points, 3)) + self.radar_pos + [1.0, 0, 0]),
+                                             rcs=unit_rcs, cpm=rcs.ConstantCPM())
+            s.add(rcs.SensingTarget(name="fmcw_sim_targets", scattering_model=self.model, length=1e-3, width=1e-3,
+                                    height=1e-3, position=mi.Point3f(*[float(x) for x in self.anchor])))
+            self.solver = rcs.RCSSolver()
+        self._clutter = None
+
+    # ------------------------------------------------------------------ environment
+    def _material(self, rt, name: str, thickness: float, cache: dict):
+        key = (name, round(thickness, 9))
+        if key in cache:
+            return cache[key]
+        env = self.scene.environment
+        uid = f"{name}_{len(cache)}"
+        if name in ITU_MATERIALS and name not in env.materials:
+            mat = rt.ITURadioMaterial(uid, name, thickness=thickness)
+        else:
+            mp = material_properties(name, self.scene.radar.carrier_frequency_hz, env.materials)
+            mat = rt.RadioMaterial(uid, thickness=thickness, relative_permittivity=mp.relative_permittivity,
+                                   conductivity=mp.conductivity_s_per_m)
+        cache[key] = mat
+        return mat
+
+    def _environment_objects(self, rt, mi) -> list:
+        import trimesh
+
+        env = self.scene.environment
+        if env is None or env.is_empty:
+            return []
+        out, cache = [], {}
+        tmp = Path(self._tmp.name)
+
+        def add(name, verts, faces, material, thickness):
+            path = tmp / f"{name}.ply"
+            trimesh.Trimesh(vertices=verts, faces=faces, process=False).export(str(path))
+            out.append(rt.SceneObject(fname=str(path), name=name,
+                                      radio_material=self._material(rt, material, thickness, cache)))
+
+        if env.ground is not None:
+            g = env.ground
+            size = g.size_m or max(50.0, 4.0 * self.scene.radar.max_range_m)
+            centre = np.array([self.radar_pos[0], self.radar_pos[1], g.height_m])
+            v, f = rectangle(centre, size, size, (1, 0, 0), (0, 1, 0))
+            add("ground", v, f, g.material, g.thickness_m)
+        for i, w in enumerate(env.walls):
+            r = rotation_matrix(w.orientation_deg)
+            v, f = rectangle(w.position_m, w.size_m[0], w.size_m[1], r[:, 0], r[:, 2])
+            add(f"wall_{i}", v, f, w.material, w.thickness_m)
+        for i, b in enumerate(env.boxes):
+            m = trimesh.creation.box(extents=b.size_m)
+            v = np.asarray(m.vertices) @ rotation_matrix(b.orientation_deg).T + np.asarray(b.position_m)
+            add(f"box_{i}", v, np.asarray(m.faces), b.material, 10.0)  # a closed solid: thickness unused
+        for i, m in enumerate(env.meshes):
+            try:
+                v, f = mesh_world(m, Path(self.scene.base_dir), f"environment.meshes[{i}]")
+            except ValueError as exc:
+                raise ConfigError(f"environment.meshes[{i}].file", str(exc)) from None
+            add(f"mesh_{i}", v, f, m.material, 10.0)
+        return out
+
+    # ------------------------------------------------------------------ targets
+    def _points(self, world: np.ndarray):
+        lcs = (np.asarray(world, dtype=np.float64) - self.anchor).astype(np.float32)
+        return self.mi.Point3f(lcs[:, 0], lcs[:, 1], lcs[:, 2])
+
+    def trace(self, positions: np.ndarray, seed: int) -> _Legs:
+        """Paths radar -> ... -> scattering point -> ... -> radar for points at ``positions`` (n, 3)."""
+        rt_cfg = self.scene.raytrace
+        self.model.spst.lcs_positions = self._points(positions)
+        p = self.solver(self.sionna_scene, max_depth=rt_cfg.max_depth, samples_per_sp=rt_cfg.samples_per_point,
+                        buffer_size_per_sp=max(64, 8 * 4**rt_cfg.max_depth), synthetic_array=True, seed=seed)
+        valid = np.asarray(p.valid).reshape(-1).astype(bool)
+        ar, ai = p.a
+        coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
+        depth = int(np.asarray(p.interactions).shape[0])
+        inter = np.asarray(p.interactions).reshape(depth, -1)[:, valid]  # (depth, n)
+        prim = np.asarray(p.primitives).reshape(depth, -1)[:, valid]
+        vert = np.asarray(p.vertices, dtype=np.float64).reshape(depth, -1, 3)[:, valid]  # (depth, n, 3)
+        n = coef.size
+        is_sp = inter == _SENSING
+        j = np.argmax(is_sp, axis=0)  # depth index of the scattering event
+        cols = np.arange(n)
+        point = prim[j, cols].astype(np.int64)
+        n_int = np.sum(inter != 0, axis=0)
+        sp = positions[point]  # exact (float64) scattering-point positions
+        vert[j, cols] = sp
+        # vertex chain radar, v_0 .. v_{m-1}, radar
+        chain = np.concatenate([np.broadcast_to(self.radar_pos, (1, n, 3)), vert], axis=0)
+        idx_last = n_int  # position of the last interaction in `chain` (1-based vertices)
+        chain_end = np.where((np.arange(depth + 1)[:, None] > idx_last)[..., None], self.radar_pos, chain)
+        seg = np.diff(np.concatenate([chain_end, np.broadcast_to(self.radar_pos, (1, n, 3))], axis=0), axis=0)
+        length = np.sum(np.linalg.norm(seg, axis=-1), axis=0)
+        prev = chain_end[j, cols]  # vertex before the scattering point (radar when j == 0)
+        nxt = np.where((j + 1 < n_int)[:, None], vert[np.minimum(j + 1, depth - 1), cols], self.radar_pos)
+        w = _unit(sp - prev) + _unit(sp - nxt)
+        dep = _unit(vert[0] - self.radar_pos)
+        arr = _unit(vert[np.maximum(n_int - 1, 0), cols] - self.radar_pos)
+        return _Legs(point, coef, length, w, dep, arr)
+
+    # ------------------------------------------------------------------ clutter
+    def clutter(self):
+        """Static monostatic paths of the environment: (coef, length_m, dep, arr), cached."""
+        if self._clutter is not None:
+            return self._clutter
+        env, cfg = self.scene.environment, self.scene.raytrace
+        empty = (np.zeros(0, complex), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
+        if env is None or env.is_empty or not cfg.clutter:
+            self._clutter = empty
+            return empty
+        solver = self.rt.PathSolver()
+        p = solver(self.sionna_scene, max_depth=cfg.clutter_max_depth, samples_per_src=cfg.clutter_samples,
+                   max_num_paths_per_src=100_000, los=False, specular_reflection=True, diffuse_reflection=False,
+                   refraction=True, synthetic_array=True, seed=1)
+        valid = np.asarray(p.valid).reshape(-1).astype(bool)
+        ar, ai = p.a
+        coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
+        tau = np.asarray(p.tau, dtype=np.float64).reshape(-1)[valid]
+        depth = int(np.asarray(p.interactions).shape[0])
+        inter = np.asarray(p.interactions).reshape(depth, -1)[:, valid]
+        vert = np.asarray(p.vertices, dtype=np.float64).reshape(depth, -1, 3)[:, valid]
+        n_int = np.sum(inter != 0, axis=0)
+        cols = np.arange(coef.size)
+        if coef.size:
+            dep = _unit(vert[0] - self.radar_pos)
+            arr = _unit(vert[np.maximum(n_int - 1, 0), cols] - self.radar_pos)
+            chain = np.concatenate([np.broadcast_to(self.radar_pos, (1, coef.size, 3)), vert], axis=0)
+            chain = np.where((np.arange(depth + 1)[:, None] > n_int)[..., None], self.radar_pos, chain)
+            seg = np.diff(np.concatenate([chain, np.broadcast_to(self.radar_pos, (1, coef.size, 3))]), axis=0)
+            length = np.sum(np.linalg.norm(seg, axis=-1), axis=0)
+            # float32 vertices on a flat mirror: fall back to tau where the two disagree badly
+            length = np.where(np.abs(length - tau * constants.c) < 1e-3, length, tau * constants.c)
+        else:
+            dep = arr = np.zeros((0, 3))
+            length = np.zeros(0)
+        self._clutter = (coef, length, dep, arr)
+        return self._clutter
+
+
+class RaytraceBackend:
+    """Paths from Sionna RT (see the module docstring). One instance per scene render:
+    the Sionna scene is built on first use and reused for every frame."""
+
+    name = "raytrace"
+    supports_environment = True
+
+    def __init__(self):
+        self._world: _World | None = None
+        self._scene_id = None
+        from ..render import AnalyticBackend
+
+        #: labels come from the targets' own geometry
+        self.label_backend = AnalyticBackend()
+
+    def _world_for(self, scene, n_points: int) -> _World:
+        if self._world is None or self._scene_id != id(scene) or self._world.n_points != n_points:
+            self._world = _World(scene, n_points)
+            self._scene_id = id(scene)
+        return self._world
+
+    def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
+              states: list | None = None, state_index: int = 0) -> tuple[Paths, list[slice]]:
+        """Ray-traced paths at the chirp starts ``t0_s + dt_s`` (default: every chirp of
+        the frame starting at ``t0_s``); see the module docstring."""
+        from ..render import chirp_offsets_s, scene_scatterers
+
+        radar = scene.radar
+        dt = chirp_offsets_s(radar) if dt_s is None else np.asarray(dt_s, dtype=np.float64)
+        n_tx, n_t = dt.shape
+        groups, owners = scene_scatterers(scene, t0_s, dt, with_velocity=True, states=states, state_index=state_index)
+        pos = np.concatenate([g.positions_m for g in groups], axis=-2) if groups else np.zeros((n_tx, n_t, 0, 3))
+        vel = np.concatenate([g.velocities_mps for g in groups], axis=-2) if groups else np.zeros_like(pos)
+        rcs = (np.concatenate([np.broadcast_to(g.rcs_m2, g.positions_m.shape[:-1]) for g in groups], axis=-1)
+               if groups else np.zeros(pos.shape[:-1]))
+        world = self._world_for(scene, pos.shape[-2])
+        tx, rx = radar.antenna_positions_m()
+        d_tx = tx - world.radar_pos  # (n_tx, 3)
+        d_rx = rx - world.radar_pos  # (n_rx, 3)
+        n_rx = d_rx.shape[0]
+        scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
+        lam, c = radar.wavelength_m, constants.c
+        blocks = self._blocks(scene, dt)
+        parts_a, parts_tau, parts_fd = [], [], []
+        for b, (cols, ref) in enumerate(blocks):
+            # trace at the reference column (transmitter 0's chirp there)
+            t_ref_tx0 = dt[0, ref]
+            if pos.shape[-2]:
+                ref_pos = pos[0, ref]
+                ref_vel = vel[0, ref]
+                legs = world.trace(ref_pos, seed=b + 1)
+            else:
+                legs = _Legs(np.zeros(0, int), np.zeros(0, complex), np.zeros(0), np.zeros((0, 3)),
+                             np.zeros((0, 3)), np.zeros((0, 3)))
+            k = legs.point
+            P = pos[:, cols][:, :, k]  # (n_tx, nb, n, 3)
+            V = vel[:, cols][:, :, k]
+            if scene.raytrace.extrapolation == "kinematic":
+                dL = np.einsum("tbnx,nx->tbn", P - ref_pos[k], legs.w)
+                fd = -np.einsum("tbnx,nx->tbn", V, legs.w) / lam
+            else:
+                rate = np.einsum("nx,nx->n", ref_vel[k], legs.w)  # dL/dt at the trace
+                dL = rate * (dt[:, cols] - t_ref_tx0)[..., None]
+                fd = np.broadcast_to(-rate / lam, dL.shape)
+            tau = (legs.length_m + dL) / c  # (n_tx, nb, n)
+            amp = scale * legs.coef * np.sqrt(np.maximum(rcs[:, cols][:, :, k], 0.0))
+            # channel k*n_rx + m: plane-wave offsets of each antenna along the path's end directions
+            off_tx = -(d_tx @ legs.dep.T) / c  # (n_tx, n)
+            off_rx = -(d_rx @ legs.arr.T) / c  # (n_rx, n)
+            tau_ch = tau[:, None] + off_tx[:, None, None, :] + off_rx[None, :, None, :]
+            nb = len(cols)
+            parts_tau.append(tau_ch.reshape(n_tx * n_rx, nb, -1))
+            parts_a.append(np.broadcast_to(amp[:, None], tau_ch.shape).reshape(n_tx * n_rx, nb, -1))
+            parts_fd.append(np.broadcast_to(fd[:, None], tau_ch.shape).reshape(n_tx * n_rx, nb, -1))
+        # target paths differ in number between blocks: pad to a common width with zero amplitude
+        width = max((x.shape[-1] for x in parts_a), default=0)
+
+        def pad(x, value=0.0):
+            return np.pad(x, ((0, 0), (0, 0), (0, width - x.shape[-1])), constant_values=value)
+
+        order = np.argsort(np.concatenate([cols for cols, _ in blocks]))
+        amp = np.concatenate([pad(x) for x in parts_a], axis=1)[:, order]
+        tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
+        fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
+        target = Paths(amp, tau, fd)
+        clutter = self._clutter_paths(world, radar, d_tx, d_rx, n_t, scale)
+        # owners index the target scatterers, not paths: ray-traced paths are not split by
+        # target (labels come from label_backend); report empty slices
+        return Paths.concatenate([target, clutter], radar.n_channels, n_t), [slice(0, 0)] * len(owners)
+
+    @staticmethod
+    def _blocks(scene, dt: np.ndarray) -> list[tuple[np.ndarray, int]]:
+        """Columns of ``dt`` grouped into trace blocks: (columns, reference column)."""
+        radar = scene.radar
+        k = retrace_interval(scene)
+        chirp = np.rint(dt[0] / radar.chirp_interval_s).astype(np.int64)  # chirp index of each column
+        block = chirp // k
+        out = []
+        for b in np.unique(block):
+            cols = np.flatnonzero(block == b)
+            mid_chirp = b * k + (min(k, radar.chirps_per_frame - b * k)) // 2
+            ref = cols[np.argmin(np.abs(chirp[cols] - mid_chirp))]
+            out.append((cols, int(ref)))
+        return out
+
+    @staticmethod
+    def _clutter_paths(world: _World, radar, d_tx, d_rx, n_t: int, scale: float) -> Paths:
+        coef, length, dep, arr = world.clutter()
+        n_tx, n_rx = d_tx.shape[0], d_rx.shape[0]
+        c = constants.c
+        tau = length / c - (d_tx @ dep.T)[:, None, :] / c - (d_rx @ arr.T)[None, :, :] / c  # (n_tx, n_rx, n)
+        tau = np.broadcast_to(tau.reshape(n_tx * n_rx, 1, -1), (n_tx * n_rx, n_t, coef.size))
+        amp = np.broadcast_to(scale * coef, tau.shape)
+        return Paths(np.ascontiguousarray(amp), np.ascontiguousarray(tau), np.zeros(tau.shape))
