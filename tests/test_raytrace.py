@@ -1,0 +1,216 @@
+"""Ray-traced backend (Sionna RT) against closed forms and the analytic backend.
+
+Each scene is tiny (one point target, a plane or a wall) so that a case costs one JIT
+compilation (1-2 s on a 2-core CPU) and a few traces. Skipped where Sionna RT or a
+libLLVM >= 19 is missing (``.ci/run`` installs both).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import constants
+
+import fmcw_sim as fs
+from fmcw_sim._src.core.paths import Paths
+from fmcw_sim._src.core.processing import power_db, range_doppler_spectrum
+from fmcw_sim._src.core.synthesis import synthesize_if
+from fmcw_sim._src.fidelity import clean_map_db
+from fmcw_sim._src.materials import ITU_MATERIALS, fresnel_reflection, material_properties
+from fmcw_sim._src.render import backend_for
+
+
+
+def _ray_tracer_available() -> bool:
+    try:
+        import importlib.util
+
+        from fmcw_sim._src.raytrace.llvm import find_libllvm
+
+        if importlib.util.find_spec("sionna") is None:
+            return False
+        find_libllvm()
+        return True
+    except Exception:
+        return False
+
+
+pytestmark = pytest.mark.skipif(not _ray_tracer_available(), reason="Sionna RT or libLLVM >= 19 missing")
+
+RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0]}
+
+
+def rt_scene(targets, environment=None, radar=RADAR, **kw) -> fs.Scene:
+    d = {"radar": radar, "frames": 1, "fidelity": "raytrace", "targets": targets, "noise": {"thermal": False}, **kw}
+    if environment is not None:
+        d["environment"] = environment
+    return fs.scene_from_dict(d)
+
+
+def point(pos, vel=(0.0, 0.0, 0.0), rcs_dbsm=0.0):
+    return {"type": "point", "position_m": list(pos), "velocity_mps": list(vel), "rcs_dbsm": rcs_dbsm}
+
+
+def map_of(scene, paths: Paths) -> np.ndarray:
+    r = scene.radar
+    cube = synthesize_if(paths.amplitude, paths.delay_s, paths.doppler_hz, n_samples=r.samples_per_chirp,
+                         carrier_frequency_hz=r.carrier_frequency_hz, slope_hz_per_s=r.slope_hz_per_s,
+                         sample_rate_hz=r.sample_rate_hz, sampling=r.sampling)
+    return power_db(range_doppler_spectrum(cube, window_name=r.window, sampling=r.sampling, range_bins=r.range_bins))
+
+
+# ------------------------------------------------------------------ free space
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+@pytest.mark.parametrize("pos,vel", [((6.0, 0.3, 1.0), (-1.5, 0.0, 0.0)), ((2.5, -0.4, 1.2), (0.8, 0.3, 0.0))])
+def test_free_space_point_matches_analytic(preset, pos, vel):
+    """Same peak bin, amplitude within 1 dB (issue 4); measured: within 0.01 dB."""
+    radar = {"preset": preset, "position_m": [0.0, 0.0, 1.0]}
+    scene = rt_scene([point(pos, vel)], radar=radar)
+    traced = clean_map_db(scene, 0, "raytrace", backend=backend_for(scene))
+    analytic = clean_map_db(scene.with_overrides(fidelity="chirp"), 0, "chirp")
+    i = np.unravel_index(np.argmax(analytic), analytic.shape)
+    assert np.unravel_index(np.argmax(traced), traced.shape) == i
+    assert abs(traced[i] - analytic[i]) < 1.0
+    region = analytic > analytic[i] - 20.0
+    assert np.max(np.abs(traced - analytic)[region]) < 0.1
+
+
+# ------------------------------------------------------------------ two-ray ground
+def two_ray_paths(scene, target_pos, ground_z, material):
+    """Image-method model: direct and ground-reflected legs on transmit and receive.
+
+    Four two-way paths (direct-direct, direct-ground, ground-direct, ground-ground) with
+    the half-space Fresnel coefficient of the ground at the grazing angle
+    (Rappaport, *Wireless Communications*, 2nd ed., sec. 4.6, two-ray model; radar
+    form: Skolnik, *Radar Handbook*, 3rd ed., ch. 26, multipath propagation factor).
+    """
+    r = scene.radar
+    lam = r.wavelength_m
+    radar = np.asarray(r.position_m)
+    p = np.asarray(target_pos, dtype=float)
+    image = radar * [1, 1, -1] + [0, 0, 2 * ground_z]  # radar mirrored in the ground plane
+    d_dir = np.linalg.norm(p - radar)
+    d_gnd = np.linalg.norm(p - image)
+    grazing = np.arcsin(((radar[2] - ground_z) + (p[2] - ground_z)) / d_gnd)
+    eps = material_properties(material, r.carrier_frequency_hz).complex_permittivity(r.carrier_frequency_hz)
+    gamma = fresnel_reflection(eps, grazing, "V")
+    legs = [(d_dir, 1.0), (d_gnd, gamma)]
+    scale = np.sqrt(r.tx_power_w) * r.antenna_gain_linear * lam / (4 * np.pi) ** 1.5  # sigma = 1 m^2
+    amp, delay = [], []
+    for d1, g1 in legs:
+        for d2, g2 in legs:
+            amp.append(scale * g1 * g2 / (d1 * d2))
+            delay.append((d1 + d2) / constants.c)
+    n = r.chirps_per_frame
+    shape = (1, n, 4)
+    return Paths(np.broadcast_to(np.asarray(amp), shape).copy(), np.broadcast_to(np.asarray(delay), shape).copy(),
+                 np.zeros(shape))
+
+
+@pytest.mark.parametrize("material", ["concrete", "ground"])
+def test_ground_return_follows_two_ray_model(material):
+    """Target return vs range over a flat ground: within 1 dB of the analytic two-ray
+    model on the whole target region, at ranges where the bounce paths merge with the
+    direct one and where they separate."""
+    env = {"ground": {"height_m": 0.0, "material": material}}
+    scene = None
+    for x in (2.0, 4.0, 7.0, 11.0):
+        pos = (x, 0.0, 0.6)
+        scene = rt_scene([point(pos)], env, raytrace={"clutter": False})
+        backend = backend_for(scene)
+        traced, _ = backend.paths(scene, 0.0)
+        assert np.count_nonzero(np.abs(traced.amplitude[0, 0]) > 0) == 4  # LoS and ground on both legs
+        ref_paths = two_ray_paths(scene, pos, 0.0, material)
+        # each path: amplitude (incl. Fresnel phase) and length against the image method
+        a_rt = np.sort_complex(traced.amplitude[0, 0][np.abs(traced.amplitude[0, 0]) > 0])
+        a_ref = np.sort_complex(ref_paths.amplitude[0, 0].astype(complex))
+        np.testing.assert_allclose(np.sort(traced.delay_s[0, 0][np.abs(traced.amplitude[0, 0]) > 0]),
+                                   np.sort(ref_paths.delay_s[0, 0]), atol=1e-6 / constants.c)
+        assert np.max(np.abs(20 * np.log10(np.abs(a_rt) / np.abs(a_ref)))) < 0.1
+        m_rt, m_ref = map_of(scene, traced), map_of(scene, ref_paths)
+        region = m_ref > m_ref.max() - 20.0
+        assert abs(m_rt.max() - m_ref.max()) < 1.0
+        assert np.mean(np.abs(m_rt - m_ref)[region]) < 1.0
+
+
+# ------------------------------------------------------------------ wall: clutter and ghost
+def test_wall_gives_static_return_at_its_range_and_a_ghost_at_the_bounce_length():
+    d = 8.0
+    env = {"walls": [{"position_m": [d, 0.0, 1.0], "size_m": [8.0, 3.0], "orientation_deg": [90, 0, 0],
+                      "material": "concrete"}]}
+    target = (4.0, 0.5, 1.0)
+    scene = rt_scene([point(target, (1.0, 0.0, 0.0))], env)
+    radar = scene.radar
+    paths, _ = backend_for(scene).paths(scene, 0.0)
+    a, tau, fd = paths.amplitude[0, 0], paths.delay_s[0, 0], paths.doppler_hz[0, 0]
+    live = np.abs(a) > 0
+    half = tau[live] * constants.c / 2.0
+    # static return of the wall (monostatic specular): range d, zero Doppler
+    static = np.isclose(half, d, atol=1e-3)
+    assert static.any() and np.all(fd[live][static] == 0.0)
+    # ghost radar -> target -> wall -> radar: (|p| + |p'|) / 2 with p' the target mirrored in the wall
+    p = np.asarray(target) - radar.position_m
+    mirror = np.array([2 * d - target[0], target[1], target[2]]) - radar.position_m
+    ghost = (np.linalg.norm(p) + np.linalg.norm(mirror)) / 2.0
+    assert np.any(np.isclose(half, ghost, atol=1e-3))
+    assert np.any(np.isclose(half, np.linalg.norm(mirror), atol=1e-3))  # both legs via the wall
+    # and in the map: a peak at the wall's range bin on the zero-Doppler row, one near the ghost's range
+    rd = clean_map_db(scene, 0, "raytrace")
+    rng = radar.range_axis_m
+    zero = radar.chirps_per_frame // 2
+    j_wall = int(np.argmin(np.abs(rng - d)))
+    assert np.argmax(rd[zero, j_wall - 3:j_wall + 4]) in (2, 3, 4)
+    j_ghost = int(np.argmin(np.abs(rng - ghost)))
+    col = rd[:, j_ghost - 1:j_ghost + 2].max()
+    floor = np.median(rd)
+    assert col > floor + 40.0
+
+
+# ------------------------------------------------------------------ shadowing
+def test_target_behind_a_box_disappears():
+    target = (6.0, 0.0, 1.0)
+    box = {"boxes": [{"position_m": [3.0, 0.0, 1.0], "size_m": [0.5, 2.0, 2.0], "material": "metal"}]}
+    side = {"boxes": [{"position_m": [3.0, 3.0, 1.0], "size_m": [0.5, 2.0, 2.0], "material": "metal"}]}
+    cfg = {"clutter": False}
+    hidden = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], box, raytrace=cfg), 0, "raytrace")
+    open_ = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], side, raytrace=cfg), 0, "raytrace")
+    i = np.unravel_index(np.argmax(open_), open_.shape)
+    assert hidden[i] < open_[i] - 60.0
+
+
+# ------------------------------------------------------------------ materials and meshes
+def test_material_table_matches_sionna_at_the_carrier():
+    from fmcw_sim._src.raytrace.backend import import_sionna
+
+    import_sionna()
+    from sionna.rt.radio_materials.itu import ITU_MATERIALS_PROPERTIES
+
+    for name, ranges in ITU_MATERIALS.items():
+        for rng, coefs in ranges.items():
+            assert ITU_MATERIALS_PROPERTIES[name][rng] == coefs
+
+
+def test_mesh_units_are_applied(tmp_path):
+    """A 0.5 x 2 x 2 m occluder given in mm hides the target exactly like the same box in m."""
+    import trimesh
+
+    trimesh.creation.box(extents=(500.0, 2000.0, 2000.0)).export(tmp_path / "wall_mm.ply")
+    env = {"meshes": [{"file": str(tmp_path / "wall_mm.ply"), "units": "mm", "position_m": [3.0, 0.0, 1.0],
+                       "material": "metal"}]}
+    paths, _ = backend_for(s := rt_scene([point((6.0, 0.0, 1.0))], env)).paths(s, 0.0)
+    half = paths.delay_s[0, 0][np.abs(paths.amplitude[0, 0]) > 0] * constants.c / 2
+    np.testing.assert_allclose(half, [2.75], atol=1e-3)  # only the box's front face, at 3 - 0.25 m
+
+
+def test_pedestrian_over_ground_keeps_limb_micro_doppler():
+    """Frozen geometry per trace, limbs still move: the traced map's Doppler spread is
+    that of the analytic pedestrian (same torso bin, feet far from the torso)."""
+    ped = {"type": "pedestrian", "position_m": [7.0, 0.0, 0.0], "heading_deg": 180.0, "speed_mps": 1.4,
+           "height_m": 1.75}
+    scene = rt_scene([ped], {"ground": {"height_m": 0.0, "material": "concrete"}}, raytrace={"clutter": False})
+    free = rt_scene([ped])
+    rd = clean_map_db(scene, 0, "raytrace")
+    an = clean_map_db(free.with_overrides(fidelity="chirp"), 0, "chirp")
+    assert np.unravel_index(np.argmax(rd), rd.shape)[0] == np.unravel_index(np.argmax(an), an.shape)[0]
+    spread = lambda m: np.ptp(np.flatnonzero(m.max(axis=1) > m.max() - 25.0))  # noqa: E731
+    assert spread(rd) >= 0.8 * spread(an)
