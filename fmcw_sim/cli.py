@@ -64,12 +64,24 @@ def _info(args) -> int:
     level, why = resolve_level(scene)
     pred = predict_errors(scene)
     print(f"fidelity: {scene.fidelity} -> {level} ({why})")
-    if scene.fidelity != "auto":
-        auto, auto_why = pred.pick(scene.tolerance_db)
-        print(f"fidelity auto would pick {auto}: {auto_why}")
-    print("predicted error on the target region vs sample (dB): "
-          + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
-          + f"; tolerance_db {scene.tolerance_db:g}")
+    env = scene.environment
+    if level == "raytrace":
+        from ._src.raytrace.backend import retrace_interval
+
+        rt = scene.raytrace
+        parts = [] if env is None else ([f"ground ({env.ground.material})"] if env.ground else []) + [
+            f"{len(getattr(env, k))} {k}" for k in ("walls", "boxes", "meshes") if getattr(env, k)]
+        print(f"environment: {', '.join(parts) or 'free space'}")
+        print(f"ray tracing: re-trace every {retrace_interval(scene)} of {radar.chirps_per_frame} chirps, "
+              f"{rt.extrapolation} extrapolation, max_depth {rt.max_depth}, {rt.samples_per_point} rays per "
+              f"scattering point, clutter {'on' if rt.clutter else 'off'}, device {rt.device}")
+    if env is None or env.is_empty:
+        if scene.fidelity != "auto":
+            auto, auto_why = pred.pick(scene.tolerance_db)
+            print(f"fidelity auto would pick {auto}: {auto_why}")
+        print("predicted error on the target region vs sample (dB): "
+              + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
+              + f"; tolerance_db {scene.tolerance_db:g}")
     for w in scene_warnings(scene):
         print(f"warning: {w}")
     return 0

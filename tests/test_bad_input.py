@@ -199,3 +199,60 @@ def test_error_field_is_exact_path(text, field, tmp_path):
     with pytest.raises(fs.ConfigError) as info:
         fs.load_scene(tmp_path / "scene.yaml")
     assert info.value.field == field
+
+
+# ------------------------------------------------------------------ environments (ray tracing)
+ENV_BASE = BASE + "fidelity: raytrace\n"
+BOX_M = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n" \
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n" \
+        "0 0 0\n{s} 0 0\n{s} {s} 0\n0 {s} {s}\n3 0 1 2\n3 0 2 3\n"
+
+
+def env(section: str) -> str:
+    return ENV_BASE + f"environment:\n  {section}\n"
+
+
+# (scene YAML, extra files {name: text}, substring of the error line)
+ENV_CASES = [
+    pytest.param(env("ground: {material: unobtainium}"), {}, "environment.ground.material", id="unknown-material"),
+    pytest.param(env("walls: [{position_m: [8, 0, 1], size_m: [4, 2], material: brick}]"), {},
+                 "environment.walls[0].material", id="material-undefined-at-77GHz"),
+    pytest.param(env("meshes: [{file: nowhere.ply, units: m, material: metal}]"), {},
+                 "environment.meshes[0].file", id="mesh-missing"),
+    pytest.param(env("meshes: [{file: junk.ply, units: m, material: metal}]"), {"junk.ply": "hello, not a mesh\n"},
+                 "environment.meshes[0].file", id="mesh-not-a-mesh"),
+    pytest.param(env("meshes: [{file: car.stl, units: m, material: metal}]"), {"car.stl": "solid x\nendsolid x\n"},
+                 "environment.meshes[0].file", id="mesh-wrong-format"),
+    pytest.param(env("meshes: [{file: car_mm.ply, units: m, material: metal}]"), {"car_mm.ply": BOX_M.format(s=4500)},
+                 "environment.meshes[0].units", id="mesh-in-mm-declared-m"),
+    pytest.param(env("meshes: [{file: tiny.ply, units: mm, material: metal}]"), {"tiny.ply": BOX_M.format(s=2)},
+                 "environment.meshes[0].units", id="mesh-absurdly-small"),
+    pytest.param(env("meshes: [{file: car.ply, material: metal}]"), {"car.ply": BOX_M.format(s=4)},
+                 "environment.meshes[0].units", id="mesh-units-missing"),
+    pytest.param(env("meshes: [{file: car.ply, units: km, material: metal}]"), {"car.ply": BOX_M.format(s=4)},
+                 "environment.meshes[0].units", id="mesh-units-unknown"),
+    pytest.param(env("walls: [{position_m: [8, 0, 1], size_m: [-4, 2], material: concrete}]"), {},
+                 "environment.walls[0]", id="wall-negative-size"),
+    pytest.param(env("trees: []"), {}, "environment.trees", id="environment-unknown-key"),
+    pytest.param(env("materials: {mud: {relative_permittivity: 0.5, conductivity_s_per_m: 1}}"), {},
+                 "environment.materials.mud.relative_permittivity", id="custom-permittivity-below-1"),
+    pytest.param(BASE + "environment:\n  ground: {material: concrete}\n", {}, "fidelity",
+                 id="environment-at-analytic-level"),
+    pytest.param(ENV_BASE + "raytrace: {retrace_every_chirps: 0}\n", {}, "raytrace.retrace_every_chirps",
+                 id="retrace-zero"),
+    pytest.param(ENV_BASE + "raytrace: {device: tpu}\n", {}, "raytrace.device", id="raytrace-device-unknown"),
+]
+
+
+@pytest.mark.parametrize("command", ["render", "info"])
+@pytest.mark.parametrize("text, files, expected", ENV_CASES)
+def test_bad_environment(command, text, files, expected, tmp_path, capsys):
+    (tmp_path / "scene.yaml").write_text(text)
+    for name, body in files.items():
+        (tmp_path / name).write_text(body)
+    argv = render_argv(tmp_path) if command == "render" else ["info", str(tmp_path / "scene.yaml")]
+    rc = main(argv)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("fmcw-sim: warning:")]
+    assert rc != 0
+    assert len(lines) == 1 and expected in lines[0], lines
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["scene.yaml", *files])

@@ -39,3 +39,18 @@ def test_free_space_render_loads_no_plotting_torch_or_ray_tracer(tmp_path):
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "a.h5")], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], check=True)
     assert out.stdout.strip() == ""
+
+
+def test_environment_scene_validates_without_the_ray_tracer():
+    """Loading and checking a ray-traced scene (materials, meshes) imports no sionna,
+    mitsuba or drjit: only rendering it does."""
+    code = (
+        "import sys, fmcw_sim as fs\n"
+        "s = fs.load_scene('scenes/corridor_pedestrian.yaml')\n"
+        "assert s.fidelity == 'raytrace'\n"
+        "bad = [m for m in ('sionna', 'mitsuba', 'drjit') if m in sys.modules]\n"
+        "print(','.join(bad))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True)
+    assert out.stdout.strip() == ""

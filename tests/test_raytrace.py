@@ -7,6 +7,8 @@ libLLVM >= 19 is missing (``.ci/run`` installs both).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from scipy import constants
@@ -35,7 +37,9 @@ def _ray_tracer_available() -> bool:
         return False
 
 
-pytestmark = pytest.mark.skipif(not _ray_tracer_available(), reason="Sionna RT or libLLVM >= 19 missing")
+#: CI installs the ray tracer (.ci/system-deps.sh): there a missing one fails instead of skipping
+pytestmark = pytest.mark.skipif(not _ray_tracer_available() and os.environ.get("CI") != "true",
+                                reason="Sionna RT or libLLVM >= 19 missing")
 
 RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0]}
 

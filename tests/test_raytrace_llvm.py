@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from fmcw_sim._src.raytrace import llvm
@@ -58,3 +60,22 @@ def test_configure_sets_the_variable(libs, monkeypatch):
     dirs = libs("libLLVM.so.19.1")
     path = llvm.configure_llvm(search_dirs=dirs)
     assert os.environ[llvm.ENV_VAR] == path
+
+
+def test_render_without_a_usable_libllvm_fails_cleanly(tmp_path):
+    """No libLLVM (and the CPU asked for): one error line naming DRJIT_LIBLLVM_PATH, no output."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    scene = tmp_path / "s.yaml"
+    scene.write_text((root / "scenes" / "pedestrian_over_ground.yaml").read_text().replace(
+        "raytrace:\n", "raytrace:\n  device: cpu\n"))
+    env = {**os.environ, "DRJIT_LIBLLVM_PATH": str(tmp_path / "no-such-libLLVM.so")}
+    out = subprocess.run([sys.executable, "-m", "fmcw_sim.cli", "render", str(scene), "-o", str(tmp_path / "o.h5"),
+                          "--no-progress"], capture_output=True, text=True, env=env, cwd=root)
+    assert out.returncode != 0
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "DRJIT_LIBLLVM_PATH" in lines[0], out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]

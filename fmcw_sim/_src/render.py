@@ -164,7 +164,7 @@ def backend_for(scene: Scene):
     if scene.fidelity == "raytrace":
         from .raytrace.backend import RaytraceBackend
 
-        return RaytraceBackend()
+        return RaytraceBackend(scene.raytrace.device)
     return AnalyticBackend()
 
 

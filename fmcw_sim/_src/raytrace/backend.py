@@ -61,6 +61,13 @@ _ANCHOR_DEPTH_M = 100.0
 _SIONNA = None
 
 
+def _cuda_driver_present() -> bool:
+    import ctypes.util
+    import os
+
+    return os.path.exists("/dev/nvidiactl") or ctypes.util.find_library("cuda") is not None
+
+
 def import_sionna(device: str = "auto"):
     """Import Sionna RT once, choosing the Dr.Jit variant for ``device``.
 
@@ -71,6 +78,14 @@ def import_sionna(device: str = "auto"):
     global _SIONNA
     if _SIONNA is not None:
         return _SIONNA
+    # DRJIT_LIBLLVM_PATH must be set before Dr.Jit loads; a missing libLLVM only matters without CUDA
+    llvm_error = None
+    try:
+        configure_llvm()
+    except RayTracingUnavailable as exc:
+        llvm_error = exc
+        if device == "cpu" or not _cuda_driver_present():
+            raise  # before Dr.Jit loads (it would print its own failure to stderr)
     try:
         import drjit as dr
         import mitsuba as mi
@@ -83,7 +98,8 @@ def import_sionna(device: str = "auto"):
         if cuda:
             mi.set_variant("cuda_ad_mono_polarized")
         else:
-            configure_llvm()
+            if llvm_error is not None:
+                raise llvm_error
             try:
                 mi.set_variant("llvm_ad_mono_polarized")
             except Exception as exc:  # Dr.Jit fails to load libLLVM
@@ -309,7 +325,8 @@ class RaytraceBackend:
     name = "raytrace"
     supports_environment = True
 
-    def __init__(self):
+    def __init__(self, device: str = "auto"):
+        import_sionna(device)  # fail here, before any output is opened, when the ray tracer cannot run
         self._world: _World | None = None
         self._scene_id = None
         from ..render import AnalyticBackend
