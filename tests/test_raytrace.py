@@ -218,3 +218,45 @@ def test_pedestrian_over_ground_keeps_limb_micro_doppler():
     assert np.unravel_index(np.argmax(rd), rd.shape)[0] == np.unravel_index(np.argmax(an), an.shape)[0]
     spread = lambda m: np.ptp(np.flatnonzero(m.max(axis=1) > m.max() - 25.0))  # noqa: E731
     assert spread(rd) >= 0.8 * spread(an)
+
+
+@pytest.fixture(scope="module")
+def walker_over_ground():
+    """A walker over concrete and its map traced at every chirp (the reference), computed once."""
+    from fmcw_sim._src.render import frame_labels
+
+    ped = {"type": "pedestrian", "position_m": [6.0, 0.3, 0.0], "heading_deg": 180.0, "speed_mps": 1.4,
+           "height_m": 1.75}
+    base = rt_scene([ped], {"ground": {"height_m": 0.0, "material": "concrete"}},
+                    raytrace={"clutter": False, "samples_per_point": 1000})
+
+    def variant(k, mode):
+        return base.with_overrides(raytrace={**base.raytrace.model_dump(), "retrace_every_chirps": k,
+                                             "extrapolation": mode})
+
+    return variant, clean_map_db(variant(1, "kinematic"), 0, "raytrace"), frame_labels(base, frame=0)[1]
+
+
+def _retrace_error(walker, k, mode) -> float:
+    from fmcw_sim._src.core.metrics import map_errors
+
+    variant, ref, boxes = walker
+    test = clean_map_db(variant(k, mode), 0, "raytrace")
+    return map_errors(ref, test, boxes, region_db=20.0, dynamic_range_db=60.0)["mean_db"]
+
+
+@pytest.mark.parametrize("mode, k, bound_db", [("kinematic", 128, 0.05), ("kinematic", 16, 0.01),
+                                               ("doppler", 16, 0.05)])
+def test_retracing_interval_against_every_chirp(walker_over_ground, mode, k, bound_db):
+    """Between traces, paths follow their scatterers: the map stays within a small mean
+    error (target region) of tracing at every chirp; benchmarks/raytrace_retrace.py
+    measures the whole trade-off (bounds here are 5-10x the measured errors)."""
+    assert _retrace_error(walker_over_ground, k, mode) < bound_db
+
+
+def test_constant_doppler_degrades_over_a_frame_but_kinematic_does_not(walker_over_ground):
+    """Limbs accelerate: holding each path's traced Doppler for a whole frame costs far
+    more than following the true displacement (measured 0.2-0.5 dB against 0.007 dB)."""
+    doppler = _retrace_error(walker_over_ground, 128, "doppler")
+    kinematic = _retrace_error(walker_over_ground, 128, "kinematic")
+    assert doppler > 0.05 and doppler > 5 * kinematic
