@@ -18,4 +18,6 @@ environment:
     - {position_m: [6.0, 1.5, 1.4], size_m: [12.0, 2.8], material: plasterboard, thickness_m: 0.1}
     - {position_m: [6.0, -1.5, 1.4], size_m: [12.0, 2.8], material: plasterboard, thickness_m: 0.1}
     - {position_m: [12.0, 0.0, 1.4], size_m: [3.0, 2.8], orientation_deg: [90, 0, 0], material: concrete}
+raytrace:
+  retrace_every_chirps: 32     # see benchmarks/raytrace_retrace.py
 noise: {thermal: true}

@@ -1,14 +1,15 @@
-# A cyclist riding towards the radar beside a concrete wall (2 m to its left):
-# the wall returns a static line where it faces the radar, and the cyclist appears
-# a second time, further away, through the wall bounce (a ghost whose Doppler is
-# the bounce path's rate of change).
+# A cyclist riding towards the radar beside a concrete wall (2 m to its left). The
+# wall returns a static line at 2.5 m (its point facing the radar at normal
+# incidence), and the cyclist appears again further away through the wall bounce:
+# ghosts at (|p| + |p'|) / 2 and |p'|, p' the cyclist mirrored in the wall, each with
+# the Doppler of its own bounce path.
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 23
 fidelity: raytrace
 targets:
   - type: cyclist
-    position_m: [11.0, 0.5, 0.0]
+    position_m: [9.0, 0.5, 0.0]
     heading_deg: 180
     speed_mps: 4.17
     wheel_radius_m: 0.34
@@ -17,6 +18,10 @@ targets:
 environment:
   ground: {height_m: 0.0, material: asphalt}
   walls:
-    # runs along x at y = 2.5 m, from x = 1 m to 21 m, 3 m high
-    - {position_m: [11.0, 2.5, 1.5], size_m: [20.0, 3.0], material: concrete, thickness_m: 0.2}
+    # runs along x at y = 2.5 m, from x = -1 m to 21 m, 3 m high
+    - {position_m: [10.0, 2.5, 1.5], size_m: [22.0, 3.0], material: concrete, thickness_m: 0.2}
+raytrace:
+  # one trace per frame: 0.07 dB mean error (target region) against tracing every chirp,
+  # 1.6 s per frame instead of 118 s (benchmarks/raytrace_retrace.py --cyclist)
+  retrace_every_chirps: 128
 noise: {thermal: true}
