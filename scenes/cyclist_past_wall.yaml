@@ -2,7 +2,8 @@
 # wall returns a static line at 2.5 m (its point facing the radar at normal
 # incidence), and the cyclist appears again further away through the wall bounce:
 # ghosts at (|p| + |p'|) / 2 and |p'|, p' the cyclist mirrored in the wall, each with
-# the Doppler of its own bounce path.
+# the Doppler of its own bounce path. The rough road adds diffuse clutter at zero
+# Doppler at every range.
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 23
@@ -16,7 +17,8 @@ targets:
     n_spokes: 32
     gear_ratio: 2.6
 environment:
-  ground: {height_m: 0.0, material: asphalt}
+  # rough asphalt: 4 % of the reflected energy scattered diffusely (S = 0.2): road clutter
+  ground: {height_m: 0.0, material: asphalt, scattering_coefficient: 0.2}
   walls:
     # runs along x at y = 2.5 m, from x = -1 m to 21 m, 3 m high
     - {position_m: [10.0, 2.5, 1.5], size_m: [22.0, 3.0], material: concrete, thickness_m: 0.2}
@@ -24,4 +26,5 @@ raytrace:
   # one trace per frame: 0.07 dB mean error (target region) against tracing every chirp,
   # 1.6 s per frame instead of 118 s (benchmarks/raytrace_retrace.py --cyclist)
   retrace_every_chirps: 128
+  clutter_diffuse: true
 noise: {thermal: true}

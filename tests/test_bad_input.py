@@ -234,6 +234,8 @@ ENV_CASES = [
     pytest.param(env("walls: [{position_m: [8, 0, 1], size_m: [-4, 2], material: concrete}]"), {},
                  "environment.walls[0]", id="wall-negative-size"),
     pytest.param(env("trees: []"), {}, "environment.trees", id="environment-unknown-key"),
+    pytest.param(env("ground: {material: concrete, scattering_coefficient: 1.5}"), {},
+                 "environment.ground.scattering_coefficient", id="scattering-coefficient-above-1"),
     pytest.param(env("materials: {mud: {relative_permittivity: 0.5, conductivity_s_per_m: 1}}"), {},
                  "environment.materials.mud.relative_permittivity", id="custom-permittivity-below-1"),
     pytest.param(BASE + "environment:\n  ground: {material: concrete}\n", {}, "fidelity",

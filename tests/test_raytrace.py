@@ -260,3 +260,27 @@ def test_constant_doppler_degrades_over_a_frame_but_kinematic_does_not(walker_ov
     doppler = _retrace_error(walker_over_ground, 128, "doppler")
     kinematic = _retrace_error(walker_over_ground, 128, "kinematic")
     assert doppler > 0.05 and doppler > 5 * kinematic
+
+
+def test_diffuse_ground_clutter_is_static_and_spread_over_range():
+    """With a scattering coefficient and clutter_diffuse, the ground returns clutter at
+    zero Doppler at every range (falling with range), the same in every frame; the
+    moving target's bins do not change."""
+    def scene(s, diffuse):
+        return rt_scene([point((6.0, 0.0, 1.0), (-1.0, 0.0, 0.0))],
+                        {"ground": {"height_m": 0.0, "material": "concrete", "scattering_coefficient": s}},
+                        raytrace={"clutter_diffuse": diffuse}, frames=2)
+
+    specular, diffuse = scene(0.0, False), scene(0.3, True)
+    b = backend_for(diffuse)
+    m0 = clean_map_db(specular, 0, "raytrace")
+    m1 = clean_map_db(diffuse, 0, "raytrace", backend=b)
+    m1_next = clean_map_db(diffuse, 1, "raytrace", backend=b)
+    radar = diffuse.radar
+    zero = radar.chirps_per_frame // 2
+    cols = [int(np.argmin(np.abs(radar.range_axis_m - r))) for r in (2.0, 4.0, 6.0, 8.0)]
+    assert np.all(m1[zero, cols] > m0[zero, cols] + 30.0)
+    assert m1[zero, cols[0]] > m1[zero, cols[-1]]  # weaker with range
+    np.testing.assert_allclose(m1[zero], m1_next[zero], atol=0.05)  # static (the target moves on)
+    i = np.unravel_index(np.argmax(m0), m0.shape)
+    assert abs(m1[i] - m0[i]) < 0.1  # the target's peak is untouched

@@ -28,7 +28,9 @@ Geometry (metres, degrees; the scene's x-y-z frame with z up):
   in, ft); the file's coordinates are scaled by it, then rotated and moved.
 
 ``orientation_deg`` is [yaw, pitch, roll]: rotations about z, y and x, applied in
-that order as in Sionna RT.
+that order as in Sionna RT. ``scattering_coefficient`` S (0-1, default 0) of any
+surface sends the fraction S^2 of the reflected energy into a Lambertian lobe
+(Sionna RT's diffuse model); it only matters with ``raytrace.clutter_diffuse``.
 
 Validated without importing the ray tracer.
 """
@@ -63,6 +65,7 @@ class CustomMaterial(_Strict):
 class Ground(_Strict):
     height_m: Number = 0.0
     material: StrictStr
+    scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
     size_m: Number | None = Field(default=None, gt=0.0, le=20_000.0)
     thickness_m: Number = Field(default=1.0, gt=0.0, le=100.0)
 
@@ -73,6 +76,7 @@ class Wall(_Strict):
     orientation_deg: Vec3 = (0.0, 0.0, 0.0)
     material: StrictStr
     thickness_m: Number = Field(default=0.2, gt=0.0, le=100.0)
+    scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 
     def model_post_init(self, _ctx) -> None:
         if min(self.size_m) <= 0:
@@ -84,6 +88,7 @@ class Box(_Strict):
     size_m: Vec3
     orientation_deg: Vec3 = (0.0, 0.0, 0.0)
     material: StrictStr
+    scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 
 
 class MeshObject(_Strict):
@@ -92,6 +97,7 @@ class MeshObject(_Strict):
     position_m: Vec3 = (0.0, 0.0, 0.0)
     orientation_deg: Vec3 = (0.0, 0.0, 0.0)
     material: StrictStr
+    scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 
 
 class Environment(_Strict):

@@ -57,9 +57,13 @@ def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
     radar = scene.radar
     t0 = frame * radar.frame_period_s
     kw = _radar_kw(radar)
-    if level in ("chirp", "raytrace"):  # ray-traced paths are synthesised stop-and-hop per chirp
+    if level == "chirp":
         p, _ = backend.paths(scene, t0)
         x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
+    elif level == "raytrace":  # ray-traced target paths stop-and-hop per chirp, static paths once
+        p, _ = backend.paths(scene, t0, include_static=False)
+        x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
+        x += backend.static_cube(scene)
     elif level == "frame":
         p, _ = backend.paths(scene, t0)
         x = synthesize_if_frame(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,

@@ -54,7 +54,10 @@ class RaytraceConfig(BaseModel):
     (1: direct paths only; 3: one bounce on each leg). ``samples_per_point``: rays
     launched from each scattering point. ``polarization`` of the radar's antennas.
     ``clutter``: also trace the static environment's returns (radar -> surfaces ->
-    radar) with ``clutter_max_depth`` bounces. ``device``: ``auto`` uses CUDA when
+    radar) with ``clutter_max_depth`` bounces, ``clutter_samples`` rays; with
+    ``clutter_diffuse`` also the diffuse returns of surfaces whose
+    ``scattering_coefficient`` is above 0 (ground clutter at every range; phases
+    fixed per scene by its seed). ``device``: ``auto`` uses CUDA when
     Dr.Jit finds a GPU, else the CPU (LLVM).
     """
 
@@ -68,6 +71,7 @@ class RaytraceConfig(BaseModel):
     clutter: StrictBool = True
     clutter_max_depth: StrictInt = Field(default=2, ge=1, le=8)
     clutter_samples: StrictInt = Field(default=200_000, ge=1000, le=100_000_000)
+    clutter_diffuse: StrictBool = False
     device: Literal["auto", "cpu", "cuda"] = "auto"
 
 

@@ -186,20 +186,22 @@ class _World:
                                     height=1e-3, position=mi.Point3f(*[float(x) for x in self.anchor])))
             self.solver = rcs.RCSSolver()
         self._clutter = None
+        #: IF samples of the static paths, filled by RaytraceBackend.static_cube
+        self.static_cube = None
 
     # ------------------------------------------------------------------ environment
-    def _material(self, rt, name: str, thickness: float, cache: dict):
-        key = (name, round(thickness, 9))
+    def _material(self, rt, name: str, thickness: float, scattering: float, cache: dict):
+        key = (name, round(thickness, 9), round(scattering, 9))
         if key in cache:
             return cache[key]
         env = self.scene.environment
         uid = f"{name}_{len(cache)}"
         if name in ITU_MATERIALS and name not in env.materials:
-            mat = rt.ITURadioMaterial(uid, name, thickness=thickness)
+            mat = rt.ITURadioMaterial(uid, name, thickness=thickness, scattering_coefficient=scattering)
         else:
             mp = material_properties(name, self.scene.radar.carrier_frequency_hz, env.materials)
             mat = rt.RadioMaterial(uid, thickness=thickness, relative_permittivity=mp.relative_permittivity,
-                                   conductivity=mp.conductivity_s_per_m)
+                                   conductivity=mp.conductivity_s_per_m, scattering_coefficient=scattering)
         cache[key] = mat
         return mat
 
@@ -212,32 +214,32 @@ class _World:
         out, cache = [], {}
         tmp = Path(self._tmp.name)
 
-        def add(name, verts, faces, material, thickness):
+        def add(name, verts, faces, surface, thickness):
             path = tmp / f"{name}.ply"
             trimesh.Trimesh(vertices=verts, faces=faces, process=False).export(str(path))
-            out.append(rt.SceneObject(fname=str(path), name=name,
-                                      radio_material=self._material(rt, material, thickness, cache)))
+            mat = self._material(rt, surface.material, thickness, surface.scattering_coefficient, cache)
+            out.append(rt.SceneObject(fname=str(path), name=name, radio_material=mat))
 
         if env.ground is not None:
             g = env.ground
             size = g.size_m or max(50.0, 4.0 * self.scene.radar.max_range_m)
             centre = np.array([self.radar_pos[0], self.radar_pos[1], g.height_m])
             v, f = rectangle(centre, size, size, (1, 0, 0), (0, 1, 0))
-            add("ground", v, f, g.material, g.thickness_m)
+            add("ground", v, f, g, g.thickness_m)
         for i, w in enumerate(env.walls):
             r = rotation_matrix(w.orientation_deg)
             v, f = rectangle(w.position_m, w.size_m[0], w.size_m[1], r[:, 0], r[:, 2])
-            add(f"wall_{i}", v, f, w.material, w.thickness_m)
+            add(f"wall_{i}", v, f, w, w.thickness_m)
         for i, b in enumerate(env.boxes):
             m = trimesh.creation.box(extents=b.size_m)
             v = np.asarray(m.vertices) @ rotation_matrix(b.orientation_deg).T + np.asarray(b.position_m)
-            add(f"box_{i}", v, np.asarray(m.faces), b.material, 10.0)  # a closed solid: thickness unused
+            add(f"box_{i}", v, np.asarray(m.faces), b, 10.0)  # a closed solid: thickness unused
         for i, m in enumerate(env.meshes):
             try:
                 v, f = mesh_world(m, Path(self.scene.base_dir), f"environment.meshes[{i}]")
             except ValueError as exc:
                 raise ConfigError(f"environment.meshes[{i}].file", str(exc)) from None
-            add(f"mesh_{i}", v, f, m.material, 10.0)
+            add(f"mesh_{i}", v, f, m, 10.0)
         return out
 
     # ------------------------------------------------------------------ targets
@@ -289,10 +291,11 @@ class _World:
         if env is None or env.is_empty or not cfg.clutter:
             self._clutter = empty
             return empty
-        solver = self.rt.PathSolver()
+        solver = self.rt.PathSolver(deterministic=cfg.clutter_diffuse)
         p = solver(self.sionna_scene, max_depth=cfg.clutter_max_depth, samples_per_src=cfg.clutter_samples,
-                   max_num_paths_per_src=100_000, los=False, specular_reflection=True, diffuse_reflection=False,
-                   refraction=True, synthetic_array=True, seed=1)
+                   max_num_paths_per_src=max(100_000, 2 * cfg.clutter_samples), los=False,
+                   specular_reflection=True, diffuse_reflection=cfg.clutter_diffuse, refraction=True,
+                   synthetic_array=True, seed=self.scene.seed)
         valid = np.asarray(p.valid).reshape(-1).astype(bool)
         ar, ai = p.a
         coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
@@ -341,9 +344,12 @@ class RaytraceBackend:
         return self._world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
-              states: list | None = None, state_index: int = 0) -> tuple[Paths, list[slice]]:
+              states: list | None = None, state_index: int = 0, include_static: bool = True
+              ) -> tuple[Paths, list[slice]]:
         """Ray-traced paths at the chirp starts ``t0_s + dt_s`` (default: every chirp of
-        the frame starting at ``t0_s``); see the module docstring."""
+        the frame starting at ``t0_s``); see the module docstring. ``include_static``:
+        append the environment's static paths (the same at every chirp; the renderer
+        synthesises them once with :meth:`static_cube` instead)."""
         from ..render import chirp_offsets_s, scene_scatterers
 
         radar = scene.radar
@@ -404,10 +410,36 @@ class RaytraceBackend:
         tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
         fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
         target = Paths(amp, tau, fd)
+        if not include_static:
+            return target, [slice(0, 0)] * len(owners)
         clutter = self._clutter_paths(world, radar, d_tx, d_rx, n_t, scale)
         # owners index the target scatterers, not paths: ray-traced paths are not split by
         # target (labels come from label_backend); report empty slices
         return Paths.concatenate([target, clutter], radar.n_channels, n_t), [slice(0, 0)] * len(owners)
+
+    def static_cube(self, scene) -> np.ndarray:
+        """IF samples of the static environment, (n_channels, 1, n_samples): a static
+        path's beat signal is the same at every chirp. Computed once per scene."""
+        from ..core.synthesis import synthesize_if
+
+        radar = scene.radar
+        n_points = sum(g.n for g in self._groups_at(scene)) if self._world is None else self._world.n_points
+        world = self._world_for(scene, n_points)
+        if world.static_cube is None:
+            tx, rx = radar.antenna_positions_m()
+            scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
+            p = self._clutter_paths(world, radar, tx - world.radar_pos, rx - world.radar_pos, 1, scale)
+            world.static_cube = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
+                                              carrier_frequency_hz=radar.carrier_frequency_hz,
+                                              slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
+                                              sampling=radar.sampling)
+        return world.static_cube
+
+    @staticmethod
+    def _groups_at(scene):
+        from ..render import chirp_offsets_s, scene_scatterers
+
+        return scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1], with_velocity=False)[0]
 
     @staticmethod
     def _blocks(scene, dt: np.ndarray) -> list[tuple[np.ndarray, int]]:
