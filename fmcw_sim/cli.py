@@ -11,6 +11,8 @@ from pathlib import Path
 from ._src.errors import ConfigError, FmcwSimError
 
 FIDELITY_CHOICES = ("rd-direct", "frame", "chirp", "sample", "auto")
+#: render and spectrogram also take the ray tracer (randomised datasets are free space)
+SCENE_FIDELITY_CHOICES = FIDELITY_CHOICES + ("raytrace",)
 
 
 def _out_path(value: str, suffixes: tuple[str, ...], flag: str) -> Path:
@@ -129,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="override the scene's seed")
     r.add_argument("--preview", help="also write a preview image: .png (first frame) or .gif (all frames)")
     r.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
-    r.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
+    r.add_argument("--fidelity", choices=SCENE_FIDELITY_CHOICES, help="override the scene's fidelity level")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-resume", action="store_true", help="ignore a .partial file of an interrupted run")
     r.set_defaults(func=_render)
@@ -153,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration-s", type=float, help="render this long (default: the scene's frames)")
     sp.add_argument("--seed", type=int, help="override the scene's seed")
     sp.add_argument("--clean", action="store_true", help="use the noise-free signal")
-    sp.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
+    sp.add_argument("--fidelity", choices=SCENE_FIDELITY_CHOICES, help="override the scene's fidelity level")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_spectrogram)
 

@@ -284,3 +284,20 @@ def test_diffuse_ground_clutter_is_static_and_spread_over_range():
     np.testing.assert_allclose(m1[zero], m1_next[zero], atol=0.05)  # static (the target moves on)
     i = np.unravel_index(np.argmax(m0), m0.shape)
     assert abs(m1[i] - m0[i]) < 0.1  # the target's peak is untouched
+
+
+def test_cli_renders_a_ray_traced_scene_to_a_dataset(tmp_path):
+    """`fmcw-sim render` on an example environment scene: dataset attributes say which
+    backend made it, labels are there, the preview is written."""
+    from pathlib import Path
+
+    from fmcw_sim.cli import main
+
+    root = Path(__file__).resolve().parents[1]
+    out, png = tmp_path / "c.h5", tmp_path / "c.png"
+    assert main(["render", str(root / "scenes" / "corridor_pedestrian.yaml"), "-o", str(out), "--frames", "1",
+                 "--preview", str(png), "--no-progress"]) == 0
+    ds = fs.read_dataset(out)
+    assert ds.attrs["fidelity"] == "raytrace" and ds.attrs["backend"] == "raytrace"
+    assert ds.attrs["fidelity_reason"] == "the scene has an environment"
+    assert len(ds.boxes) >= 1 and png.stat().st_size > 0
