@@ -301,3 +301,22 @@ def test_cli_renders_a_ray_traced_scene_to_a_dataset(tmp_path):
     assert ds.attrs["fidelity"] == "raytrace" and ds.attrs["backend"] == "raytrace"
     assert ds.attrs["fidelity_reason"] == "the scene has an environment"
     assert len(ds.boxes) >= 1 and png.stat().st_size > 0
+
+
+@pytest.mark.parametrize("where", ["at-radar", "near-max-range", "past-v-max"])
+def test_extremes_stay_finite_and_agree_with_analytic(where):
+    """Range 0 (finite map, no warnings), near the unambiguous range and 1.5 v_max
+    (aliased to the same bin as the analytic backend)."""
+    probe = rt_scene([point((5.0, 0.0, 1.0))])
+    r = probe.radar
+    pos, vel = {"at-radar": ((0.0, 0.0, 1.0), (0.5, 0.0, 0.0)),
+                "near-max-range": ((0.98 * r.map_max_range_m, 0.0, 1.0), (-1.0, 0.0, 0.0)),
+                "past-v-max": ((6.0, 0.0, 1.0), (-1.5 * r.max_velocity_mps, 0.0, 0.0))}[where]
+    scene = rt_scene([point(pos, vel)])
+    traced = clean_map_db(scene, 0, "raytrace")
+    assert np.all(np.isfinite(traced))
+    if where != "at-radar":  # inside a wavelength the far-field amplitudes differ by model (both clamp)
+        analytic = clean_map_db(scene.with_overrides(fidelity="chirp"), 0, "chirp")
+        i = np.unravel_index(np.argmax(analytic), analytic.shape)
+        assert np.unravel_index(np.argmax(traced), traced.shape) == i
+        assert abs(traced[i] - analytic[i]) < 0.1

@@ -59,6 +59,8 @@ _SENSING = 16
 _ANCHOR_DEPTH_M = 100.0
 
 _SIONNA = None
+#: ray-tracing settings used per frame only: changing them keeps the Sionna scene
+_PER_FRAME_SETTINGS = {"retrace_every_chirps", "retrace_wavelengths", "extrapolation"}
 
 
 def _cuda_driver_present() -> bool:
@@ -331,16 +333,26 @@ class RaytraceBackend:
     def __init__(self, device: str = "auto"):
         import_sionna(device)  # fail here, before any output is opened, when the ray tracer cannot run
         self._world: _World | None = None
-        self._scene_id = None
+        self._key: str | None = None
         from ..render import AnalyticBackend
 
         #: labels come from the targets' own geometry
         self.label_backend = AnalyticBackend()
 
+    @staticmethod
+    def _world_key(scene, n_points: int) -> str:
+        """What the Sionna scene depends on: radar, environment, ray-tracing settings,
+        the number of scattering points (and the seed of diffuse clutter phases)."""
+        env = scene.environment.model_dump_json() if scene.environment is not None else ""
+        seed = scene.seed if scene.raytrace.clutter_diffuse else None
+        return "|".join((scene.radar.to_json(), env, scene.raytrace.model_dump_json(exclude=_PER_FRAME_SETTINGS), scene.base_dir,
+                         str(n_points), str(seed)))
+
     def _world_for(self, scene, n_points: int) -> _World:
-        if self._world is None or self._scene_id != id(scene) or self._world.n_points != n_points:
+        key = self._world_key(scene, n_points)
+        if self._world is None or self._key != key:
             self._world = _World(scene, n_points)
-            self._scene_id = id(scene)
+            self._key = key
         return self._world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
