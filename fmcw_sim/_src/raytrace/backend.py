@@ -384,9 +384,8 @@ class RaytraceBackend:
         for b, (cols, ref) in enumerate(blocks):
             # trace at the reference column (transmitter 0's chirp there)
             t_ref_tx0 = dt[0, ref]
+            ref_pos, ref_vel = pos[0, ref], vel[0, ref]  # (n_scatterers, 3)
             if pos.shape[-2]:
-                ref_pos = pos[0, ref]
-                ref_vel = vel[0, ref]
                 legs = world.trace(ref_pos, seed=b + 1)
             else:
                 legs = _Legs(np.zeros(0, int), np.zeros(0, complex), np.zeros(0), np.zeros((0, 3)),
