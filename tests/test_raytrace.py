@@ -323,11 +323,11 @@ def test_extremes_stay_finite_and_agree_with_analytic(where):
 
 
 def test_environment_without_targets_renders_its_clutter_only():
-    env = {"walls": [{"position_m": [8.0, 0.0, 1.0], "size_m": [6.0, 3.0], "orientation_deg": [90, 0, 0],
+    env = {"walls": [{"position_m": [4.0, 0.0, 1.0], "size_m": [6.0, 3.0], "orientation_deg": [90, 0, 0],
                       "material": "concrete"}]}
     scene = rt_scene([], env, radar={"preset": "openradar-xwr", "position_m": [0.0, 0.0, 1.0]})
     frame = fs.render_frame(scene, 0)
     assert frame.boxes.shape[0] == 0 and np.all(np.isfinite(frame.rd_clean_db))
     radar = scene.radar
     j = int(np.argmax(frame.rd_clean_db[radar.chirps_per_frame // 2]))
-    assert abs(radar.range_axis_m[j] - 8.0) <= radar.range_resolution_m
+    assert abs(radar.range_axis_m[j] - 4.0) <= radar.range_resolution_m
