@@ -180,6 +180,11 @@ def test_target_behind_a_box_disappears():
     open_ = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], side, raytrace=cfg), 0, "raytrace")
     i = np.unravel_index(np.argmax(open_), open_.shape)
     assert hidden[i] < open_[i] - 60.0
+    # a fully shadowed target keeps its truth row but gets no box; a visible one keeps its box
+    f_hidden = fs.render_frame(rt_scene([point(target, (-1.0, 0, 0))], box, raytrace=cfg), 0)
+    f_open = fs.render_frame(rt_scene([point(target, (-1.0, 0, 0))], side, raytrace=cfg), 0)
+    assert f_hidden.targets.shape[0] == 1 and f_hidden.boxes.shape[0] == 0
+    assert f_open.boxes.shape[0] >= 1
 
 
 # ------------------------------------------------------------------ materials and meshes

@@ -239,6 +239,9 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
     targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, backend=labeller, paths=labelled,
                                   states=dict(states))
+    visible = getattr(backend, "last_visible", None)  # the ray tracer: drop boxes of fully shadowed targets
+    if visible is not None:
+        boxes = boxes[np.isin(boxes[:, 2], sorted(visible))]
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)
 

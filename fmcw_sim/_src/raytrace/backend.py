@@ -34,7 +34,8 @@ How the paths are made
   order only).
 
 Labels stay those of the targets themselves (the analytic direct-path geometry):
-ghosts from bounces are not labelled.
+ghosts from bounces are not labelled, and a target that no path reaches during a frame
+(fully shadowed) gets no box in that frame; its row in the targets table stays.
 """
 
 from __future__ import annotations
@@ -334,6 +335,7 @@ class RaytraceBackend:
         import_sionna(device)  # fail here, before any output is opened, when the ray tracer cannot run
         self._world: _World | None = None
         self._key: str | None = None
+        self.last_visible: set[int] | None = None
         from ..render import AnalyticBackend
 
         #: labels come from the targets' own geometry
@@ -381,6 +383,7 @@ class RaytraceBackend:
         lam, c = radar.wavelength_m, constants.c
         blocks = self._blocks(scene, dt)
         parts_a, parts_tau, parts_fd = [], [], []
+        seen = np.zeros(pos.shape[-2], dtype=bool)  # scatterers with at least one path
         for b, (cols, ref) in enumerate(blocks):
             # trace at the reference column (transmitter 0's chirp there)
             t_ref_tx0 = dt[0, ref]
@@ -391,6 +394,7 @@ class RaytraceBackend:
                 legs = _Legs(np.zeros(0, int), np.zeros(0, complex), np.zeros(0), np.zeros((0, 3)),
                              np.zeros((0, 3)), np.zeros((0, 3)))
             k = legs.point
+            seen[k] = True
             P = pos[:, cols][:, :, k]  # (n_tx, nb, n, 3)
             V = vel[:, cols][:, :, k]
             if scene.raytrace.extrapolation == "kinematic":
@@ -421,6 +425,8 @@ class RaytraceBackend:
         tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
         fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
         target = Paths(amp, tau, fd)
+        #: targets with at least one scatterer reached by a path in the last call
+        self.last_visible = {i for i, sl in enumerate(owners) if seen[sl].any()}
         if not include_static:
             return target, [slice(0, 0)] * len(owners)
         clutter = self._clutter_paths(world, radar, d_tx, d_rx, n_t, scale)
