@@ -10,7 +10,7 @@ import numpy as np
 
 from . import __version__
 from .dataset import DatasetWriter, read_dataset
-from .render import backend_for, AnalyticBackend, render_frame
+from .render import AnalyticBackend, backend_for, render_frame
 from .scene import Scene
 from .targets import CLASSES
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .core.processing import window
 from .core.stft import slow_time_stft
-from .render import backend_for, AnalyticBackend, render_cubes
+from .render import backend_for, render_cubes
 from .scene import Scene
 
 
