@@ -336,3 +336,26 @@ def test_environment_without_targets_renders_its_clutter_only():
     radar = scene.radar
     j = int(np.argmax(frame.rd_clean_db[radar.chirps_per_frame // 2]))
     assert abs(radar.range_axis_m[j] - 4.0) <= radar.range_resolution_m
+
+
+def test_randomised_dataset_over_ground(tmp_path):
+    """render-dataset with an environment: every sequence ray traced, recorded as such,
+    one Sionna scene reused per number of scattering points."""
+    from fmcw_sim._src.jobs import render_dataset_to_file
+    from fmcw_sim._src.randomize import dataset_config_from_dict
+
+    cfg = dataset_config_from_dict({
+        "radar": RADAR, "frames": 1, "n_sequences": 3, "seed": 4, "objects": {"min": 1, "max": 1},
+        "class_mix": {"pedestrian": 1.0}, "start_range_m": {"uniform": [3.0, 8.0]}, "fidelity": "auto",
+        "environment": {"ground": {"material": "concrete"}},
+        "raytrace": {"retrace_every_chirps": 128, "clutter": False, "samples_per_point": 1000}})
+    out = render_dataset_to_file(cfg, tmp_path / "d.h5")
+    ds = fs.read_dataset(out)
+    assert ds.attrs["backend"] == "raytrace"
+    import h5py
+
+    with h5py.File(out) as f:
+        assert [x.decode() if isinstance(x, bytes) else x for x in f["sequence_fidelity"][:]] == ["raytrace"] * 3
+        scenes = [fs.scene_from_dict(__import__("yaml").safe_load(x)) for x in f["sequence_scenes"][:]]
+    assert all(s.environment is not None and s.environment.ground.material == "concrete" for s in scenes)
+    assert sorted(set(ds.boxes[:, 0])) == [0, 1, 2]

@@ -103,6 +103,9 @@ def test_cli_render_dataset_with_overrides(tmp_path, capsys):
     ({"cyclist": {"n_spokes": 0}}, "cyclist.n_spokes"),
     ({"n_sequences": 0}, "n_sequences"),
     ({"colour": "red"}, "colour"),
+    ({"environment": {"ground": {"material": "concrete"}}}, "fidelity"),  # an analytic level
+    ({"fidelity": "raytrace", "environment": {"ground": {"material": "brick"}}}, "environment.ground.material"),
+    ({"fidelity": "raytrace", "raytrace": {"max_depth": 0}}, "raytrace.max_depth"),
 ])
 def test_bad_dataset_config_names_the_field(change, field):
     with pytest.raises(fs.ConfigError) as info:

@@ -109,14 +109,15 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
         "seed": config.seed,
         "fidelity": config.fidelity,
         "precision": config.precision,
-        "backend": AnalyticBackend.name,
+        "backend": "raytrace" if config.fidelity == "raytrace" or config.environment is not None
+        else AnalyticBackend.name,
         "generator": f"fmcw_sim {__version__}",
         "power_unit": "dBm",
     }
     n_seq, n_frames = config.n_sequences, config.frames
     shape = (n_seq, n_frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
-    backend = AnalyticBackend()
+    backends: dict[str, object] = {}  # one per backend kind, reused over sequences (ray tracer: compiled scenes)
     with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
                        adc_shape=adc_shape, resume=resume) as writer:
         done = writer.done
@@ -128,6 +129,10 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
             for s in todo:
                 scene = config.sequence_scene(s)
                 level = resolve_level(scene)[0]
+                kind = "raytrace" if level == "raytrace" else "analytic"
+                if kind not in backends:
+                    backends[kind] = backend_for(scene)
+                backend = backends[kind]
                 writer.f["sequence_scenes"][s] = scene.to_yaml()
                 writer.f["sequence_fidelity"][s] = level
                 for f in range(n_frames):

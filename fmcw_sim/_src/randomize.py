@@ -23,7 +23,9 @@ Config (YAML, validated like scenes; unknown keys are errors)::
       gear_ratio: {uniform: [1.8, 3.2]}
       coasting: 0.2                               # probability of coasting
     noise: {thermal: true}
-    fidelity: chirp           # or rd-direct, frame, sample, auto (resolved per sequence)
+    fidelity: chirp           # or rd-direct, frame, sample, auto (resolved per sequence), raytrace
+    environment: {ground: {material: concrete}}   # optional: every sequence in it (ray traced)
+    raytrace: {retrace_every_chirps: 128}         # optional: settings of fidelity raytrace
 
 A distribution is a number (constant), ``{uniform: [lo, hi]}`` or
 ``{normal: [mean, std], clip: [lo, hi]}``. Sequence s draws from
@@ -42,7 +44,8 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictInt, Tag
 from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
 from .errors import ConfigError, FieldValueError, from_pydantic
 from .radar import RadarConfig
-from .scene import NoiseConfig, Scene, scene_from_dict, split_radar
+from .environment import Environment
+from .scene import NoiseConfig, RaytraceConfig, Scene, scene_from_dict, split_radar
 from .types import Number
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -156,9 +159,13 @@ class DatasetConfig(BaseModel):
     pedestrian: PedestrianDist = PedestrianDist()
     cyclist: CyclistDist = CyclistDist()
     noise: NoiseConfig = NoiseConfig()
-    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto"] = "chirp"
+    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto", "raytrace"] = "chirp"
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
     precision: Literal["float64", "float32"] = "float64"
+    environment: Environment | None = None
+    raytrace: RaytraceConfig = RaytraceConfig()
+    #: folder that relative mesh paths are resolved against (the config file's)
+    base_dir: str = "."
 
     @model_validator(mode="after")
     def _mix(self):
@@ -203,18 +210,30 @@ class DatasetConfig(BaseModel):
                                 "gear_ratio": draw(d.gear_ratio, rng), "coasting": bool(rng.random() < d.coasting),
                                 "crank_phase_deg": float(rng.uniform(0, 360)),
                                 "wheel_phase_deg": float(rng.uniform(0, 360))})
-        return scene_from_dict({"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
-                                "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity,
-                                "tolerance_db": self.tolerance_db, "precision": self.precision})
+        doc = {"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
+               "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity,
+               "tolerance_db": self.tolerance_db, "precision": self.precision,
+               "raytrace": self.raytrace.model_dump(mode="json"), "base_dir": self.base_dir}
+        if self.environment is not None:
+            doc["environment"] = self.environment.model_dump(mode="json")
+        return scene_from_dict(doc)
 
 
-def dataset_config_from_dict(data: Any) -> DatasetConfig:
-    """Validate a dataset config; errors name the field path."""
+def dataset_config_from_dict(data: Any, *, base_dir=None) -> DatasetConfig:
+    """Validate a dataset config; errors name the field path. An environment is checked
+    as a scene's is (materials at the carrier, mesh files and units, the fidelity)."""
     radar, data = split_radar(data, "dataset config")
+    if base_dir is not None:
+        data["base_dir"] = str(base_dir)
+    if data.get("environment") in ({}, None):
+        data.pop("environment", None)
     try:
-        return DatasetConfig.model_validate({"radar": radar, **data})
+        config = DatasetConfig.model_validate({"radar": radar, **data})
     except ValidationError as exc:
         raise from_pydantic(exc, tags=_DIST_TAGS) from None
+    if config.environment is not None:
+        config.model_copy(update={"objects": Count(min=0, max=0)}).sequence_scene(0)  # raises ConfigError
+    return config
 
 
 def load_dataset_config(path) -> DatasetConfig:
@@ -226,7 +245,7 @@ def load_dataset_config(path) -> DatasetConfig:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("", f"config file {str(path)!r} does not exist")
-    return dataset_config_from_dict(parse_yaml(path.read_text(), source=str(path)))
+    return dataset_config_from_dict(parse_yaml(path.read_text(), source=str(path)), base_dir=path.parent)
 
 
 def with_overrides(config: DatasetConfig, **changes) -> DatasetConfig:

@@ -333,8 +333,8 @@ class RaytraceBackend:
 
     def __init__(self, device: str = "auto"):
         import_sionna(device)  # fail here, before any output is opened, when the ray tracer cannot run
-        self._world: _World | None = None
-        self._key: str | None = None
+        self._world: _World | None = None  # the one used last
+        self._worlds: dict[str, _World] = {}
         self.last_visible: set[int] | None = None
         from ..render import AnalyticBackend
 
@@ -350,11 +350,16 @@ class RaytraceBackend:
         return "|".join((scene.radar.to_json(), env, scene.raytrace.model_dump_json(exclude=_PER_FRAME_SETTINGS), scene.base_dir,
                          str(n_points), str(seed)))
 
+    #: Sionna scenes kept per backend (a randomised dataset alternates a few target counts)
+    MAX_WORLDS = 4
+
     def _world_for(self, scene, n_points: int) -> _World:
         key = self._world_key(scene, n_points)
-        if self._world is None or self._key != key:
-            self._world = _World(scene, n_points)
-            self._key = key
+        if key not in self._worlds:
+            if len(self._worlds) >= self.MAX_WORLDS:
+                self._worlds.pop(next(iter(self._worlds)))  # the oldest
+            self._worlds[key] = _World(scene, n_points)
+        self._world = self._worlds[key]
         return self._world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
