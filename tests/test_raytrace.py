@@ -359,3 +359,30 @@ def test_randomised_dataset_over_ground(tmp_path):
         scenes = [fs.scene_from_dict(__import__("yaml").safe_load(x)) for x in f["sequence_scenes"][:]]
     assert all(s.environment is not None and s.environment.ground.material == "concrete" for s in scenes)
     assert sorted(set(ds.boxes[:, 0])) == [0, 1, 2]
+
+
+def test_chunked_tracing_finds_the_same_paths(monkeypatch):
+    """Scattering points go to the solver in chunks (its leg pairing is quadratic in
+    the points of one call); chunks of 5 give the paths of one call of 16."""
+    from fmcw_sim._src.raytrace import backend as rb
+    from fmcw_sim._src.render import chirp_offsets_s, scene_scatterers
+
+    ped = {"type": "pedestrian", "position_m": [6.0, 0.3, 0.0], "heading_deg": 180.0, "speed_mps": 1.4}
+    env = {"ground": {"height_m": 0.0, "material": "concrete"}}
+    scene = rt_scene([ped], env, raytrace={"clutter": False, "samples_per_point": 2000})
+    groups, _ = scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1])
+    pos = np.concatenate([g.positions_m for g in groups], axis=-2)[0, 0]
+
+    def legs(chunk):
+        monkeypatch.setattr(rb, "_CHUNK_POINTS", chunk)
+        world = rb._World(scene, pos.shape[0])
+        out = world.trace(pos, seed=1)
+        order = np.lexsort((out.length_m, out.point))
+        return out.point[order], out.length_m[order], out.coef[order]
+
+    p1, l1, c1 = legs(16)
+    p5, l5, c5 = legs(5)
+    np.testing.assert_array_equal(p1, p5)
+    np.testing.assert_allclose(l1, l5, atol=1e-9)
+    np.testing.assert_allclose(c1, c5, rtol=1e-5)
+    assert len(np.unique(p1)) == 16

@@ -60,6 +60,8 @@ _SENSING = 16
 _ANCHOR_DEPTH_M = 100.0
 
 _SIONNA = None
+#: scattering points per RCSSolver call (see _World.trace)
+_CHUNK_POINTS = 144
 #: ray-tracing settings used per frame only: changing them keeps the Sionna scene
 _PER_FRAME_SETTINGS = {"retrace_every_chirps", "retrace_wavelengths", "extrapolation"}
 
@@ -183,7 +185,9 @@ class _World:
             def unit_rcs(k_i, k_s, seed):
                 return dr.ones(mi.Float, dr.width(k_i))
 
-            self.model = rcs.ScatteringModel(self._points(np.zeros((n_points, 3)) + self.radar_pos + [1.0, 0, 0]),
+            #: points per RCSSolver call: its leg pairing is quadratic in the points of a call
+            self.chunk = min(n_points, _CHUNK_POINTS)
+            self.model = rcs.ScatteringModel(self._points(np.zeros((self.chunk, 3)) + self.radar_pos + [1.0, 0, 0]),
                                              rcs=unit_rcs, cpm=rcs.ConstantCPM())
             s.add(rcs.SensingTarget(name="fmcw_sim_targets", scattering_model=self.model, length=1e-3, width=1e-3,
                                     height=1e-3, position=mi.Point3f(*[float(x) for x in self.anchor])))
@@ -251,7 +255,28 @@ class _World:
         return self.mi.Point3f(lcs[:, 0], lcs[:, 1], lcs[:, 2])
 
     def trace(self, positions: np.ndarray, seed: int) -> _Legs:
-        """Paths radar -> ... -> scattering point -> ... -> radar for points at ``positions`` (n, 3)."""
+        """Paths radar -> ... -> scattering point -> ... -> radar for points at ``positions`` (n, 3).
+
+        Traced ``chunk`` points per solver call (RCSSolver pairs every transmit leg with
+        every receive leg of a call before keeping those that share a point, which is
+        quadratic in the points of the call: 1.7e9 pairs for a 423-point cyclist in
+        one call). The last chunk is padded with copies of its last point, whose paths
+        are dropped.
+        """
+        n = positions.shape[0]
+        parts = []
+        for c, start in enumerate(range(0, n, self.chunk)):
+            idx = np.arange(start, start + self.chunk)
+            real = idx < n
+            legs = self._trace_chunk(positions[np.minimum(idx, n - 1)], seed * 7919 + c)
+            keep = real[legs.point]
+            legs = _Legs(idx[legs.point[keep]], legs.coef[keep], legs.length_m[keep], legs.w[keep], legs.dep[keep],
+                         legs.arr[keep])
+            parts.append(legs)
+        return _Legs(*(np.concatenate([getattr(p_, f) for p_ in parts]) for f in
+                       ("point", "coef", "length_m", "w", "dep", "arr")))
+
+    def _trace_chunk(self, positions: np.ndarray, seed: int) -> _Legs:
         rt_cfg = self.scene.raytrace
         self.model.spst.lcs_positions = self._points(positions)
         p = self.solver(self.sionna_scene, max_depth=rt_cfg.max_depth, samples_per_sp=rt_cfg.samples_per_point,
