@@ -24,7 +24,8 @@ environment:
     - {position_m: [10.0, 2.5, 1.5], size_m: [22.0, 3.0], material: concrete, thickness_m: 0.2}
 raytrace:
   # one trace per frame: 0.07 dB mean error (target region) against tracing every chirp,
-  # 1.6 s per frame instead of 118 s (benchmarks/raytrace_retrace.py --cyclist)
+  # 1.6 s per frame instead of 118 s at 10 000 rays per point (benchmarks/raytrace_retrace.py --cyclist)
   retrace_every_chirps: 128
+  samples_per_point: 2000       # large planar surfaces: every path is found from 300 rays per point up
   clutter_diffuse: true
 noise: {thermal: true}

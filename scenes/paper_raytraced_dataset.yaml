@@ -33,4 +33,5 @@ environment:
     - {position_m: [7.0, 4.5, 1.5], size_m: [16.0, 3.0], material: concrete}
 raytrace:
   retrace_every_chirps: 128
+  samples_per_point: 2000       # large planar surfaces: every path is found from 300 rays per point up
   clutter_diffuse: true
