@@ -12,6 +12,11 @@ compilation), and on noise-free maps against k = 1: max and mean |dB error| over
 target region (label-box bins within 20 dB of their box's peak), PSNR (60 dB range),
 worst over the frames measured. Also the interval ``retrace_every_chirps`` would get
 by default (``retrace_wavelengths``).
+
+First, the price of the ray tracer itself: the same walker in free space, traced once
+per frame, against the analytic ``chirp`` level (ms per frame and the error between
+the two maps, which differ by the extrapolation between traces and Sionna RT's
+float32 coefficients).
 """
 
 from __future__ import annotations
@@ -75,6 +80,29 @@ def main(argv=None) -> list[dict]:
     print(f"{'scene':>24} {'extrapolation':>13} {'every k':>7} {'ms/frame':>9} {'max dB':>8} {'mean dB':>8} "
           f"{'PSNR dB':>8}")
     out = []
+    free = fs.load_scene(ROOT / "scenes" / "pedestrian_over_ground.yaml")
+    free = fs.scene_from_dict({**free.to_dict(), "environment": None,
+                               "raytrace": {**free.raytrace.model_dump(), "retrace_every_chirps": None}})
+    free = variant(free, free.radar.chirps_per_frame, "kinematic")
+    frames = list(range(min(args.frames, free.frames)))
+    analytic = free.with_overrides(fidelity="chirp")
+    ms = {}
+    for label, sc in (("analytic chirp", analytic), ("raytrace", free)):
+        b = RaytraceBackend() if label == "raytrace" else None
+        fs.render_frame(sc, frames[0], backend=b)
+        times = []
+        for r in range(args.repeats):
+            t0 = time.perf_counter()
+            fs.render_frame(sc, frames[r % len(frames)], backend=b)
+            times.append((time.perf_counter() - t0) * 1e3)
+        ms[label] = statistics.median(times)
+    errs = [map_errors(clean_map_db(analytic, f, "chirp"), clean_map_db(free, f, "raytrace"),
+                       frame_labels(free, frame=f)[1], region_db=REGION_DB, dynamic_range_db=DYNAMIC_RANGE_DB)
+            for f in frames]
+    print(f"{'free-space walker':>24} {'analytic':>13} {'-':>7} {ms['analytic chirp']:>9.1f} {0:>8.3f} {0:>8.3f}")
+    print(f"{'free-space walker':>24} {'raytrace':>13} {free.radar.chirps_per_frame:>7d} {ms['raytrace']:>9.1f} "
+          f"{max(e['max_db'] for e in errs):>8.3f} {max(e['mean_db'] for e in errs):>8.3f} "
+          f"{min(e['psnr_db'] for e in errs):>8.1f}")
     for name in names:
         scene = fs.load_scene(ROOT / "scenes" / f"{name}.yaml")
         n = scene.radar.chirps_per_frame
