@@ -470,8 +470,10 @@ class RaytraceBackend:
         from ..core.synthesis import synthesize_if
 
         radar = scene.radar
-        n_points = sum(g.n for g in self._groups_at(scene)) if self._world is None else self._world.n_points
-        world = self._world_for(scene, n_points)
+        # the world of the scene whose paths were asked for last (frame_cube asks first)
+        if self._world is None or self._world_key(scene, self._world.n_points) not in self._worlds:
+            self.paths(scene, 0.0, np.zeros((radar.n_tx, 1)), include_static=False)  # builds (or finds) the world
+        world = self._world
         if world.static_cube is None:
             tx, rx = radar.antenna_positions_m()
             scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
@@ -481,12 +483,6 @@ class RaytraceBackend:
                                               slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
                                               sampling=radar.sampling)
         return world.static_cube
-
-    @staticmethod
-    def _groups_at(scene):
-        from ..render import chirp_offsets_s, scene_scatterers
-
-        return scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1], with_velocity=False)[0]
 
     @staticmethod
     def _blocks(scene, dt: np.ndarray) -> list[tuple[np.ndarray, int]]:
