@@ -57,6 +57,7 @@ def test_environment_variable_wins_and_is_checked(libs, tmp_path, monkeypatch):
 def test_configure_sets_the_variable(libs, monkeypatch):
     import os
 
+    monkeypatch.delenv(llvm.ENV_VAR, raising=False)  # restored after the test, whatever configure sets
     dirs = libs("libLLVM.so.19.1")
     path = llvm.configure_llvm(search_dirs=dirs)
     assert os.environ[llvm.ENV_VAR] == path
@@ -78,4 +79,30 @@ def test_render_without_a_usable_libllvm_fails_cleanly(tmp_path):
     assert out.returncode != 0
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "DRJIT_LIBLLVM_PATH" in lines[0], out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
+
+
+def test_device_cuda_without_a_gpu_is_a_clear_error(tmp_path):
+    """raytrace.device: cuda on a machine without CUDA: one error line, no output."""
+    import os
+    import subprocess
+    import sys
+
+    from fmcw_sim._src.raytrace.backend import _cuda_driver_present
+
+    if _cuda_driver_present():
+        pytest.skip("this machine has a CUDA driver")
+    try:
+        llvm.find_libllvm()
+    except llvm.RayTracingUnavailable:
+        pytest.skip("no libLLVM >= 19 here")
+    root = Path(__file__).resolve().parents[1]
+    scene = tmp_path / "s.yaml"
+    scene.write_text((root / "scenes" / "pedestrian_over_ground.yaml").read_text().replace(
+        "raytrace:\n", "raytrace:\n  device: cuda\n"))
+    out = subprocess.run([sys.executable, "-m", "fmcw_sim.cli", "render", str(scene), "-o", str(tmp_path / "o.h5"),
+                          "--no-progress"], capture_output=True, text=True, cwd=root, env=dict(os.environ))
+    assert out.returncode != 0
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "raytrace.device" in lines[0] and "CUDA" in lines[0], out.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
