@@ -57,7 +57,8 @@ def test_environment_variable_wins_and_is_checked(libs, tmp_path, monkeypatch):
 def test_configure_sets_the_variable(libs, monkeypatch):
     import os
 
-    monkeypatch.delenv(llvm.ENV_VAR, raising=False)  # restored after the test, whatever configure sets
+    monkeypatch.setenv(llvm.ENV_VAR, "")  # records the original state, so that teardown restores it ...
+    monkeypatch.delenv(llvm.ENV_VAR)  # ... whatever configure_llvm sets below
     dirs = libs("libLLVM.so.19.1")
     path = llvm.configure_llvm(search_dirs=dirs)
     assert os.environ[llvm.ENV_VAR] == path
