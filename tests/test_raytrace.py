@@ -386,3 +386,37 @@ def test_chunked_tracing_finds_the_same_paths(monkeypatch):
     np.testing.assert_allclose(l1, l5, atol=1e-9)
     np.testing.assert_allclose(c1, c5, rtol=1e-5)
     assert len(np.unique(p1)) == 16
+
+
+def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
+    """Transforms: a ground at z = 0.3 m still matches the image method; a wall turned
+    by 30 degrees returns where the mirror geometry says; an OBJ mesh rotated by 90
+    degrees shadows like the same box."""
+    import trimesh
+
+    # raised ground
+    pos = (5.0, 0.0, 0.9)
+    scene = rt_scene([point(pos)], {"ground": {"height_m": 0.3, "material": "concrete"}}, raytrace={"clutter": False})
+    traced, _ = backend_for(scene).paths(scene, 0.0)
+    live = np.abs(traced.amplitude[0, 0]) > 0
+    ref = two_ray_paths(scene, pos, 0.3, "concrete")
+    np.testing.assert_allclose(np.sort(traced.delay_s[0, 0][live]), np.sort(ref.delay_s[0, 0]), atol=1e-6 / constants.c)
+    assert np.max(np.abs(20 * np.log10(np.sort(np.abs(traced.amplitude[0, 0][live])) /
+                                       np.sort(np.abs(ref.amplitude[0, 0]))))) < 0.1
+    # a wall through (6, 0) turned 30 degrees about z (unrotated walls run along x): its
+    # normal is (-sin 30, cos 30, 0); the monostatic specular point is the foot of the
+    # perpendicular from the radar, at distance 6 sin 30 = 3 m
+    wall = {"walls": [{"position_m": [6.0, 0.0, 1.0], "size_m": [12.0, 3.0], "orientation_deg": [30, 0, 0],
+                       "material": "metal"}]}
+    scene = rt_scene([point((3.0, -2.0, 1.0))], wall)
+    paths, _ = backend_for(scene).paths(scene, 0.0)
+    half = paths.delay_s[0, 0][(np.abs(paths.amplitude[0, 0]) > 0) & (paths.doppler_hz[0, 0] == 0)] * constants.c / 2
+    assert np.any(np.isclose(half, 3.0, atol=1e-3))
+    # OBJ mesh of a 2 x 0.5 x 2 box (x, y, z) turned 90 degrees: the 0.5 m side faces the radar
+    trimesh.creation.box(extents=(2.0, 0.5, 2.0)).export(tmp_path / "slab.obj")
+    env = {"meshes": [{"file": str(tmp_path / "slab.obj"), "units": "m", "position_m": [3.0, 0.0, 1.0],
+                       "orientation_deg": [90, 0, 0], "material": "metal"}]}
+    scene = rt_scene([point((6.0, 0.0, 1.0))], env)
+    paths, _ = backend_for(scene).paths(scene, 0.0)
+    half = paths.delay_s[0, 0][np.abs(paths.amplitude[0, 0]) > 0] * constants.c / 2
+    np.testing.assert_allclose(half, [2.75], atol=1e-3)
