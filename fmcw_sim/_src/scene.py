@@ -51,7 +51,7 @@ class RaytraceConfig(BaseModel):
     true displacement projected on the path's directions at the scatterer;
     ``doppler`` keeps each path's Doppler from the trace (constant rate).
     ``max_depth``: interactions per path including the scattering on the target
-    (1: direct paths only; 3: one bounce on each leg). ``samples_per_point``: rays
+    (1: direct paths only; 3: up to two bounces, e.g. one on each leg). ``samples_per_point``: rays
     launched from each scattering point. ``polarization`` of the radar's antennas.
     ``clutter``: also trace the static environment's returns (radar -> surfaces ->
     radar) with ``clutter_max_depth`` bounces, ``clutter_samples`` rays; with
