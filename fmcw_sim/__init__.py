@@ -1,7 +1,8 @@
 """fmcw_sim: a physics-backed FMCW radar simulator for range-Doppler data.
 
 Importing this package loads numpy, scipy and pydantic only: no plotting, torch,
-sionna or mitsuba (those load where a feature needs them).
+sionna or mitsuba (those load where a feature needs them: Sionna RT when a
+``RaytraceBackend`` is made, i.e. for ``fidelity: raytrace``).
 
 Typical use::
 
@@ -21,14 +22,16 @@ from ._src.errors import ConfigError, DatasetError, FmcwSimError
 from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
 from ._src.radar import PRESETS, RadarConfig, load_preset, radar_from_dict
-from ._src.render import ALL_BACKENDS, AnalyticBackend, Frame, render_frame
-from ._src.scene import Scene, load_radar, load_scene, scene_from_dict, scene_warnings
+from ._src.environment import Environment
+from ._src.raytrace.backend import RaytraceBackend
+from ._src.render import ALL_BACKENDS, AnalyticBackend, Frame, backend_for, render_frame
+from ._src.scene import RaytraceConfig, Scene, load_radar, load_scene, scene_from_dict, scene_warnings
 from ._src.randomize import DatasetConfig, dataset_config_from_dict, load_dataset_config
 from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
 from ._src.targets import CLASSES, CyclistTarget, PedestrianTarget, PointTarget
 
 __all__ = [
-    "ALL_BACKENDS", "AnalyticBackend", "CLASSES", "ConfigError", "CyclistTarget", "Dataset", "DatasetConfig",
+    "ALL_BACKENDS", "AnalyticBackend", "CLASSES", "Environment", "RaytraceBackend", "RaytraceConfig", "backend_for", "ConfigError", "CyclistTarget", "Dataset", "DatasetConfig",
     "DatasetError", "DatasetWriter", "FmcwSimError", "Frame", "PRESETS", "Paths", "PedestrianTarget",
     "PointTarget", "RadarConfig", "Scene", "Spectrogram", "__version__", "compute_spectrogram",
     "dataset_config_from_dict", "load_dataset_config", "render_dataset_to_file", "save_spectrogram",

@@ -155,7 +155,10 @@ class AnalyticBackend:
         return Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners
 
 
-ALL_BACKENDS = (AnalyticBackend,)
+#: backend names: ``analytic`` (free space, every fidelity level) and ``raytrace``
+#: (Sionna RT, :class:`fmcw_sim._src.raytrace.backend.RaytraceBackend`, made by
+#: :func:`backend_for` for ``fidelity: raytrace``)
+ALL_BACKENDS = ("analytic", "raytrace")
 
 
 def backend_for(scene: Scene):
