@@ -64,7 +64,6 @@ def _info(args) -> int:
     from ._src.fidelity import predict_errors, resolve_level
 
     level, why = resolve_level(scene)
-    pred = predict_errors(scene)
     print(f"fidelity: {scene.fidelity} -> {level} ({why})")
     env = scene.environment
     if level == "raytrace":
@@ -77,7 +76,8 @@ def _info(args) -> int:
         print(f"ray tracing: re-trace every {retrace_interval(scene)} of {radar.chirps_per_frame} chirps, "
               f"{rt.extrapolation} extrapolation, max_depth {rt.max_depth}, {rt.samples_per_point} rays per "
               f"scattering point, clutter {'on' if rt.clutter else 'off'}, device {rt.device}")
-    if env is None or env.is_empty:
+    if env is None or env.is_empty:  # the analytic levels' error prediction
+        pred = predict_errors(scene)
         if scene.fidelity != "auto":
             auto, auto_why = pred.pick(scene.tolerance_db)
             print(f"fidelity auto would pick {auto}: {auto_why}")

@@ -57,6 +57,7 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
 
     radar = scene.radar
     level, why = resolve_level(scene)
+    backend = backend_for(scene)  # the ray tracer fails here, before any output exists, if it cannot run
     attrs = {
         "source": "simulated",
         "scene_yaml": scene.to_yaml(),
@@ -66,13 +67,12 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
         "fidelity_requested": scene.fidelity,
         "fidelity_reason": why,
         "precision": scene.precision,
-        "backend": "raytrace" if level == "raytrace" else AnalyticBackend.name,
+        "backend": backend.name,
         "generator": f"fmcw_sim {__version__}",
         "power_unit": "dBm",
     }
     shape = (1, scene.frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
-    backend = backend_for(scene)
     with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
                        adc_shape=adc_shape, resume=resume) as writer:
         todo = [f for f in range(scene.frames) if not writer.done[0, f]]

@@ -45,7 +45,7 @@ from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
 from .errors import ConfigError, FieldValueError, from_pydantic
 from .radar import RadarConfig
 from .environment import Environment
-from .scene import NoiseConfig, RaytraceConfig, Scene, scene_from_dict, split_radar
+from .scene import NoiseConfig, RaytraceConfig, Scene, environment_keys, scene_from_dict, split_radar
 from .types import Number
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -223,10 +223,7 @@ def dataset_config_from_dict(data: Any, *, base_dir=None) -> DatasetConfig:
     """Validate a dataset config; errors name the field path. An environment is checked
     as a scene's is (materials at the carrier, mesh files and units, the fidelity)."""
     radar, data = split_radar(data, "dataset config")
-    if base_dir is not None:
-        data["base_dir"] = str(base_dir)
-    if data.get("environment") in ({}, None):
-        data.pop("environment", None)
+    data = environment_keys(data, base_dir)
     try:
         config = DatasetConfig.model_validate({"radar": radar, **data})
     except ValidationError as exc:

@@ -101,13 +101,9 @@ class Scene(BaseModel):
     #: folder that relative mesh paths are resolved against (the scene file's)
     base_dir: str = "."
 
-    @property
-    def ray_traced(self) -> bool:
-        return self.fidelity == "raytrace"
-
     def to_dict(self) -> dict[str, Any]:
         """Plain data (radar fully expanded) that :func:`scene_from_dict` accepts."""
-        d = self.model_dump(mode="json", exclude_none=False)
+        d = self.model_dump(mode="json")
         if d.get("environment") is None:
             d.pop("environment", None)
         return d
@@ -186,6 +182,16 @@ def split_radar(data: Any, what: str) -> tuple[RadarConfig, dict]:
     return radar_from_dict(data.pop("radar"), prefix="radar"), data
 
 
+def environment_keys(data: dict, base_dir: str | Path | None) -> dict:
+    """Shared by scenes and dataset configs: record where relative mesh paths start, and
+    treat an empty ``environment`` as none. ``data`` is the copy ``split_radar`` made."""
+    if base_dir is not None:
+        data["base_dir"] = str(base_dir)
+    if data.get("environment") in ({}, None):
+        data.pop("environment", None)
+    return data
+
+
 def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
     """Validate a scene given as plain data.
 
@@ -198,10 +204,7 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
         Naming the field path (``targets[0].rcs_dbsm``) and what is allowed.
     """
     radar, data = split_radar(data, "scene")
-    if base_dir is not None:
-        data["base_dir"] = str(base_dir)
-    if data.get("environment") in ({}, None):
-        data.pop("environment", None)
+    data = environment_keys(data, base_dir)
     targets = data.get("targets")
     if targets is None:
         data.pop("targets", None)

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -152,9 +152,55 @@ class _Legs:
     dep: np.ndarray  # (n, 3) departure direction at the radar (transmit leg)
     arr: np.ndarray  # (n, 3) direction from the radar to the last vertex (receive leg)
 
+    @staticmethod
+    def empty() -> "_Legs":
+        z3 = np.zeros((0, 3))
+        return _Legs(np.zeros(0, np.int64), np.zeros(0, complex), np.zeros(0), z3, z3, z3)
+
+    def select(self, keep: np.ndarray) -> "_Legs":
+        return _Legs(*(getattr(self, f.name)[keep] for f in fields(self)))
+
+    @staticmethod
+    def concatenate(parts: list["_Legs"]) -> "_Legs":
+        return _Legs(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(_Legs)))
+
 
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-15)
+
+
+def _valid_paths(p) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The valid paths of a Sionna ``Paths`` (single antennas, synthetic arrays) as numpy:
+    coefficient (n,), delay (n,), interaction types and primitives (depth, n), vertices
+    (depth, n, 3) in float64."""
+    valid = np.asarray(p.valid).reshape(-1).astype(bool)
+    ar, ai = p.a
+    coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
+    tau = np.asarray(p.tau, dtype=np.float64).reshape(-1)[valid]
+    depth = int(np.asarray(p.interactions).shape[0])
+    inter = np.asarray(p.interactions).reshape(depth, -1)[:, valid]
+    prim = np.asarray(p.primitives).reshape(depth, -1)[:, valid]
+    vert = np.asarray(p.vertices, dtype=np.float64).reshape(depth, -1, 3)[:, valid]
+    return coef, tau, inter, prim, vert
+
+
+def _chain(vert: np.ndarray, n_int: np.ndarray, radar_pos: np.ndarray):
+    """Geometry of monostatic paths radar -> v_0 .. v_{m-1} -> radar.
+
+    ``vert`` (depth, n, 3) with ``n_int`` (n,) interactions per path (the entries past
+    them are unused). Returns the vertex chain (depth + 1, n, 3) starting at the radar
+    with unused entries set to it, the path lengths (n,), and the unit departure (to
+    v_0) and arrival (to v_{m-1}) directions at the radar (n, 3).
+    """
+    depth, n = vert.shape[:2]
+    radar = np.broadcast_to(radar_pos, (1, n, 3))
+    chain = np.concatenate([radar, vert], axis=0)
+    chain = np.where((np.arange(depth + 1)[:, None] > n_int)[..., None], radar_pos, chain)
+    seg = np.diff(np.concatenate([chain, radar], axis=0), axis=0)
+    length = np.sum(np.linalg.norm(seg, axis=-1), axis=0)
+    dep = _unit(vert[0] - radar_pos)
+    arr = _unit(vert[np.maximum(n_int - 1, 0), np.arange(n)] - radar_pos)
+    return chain, length, dep, arr
 
 
 class _World:
@@ -269,44 +315,28 @@ class _World:
             idx = np.arange(start, start + self.chunk)
             real = idx < n
             legs = self._trace_chunk(positions[np.minimum(idx, n - 1)], seed * 7919 + c)
-            keep = real[legs.point]
-            legs = _Legs(idx[legs.point[keep]], legs.coef[keep], legs.length_m[keep], legs.w[keep], legs.dep[keep],
-                         legs.arr[keep])
+            legs = legs.select(real[legs.point])
+            legs.point = idx[legs.point]  # chunk-local -> scene scatterer index
             parts.append(legs)
-        return _Legs(*(np.concatenate([getattr(p_, f) for p_ in parts]) for f in
-                       ("point", "coef", "length_m", "w", "dep", "arr")))
+        return _Legs.concatenate(parts)
 
     def _trace_chunk(self, positions: np.ndarray, seed: int) -> _Legs:
         rt_cfg = self.scene.raytrace
         self.model.spst.lcs_positions = self._points(positions)
         p = self.solver(self.sionna_scene, max_depth=rt_cfg.max_depth, samples_per_sp=rt_cfg.samples_per_point,
                         buffer_size_per_sp=max(64, 8 * 4**rt_cfg.max_depth), synthetic_array=True, seed=seed)
-        valid = np.asarray(p.valid).reshape(-1).astype(bool)
-        ar, ai = p.a
-        coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
-        depth = int(np.asarray(p.interactions).shape[0])
-        inter = np.asarray(p.interactions).reshape(depth, -1)[:, valid]  # (depth, n)
-        prim = np.asarray(p.primitives).reshape(depth, -1)[:, valid]
-        vert = np.asarray(p.vertices, dtype=np.float64).reshape(depth, -1, 3)[:, valid]  # (depth, n, 3)
-        n = coef.size
-        is_sp = inter == _SENSING
-        j = np.argmax(is_sp, axis=0)  # depth index of the scattering event
+        coef, _, inter, prim, vert = _valid_paths(p)
+        depth, n = inter.shape
         cols = np.arange(n)
+        j = np.argmax(inter == _SENSING, axis=0)  # depth index of the scattering event
         point = prim[j, cols].astype(np.int64)
         n_int = np.sum(inter != 0, axis=0)
         sp = positions[point]  # exact (float64) scattering-point positions
         vert[j, cols] = sp
-        # vertex chain radar, v_0 .. v_{m-1}, radar
-        chain = np.concatenate([np.broadcast_to(self.radar_pos, (1, n, 3)), vert], axis=0)
-        idx_last = n_int  # position of the last interaction in `chain` (1-based vertices)
-        chain_end = np.where((np.arange(depth + 1)[:, None] > idx_last)[..., None], self.radar_pos, chain)
-        seg = np.diff(np.concatenate([chain_end, np.broadcast_to(self.radar_pos, (1, n, 3))], axis=0), axis=0)
-        length = np.sum(np.linalg.norm(seg, axis=-1), axis=0)
-        prev = chain_end[j, cols]  # vertex before the scattering point (radar when j == 0)
+        chain, length, dep, arr = _chain(vert, n_int, self.radar_pos)
+        prev = chain[j, cols]  # vertex before the scattering point (radar when j == 0)
         nxt = np.where((j + 1 < n_int)[:, None], vert[np.minimum(j + 1, depth - 1), cols], self.radar_pos)
         w = _unit(sp - prev) + _unit(sp - nxt)
-        dep = _unit(vert[0] - self.radar_pos)
-        arr = _unit(vert[np.maximum(n_int - 1, 0), cols] - self.radar_pos)
         return _Legs(point, coef, length, w, dep, arr)
 
     # ------------------------------------------------------------------ clutter
@@ -324,27 +354,10 @@ class _World:
                    max_num_paths_per_src=max(100_000, 2 * cfg.clutter_samples), los=False,
                    specular_reflection=True, diffuse_reflection=cfg.clutter_diffuse, refraction=True,
                    synthetic_array=True, seed=self.scene.seed)
-        valid = np.asarray(p.valid).reshape(-1).astype(bool)
-        ar, ai = p.a
-        coef = (np.asarray(ar, dtype=np.float64) + 1j * np.asarray(ai, dtype=np.float64)).reshape(-1)[valid]
-        tau = np.asarray(p.tau, dtype=np.float64).reshape(-1)[valid]
-        depth = int(np.asarray(p.interactions).shape[0])
-        inter = np.asarray(p.interactions).reshape(depth, -1)[:, valid]
-        vert = np.asarray(p.vertices, dtype=np.float64).reshape(depth, -1, 3)[:, valid]
-        n_int = np.sum(inter != 0, axis=0)
-        cols = np.arange(coef.size)
-        if coef.size:
-            dep = _unit(vert[0] - self.radar_pos)
-            arr = _unit(vert[np.maximum(n_int - 1, 0), cols] - self.radar_pos)
-            chain = np.concatenate([np.broadcast_to(self.radar_pos, (1, coef.size, 3)), vert], axis=0)
-            chain = np.where((np.arange(depth + 1)[:, None] > n_int)[..., None], self.radar_pos, chain)
-            seg = np.diff(np.concatenate([chain, np.broadcast_to(self.radar_pos, (1, coef.size, 3))]), axis=0)
-            length = np.sum(np.linalg.norm(seg, axis=-1), axis=0)
-            # float32 vertices on a flat mirror: fall back to tau where the two disagree badly
-            length = np.where(np.abs(length - tau * constants.c) < 1e-3, length, tau * constants.c)
-        else:
-            dep = arr = np.zeros((0, 3))
-            length = np.zeros(0)
+        coef, tau, inter, _, vert = _valid_paths(p)
+        _, length, dep, arr = _chain(vert, np.sum(inter != 0, axis=0), self.radar_pos)
+        # float32 vertices on a flat mirror: fall back to tau where the two disagree badly
+        length = np.where(np.abs(length - tau * constants.c) < 1e-3, length, tau * constants.c)
         self._clutter = (coef, length, dep, arr)
         return self._clutter
 
@@ -372,8 +385,8 @@ class RaytraceBackend:
         the number of scattering points (and the seed of diffuse clutter phases)."""
         env = scene.environment.model_dump_json() if scene.environment is not None else ""
         seed = scene.seed if scene.raytrace.clutter_diffuse else None
-        return "|".join((scene.radar.to_json(), env, scene.raytrace.model_dump_json(exclude=_PER_FRAME_SETTINGS), scene.base_dir,
-                         str(n_points), str(seed)))
+        settings = scene.raytrace.model_dump_json(exclude=_PER_FRAME_SETTINGS)
+        return "|".join((scene.radar.to_json(), env, settings, scene.base_dir, str(n_points), str(seed)))
 
     #: Sionna scenes kept per backend (a randomised dataset alternates a few target counts)
     MAX_WORLDS = 4
@@ -418,11 +431,7 @@ class RaytraceBackend:
             # trace at the reference column (transmitter 0's chirp there)
             t_ref_tx0 = dt[0, ref]
             ref_pos, ref_vel = pos[0, ref], vel[0, ref]  # (n_scatterers, 3)
-            if pos.shape[-2]:
-                legs = world.trace(ref_pos, seed=b + 1)
-            else:
-                legs = _Legs(np.zeros(0, int), np.zeros(0, complex), np.zeros(0), np.zeros((0, 3)),
-                             np.zeros((0, 3)), np.zeros((0, 3)))
+            legs = world.trace(ref_pos, seed=b + 1) if pos.shape[-2] else _Legs.empty()
             k = legs.point
             seen[k] = True
             P = pos[:, cols][:, :, k]  # (n_tx, nb, n, 3)
@@ -447,8 +456,8 @@ class RaytraceBackend:
         # target paths differ in number between blocks: pad to a common width with zero amplitude
         width = max((x.shape[-1] for x in parts_a), default=0)
 
-        def pad(x, value=0.0):
-            return np.pad(x, ((0, 0), (0, 0), (0, width - x.shape[-1])), constant_values=value)
+        def pad(x):
+            return np.pad(x, ((0, 0), (0, 0), (0, width - x.shape[-1])))
 
         order = np.argsort(np.concatenate([cols for cols, _ in blocks]))
         amp = np.concatenate([pad(x) for x in parts_a], axis=1)[:, order]
