@@ -138,7 +138,7 @@ def rectangle(centre, size_u: float, size_v: float, u, v) -> tuple[np.ndarray, n
     return verts, np.array([[0, 1, 2], [0, 2, 3]])
 
 
-def load_mesh_file(path: Path, field: str):
+def load_mesh_file(path: Path):
     """Read a mesh with trimesh; (vertices (n, 3) in file units, faces (m, 3)).
 
     Raises ValueError naming what is wrong (missing, not a mesh, no triangles).
@@ -162,7 +162,7 @@ def load_mesh_file(path: Path, field: str):
     return verts, faces
 
 
-def mesh_world(obj: MeshObject, base_dir: Path, field: str) -> tuple[np.ndarray, np.ndarray]:
+def mesh_world(obj: MeshObject, base_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     """A mesh object's vertices in scene metres, after units, rotation and position.
 
     Raises ValueError when the file is unusable or its size in the stated units is
@@ -172,7 +172,7 @@ def mesh_world(obj: MeshObject, base_dir: Path, field: str) -> tuple[np.ndarray,
     path = Path(obj.file)
     if not path.is_absolute():
         path = base_dir / path
-    verts, faces = load_mesh_file(path, field)
+    verts, faces = load_mesh_file(path)
     verts = verts * UNITS_M[obj.units]
     extent = float(np.max(verts.max(0) - verts.min(0)))
     lo, hi = MESH_EXTENT_M

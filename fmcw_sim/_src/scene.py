@@ -238,7 +238,7 @@ def _check_environment(scene: Scene) -> Scene:
             raise ConfigError(f"{field}.material", str(exc.args[0])) from None
         if field.startswith("environment.meshes"):
             try:
-                mesh_world(obj, Path(scene.base_dir), field)
+                mesh_world(obj, Path(scene.base_dir))
             except ValueError as exc:
                 what = "units" if "units" in str(exc) and "plausible" in str(exc) else "file"
                 raise ConfigError(f"{field}.{what}", str(exc)) from None

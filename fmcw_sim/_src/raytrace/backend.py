@@ -289,7 +289,7 @@ class _World:
             add(f"box_{i}", v, np.asarray(m.faces), b, 10.0)  # a closed solid: thickness unused
         for i, m in enumerate(env.meshes):
             try:
-                v, f = mesh_world(m, Path(self.scene.base_dir), f"environment.meshes[{i}]")
+                v, f = mesh_world(m, Path(self.scene.base_dir))
             except ValueError as exc:
                 raise ConfigError(f"environment.meshes[{i}].file", str(exc)) from None
             add(f"mesh_{i}", v, f, m, 10.0)
