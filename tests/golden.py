@@ -1,0 +1,114 @@
+"""Golden checksums: the arrays that fixed seeds render must not change by accident.
+
+The cases were recorded before the dataset-contract refactor (issue 9) and must
+stay byte-identical after it: a refactor that moves code changes no number.
+
+Byte identity holds for the same numpy and BLAS build on the same kind of CPU
+(OpenBLAS picks its kernels by CPU, and a different summation order changes the
+last bits). ``platform_key()`` records that; on another platform the test checks
+each array against stored summary statistics to 1e-6 relative instead.
+
+Regenerate (only when a change of numbers is intended, and say so in the commit)::
+
+    python tests/golden.py --write
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = Path(__file__).resolve().parent / "data" / "golden_checksums.json"
+
+#: (name, scene file, overrides); every case renders to a dataset file through the public API
+SCENE_CASES = [
+    ("points_rd_direct", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "rd-direct"}),
+    ("points_frame", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "frame"}),
+    ("points_chirp", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "chirp"}),
+    ("points_sample", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "sample"}),
+    ("points_chirp_f32", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "chirp", "precision": "float32"}),
+    ("pedestrian_chirp", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp"}),
+    ("pedestrian_rd_direct", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "rd-direct"}),
+    ("cyclist_chirp", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp"}),
+    ("cyclist_frame", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "frame"}),
+]
+#: ray traced at every chirp, re-traced every 32 chirps (set explicitly: defaults may change)
+RAYTRACE_CASE = ("pedestrian_over_ground_raytrace", "scenes/pedestrian_over_ground.yaml",
+                 {"frames": 1, "raytrace": {"retrace_every_chirps": 32}})
+DATASET_CASE = ("paper_dataset_3x2", "scenes/paper_dataset.yaml", {"n_sequences": 3, "frames": 2})
+ARRAYS = ("rd_db", "rd_clean_db", "boxes", "targets")
+#: Sionna RT on the CPU is not bit-reproducible (float32 traces, thread order): two runs of
+#: the same ray-traced frame differ by up to 1e-4 dB. Its maps are stored whole and
+#: compared to RAYTRACE_TOLERANCE_DB; its labels (from the analytic geometry) exactly.
+RAYTRACE_MAPS = GOLDEN.with_name("golden_raytrace_maps.npz")
+RAYTRACE_TOLERANCE_DB = 1e-3
+
+
+def platform_key() -> str:
+    return f"{platform.machine()}|{platform.processor() or '?'}|numpy {np.__version__}|{_blas()}"
+
+
+def _blas() -> str:
+    try:
+        cfg = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        return f"{cfg.get('name')} {cfg.get('version')}"
+    except Exception:  # pragma: no cover - older numpy
+        return "?"
+
+
+def digest(arrays: dict[str, np.ndarray]) -> dict:
+    out = {}
+    for name in ARRAYS:
+        a = np.ascontiguousarray(arrays[name])
+        out[name] = {"sha256": hashlib.sha256(a.tobytes()).hexdigest(), "shape": list(a.shape),
+                     "dtype": str(a.dtype), "sum": float(np.sum(a, dtype=np.float64)),
+                     "sumsq": float(np.sum(np.square(a, dtype=np.float64)))}
+    return out
+
+
+def render_case(case, tmp: Path, *, write_maps: bool = False) -> dict:
+    import fmcw_sim as fs
+
+    name, path, overrides = case
+    if case is DATASET_CASE:
+        from fmcw_sim._src.randomize import load_dataset_config, with_overrides
+
+        cfg = with_overrides(load_dataset_config(ROOT / path), **overrides)
+        out = fs.render_dataset_to_file(cfg, tmp / f"{name}.h5")
+    else:
+        scene = fs.load_scene(ROOT / path)
+        d = scene.to_dict()
+        for k, v in overrides.items():
+            d[k] = {**d.get(k, {}), **v} if isinstance(v, dict) else v
+        scene = fs.scene_from_dict(d)
+        out = fs.render_to_file(scene, tmp / f"{name}.h5")
+    ds = fs.read_dataset(out)
+    if case is RAYTRACE_CASE:
+        maps = {"rd_db": ds.rd_db, "rd_clean_db": ds.rd_clean_db}
+        if write_maps:
+            np.savez_compressed(RAYTRACE_MAPS, **maps)
+        return {**digest({"rd_db": ds.rd_db, "rd_clean_db": ds.rd_clean_db, "boxes": ds.boxes,
+                          "targets": ds.targets}), "maps": maps}
+    return digest({"rd_db": ds.rd_db, "rd_clean_db": ds.rd_clean_db, "boxes": ds.boxes, "targets": ds.targets})
+
+
+def all_cases():
+    return SCENE_CASES + [RAYTRACE_CASE, DATASET_CASE]
+
+
+if __name__ == "__main__":
+    if "--write" not in sys.argv:
+        sys.exit("usage: python tests/golden.py --write")
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = {c[0]: render_case(c, Path(tmp), write_maps=True) for c in all_cases()}
+    cases[RAYTRACE_CASE[0]].pop("maps")
+    data = {"platform": platform_key(), "cases": cases}
+    GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {GOLDEN}")
