@@ -20,9 +20,10 @@ import time
 import numpy as np
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.metrics import map_errors
-from fmcw_sim._src.fidelity import LEVELS, clean_map_db, predict_errors, resolve_level
-from fmcw_sim._src.render import AnalyticBackend, frame_labels
+from fmcw_sim import map_errors
+from fmcw_sim import LEVELS, clean_map_db, predict_errors
+from fmcw_sim._src.fidelity import resolve_level
+from fmcw_sim import AnalyticBackend, frame_labels
 
 REGION_DB, DYNAMIC_RANGE_DB = 20.0, 60.0
 PED = {"type": "pedestrian", "position_m": [9.0, 0.4, 0.0], "heading_deg": 180.0, "speed_mps": 1.4, "height_m": 1.75}
@@ -59,7 +60,7 @@ def error_frames(scene: fs.Scene, n: int) -> list[int]:
 def measure(scene: fs.Scene, frames: list[int], repeats: int) -> dict:
     backend = AnalyticBackend()
     ref = {f: clean_map_db(scene, f, "sample", backend) for f in frames}
-    boxes = {f: frame_labels(scene, frame=f, backend=backend)[1] for f in frames}
+    boxes = {f: frame_labels(scene, frame=f)[1] for f in frames}
     rows = {}
     for name, level, precision in VARIANTS:
         sc = scene.with_overrides(precision=precision)

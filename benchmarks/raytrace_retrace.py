@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.metrics import map_errors
-from fmcw_sim._src.fidelity import clean_map_db
+from fmcw_sim import map_errors
+from fmcw_sim import clean_map_db
 from fmcw_sim._src.raytrace.backend import RaytraceBackend, retrace_interval
-from fmcw_sim._src.render import frame_labels
+from fmcw_sim import frame_labels
 
 REGION_DB, DYNAMIC_RANGE_DB = 20.0, 60.0
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +48,7 @@ def variant(scene: fs.Scene, k: int | None, mode: str) -> fs.Scene:
 def measure(scene: fs.Scene, intervals: list[int], frames: list[int], repeats: int) -> list[dict]:
     ref_scene = variant(scene, 1, "kinematic")
     backend = RaytraceBackend()
-    ref = {f: clean_map_db(ref_scene, f, "raytrace", backend) for f in frames}
+    ref = {f: clean_map_db(ref_scene, f, "chirp", backend) for f in frames}
     boxes = {f: frame_labels(scene, frame=f)[1] for f in frames}
     rows = []
     for mode, k in [("both", 1)] + [(m, k) for m in ("kinematic", "doppler") for k in intervals if k > 1]:
@@ -61,7 +61,7 @@ def measure(scene: fs.Scene, intervals: list[int], frames: list[int], repeats: i
                 t0 = time.perf_counter()
                 fs.render_frame(sc, frames[r % len(frames)], backend=b)
                 times.append((time.perf_counter() - t0) * 1e3)
-            errs = [map_errors(ref[f], clean_map_db(sc, f, "raytrace", b), boxes[f], region_db=REGION_DB,
+            errs = [map_errors(ref[f], clean_map_db(sc, f, "chirp", b), boxes[f], region_db=REGION_DB,
                                dynamic_range_db=DYNAMIC_RANGE_DB) for f in frames]
             rows.append({"mode": mode, "k": k, "ms": statistics.median(times),
                          "max_db": max(e["max_db"] for e in errs), "mean_db": max(e["mean_db"] for e in errs),
@@ -96,7 +96,7 @@ def main(argv=None) -> list[dict]:
             fs.render_frame(sc, frames[r % len(frames)], backend=b)
             times.append((time.perf_counter() - t0) * 1e3)
         ms[label] = statistics.median(times)
-    errs = [map_errors(clean_map_db(analytic, f, "chirp"), clean_map_db(free, f, "raytrace"),
+    errs = [map_errors(clean_map_db(analytic, f, "chirp"), clean_map_db(free, f, "chirp"),
                        frame_labels(free, frame=f)[1], region_db=REGION_DB, dynamic_range_db=DYNAMIC_RANGE_DB)
             for f in frames]
     print(f"{'free-space walker':>24} {'analytic':>13} {'-':>7} {ms['analytic chirp']:>9.1f} {0:>8.3f} {0:>8.3f}")

@@ -66,11 +66,11 @@ def main(argv=None) -> dict:
     for x in ranges:
         target = (float(x), 0.0, args.height)
         scene = fs.scene_from_dict({
-            "radar": {"preset": "tef810x-paper", "position_m": [0, 0, 1]}, "frames": 1, "fidelity": "raytrace",
+            "radar": {"preset": "tef810x-paper", "position_m": [0, 0, 1]}, "frames": 1, "backend": "raytrace",
             "targets": [{"type": "point", "position_m": list(target), "velocity_mps": [0, 0, 0], "rcs_dbsm": 0}],
             "environment": {"ground": {"height_m": 0.0, "material": args.material}},
             "raytrace": {"clutter": False, "samples_per_point": 2000}, "noise": {"thermal": False}})
-        traced, _ = backend.paths(scene, 0.0, include_static=False)
+        traced = backend.paths(scene, 0.0, include_static=False).paths
         rows.append((x, rd_map(scene, traced).max(), rd_map(scene, two_ray(scene, target, args.material)).max(),
                      rd_map(scene, two_ray(scene, target, args.material, ground=False)).max()))
     data = np.asarray(rows)

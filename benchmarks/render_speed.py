@@ -68,7 +68,7 @@ def main(argv=None) -> None:
     cases += [(" + ".join(k), articulated_scene(args.preset, k))
               for k in (("pedestrian",), ("cyclist",), ("pedestrian", "cyclist"))]
     for name, scene in cases:
-        n = fs.AnalyticBackend().paths(scene, 0.0)[0].n_paths
+        n = fs.AnalyticBackend().paths(scene, 0.0).paths.n_paths
         ts = time_frames(scene, args.repeats)
         print(f"{name:>22} {n:>10} {statistics.median(ts):>16.2f} {min(ts):>8.2f} {max(ts):>8.2f}")
 

@@ -1,8 +1,8 @@
 """fmcw_sim: a physics-backed FMCW radar simulator for range-Doppler data.
 
-Importing this package loads numpy, scipy and pydantic only: no plotting, torch,
-sionna or mitsuba (those load where a feature needs them: Sionna RT when a
-``RaytraceBackend`` is made, i.e. for ``fidelity: raytrace``).
+Importing this package loads numpy, scipy, pydantic and h5py only: no plotting,
+torch, cv2, sionna or mitsuba (those load where a feature needs them: Sionna RT when
+a ``RaytraceBackend`` is made, for ``backend: raytrace``).
 
 Typical use::
 
@@ -10,33 +10,61 @@ Typical use::
     scene = fs.load_scene("scenes/point_targets.yaml")
     frame = fs.render_frame(scene, 0)          # frame.rd_db: (n_doppler, n_range) dBm
     fs.render_to_file(scene, "out.h5", preview="out.png")
+    with fs.open_dataset("out.h5") as ds:      # lazy: one map at a time
+        ds.rd_db[0, 0], ds.frame_boxes(0, 0), ds.attrs.seconds_per_frame
+
+The dataset format, the box layout and the dB conventions are the modules
+:mod:`fmcw_sim.dataset`, :mod:`fmcw_sim.boxes` and :mod:`fmcw_sim.db`, shared by
+``neural_gen`` and ``compare``.
 """
 
 from ._src import __version__
-from ._src.core.labels import rd_boxes
-from ._src.core.paths import Paths, point_scatterer_paths
-from ._src.core.processing import power_db, range_doppler_map, range_doppler_spectrum
-from ._src.core.synthesis import synthesize_if, thermal_noise
-from ._src.dataset import Dataset, DatasetWriter, read_dataset
+# --- scenes and radar
+from ._src.environment import Environment
 from ._src.errors import ConfigError, DatasetError, FmcwSimError
+from ._src.radar import PRESETS, RadarConfig, load_preset, radar_from_dict
+from ._src.randomize import DatasetConfig, dataset_config_from_dict, load_dataset_config
+from ._src.scene import (RaytraceConfig, Scene, load_radar, load_scene, scene_from_dict, scene_from_yaml,
+                         scene_warnings)
+from ._src.targets import CyclistTarget, PedestrianTarget, PointTarget
+# --- rendering
+from ._src.backend import ALL_BACKENDS, AnalyticBackend, Backend, PathSet
+from ._src.core.paths import Paths, point_scatterer_paths
+from ._src.core.processing import noise_gain, power_db, range_doppler_map, range_doppler_spectrum, window
+from ._src.core.synthesis import synthesize_if, thermal_noise
+from ._src.fidelity import LEVELS, Prediction, Resolution, backend_for, clean_map_db, predict_errors, resolve
+from ._src.labelling import frame_labels, label_paths
+from ._src.raytrace.backend import RaytraceBackend
+from ._src.render import Frame, render_cubes, render_frame
+from ._src.timing import chirp_offsets_s, label_offsets_s
+# --- datasets
+from ._src.boxes import CLASSES
+from ._src.core.labels import rd_boxes
+from ._src.dataset import Dataset, DatasetAttrs, DatasetReader, DatasetWriter, open_dataset, read_dataset
 from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
-from ._src.radar import PRESETS, RadarConfig, load_preset, radar_from_dict
-from ._src.environment import Environment
-from ._src.raytrace.backend import RaytraceBackend
-from ._src.render import ALL_BACKENDS, AnalyticBackend, Frame, backend_for, render_frame
-from ._src.scene import RaytraceConfig, Scene, load_radar, load_scene, scene_from_dict, scene_warnings
-from ._src.randomize import DatasetConfig, dataset_config_from_dict, load_dataset_config
+# --- analysis
+from ._src.metrics import map_errors, target_region
 from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
-from ._src.targets import CLASSES, CyclistTarget, PedestrianTarget, PointTarget
+from . import boxes, dataset, db  # noqa: E402  (the public modules)
 
 __all__ = [
-    "ALL_BACKENDS", "AnalyticBackend", "CLASSES", "Environment", "RaytraceBackend", "RaytraceConfig", "backend_for", "ConfigError", "CyclistTarget", "Dataset", "DatasetConfig",
-    "DatasetError", "DatasetWriter", "FmcwSimError", "Frame", "PRESETS", "Paths", "PedestrianTarget",
-    "PointTarget", "RadarConfig", "Scene", "Spectrogram", "__version__", "compute_spectrogram",
-    "dataset_config_from_dict", "load_dataset_config", "render_dataset_to_file", "save_spectrogram",
-    "import_adc_to_file", "load_adc", "load_preset", "load_radar", "load_scene", "point_scatterer_paths",
-    "power_db", "radar_from_dict", "range_doppler_map", "range_doppler_spectrum", "rd_boxes", "read_dataset",
-    "render_frame", "render_to_file", "scene_from_dict", "scene_warnings", "synthesize_if", "thermal_noise",
-    "write_preview",
+    "__version__",
+    # scenes and radar
+    "ConfigError", "CyclistTarget", "DatasetConfig", "DatasetError", "Environment", "FmcwSimError", "PRESETS",
+    "PedestrianTarget", "PointTarget", "RadarConfig", "RaytraceConfig", "Scene", "dataset_config_from_dict",
+    "load_dataset_config", "load_preset", "load_radar", "load_scene", "radar_from_dict", "scene_from_dict",
+    "scene_from_yaml", "scene_warnings",
+    # rendering
+    "ALL_BACKENDS", "AnalyticBackend", "Backend", "Frame", "LEVELS", "PathSet", "Paths", "Prediction",
+    "RaytraceBackend", "Resolution", "backend_for", "chirp_offsets_s", "frame_labels", "label_offsets_s",
+    "label_paths", "point_scatterer_paths", "power_db", "predict_errors", "range_doppler_map",
+    "range_doppler_spectrum", "render_cubes", "render_frame", "resolve", "synthesize_if", "thermal_noise",
+    # datasets
+    "CLASSES", "Dataset", "DatasetAttrs", "DatasetReader", "DatasetWriter", "boxes", "dataset", "db",
+    "import_adc_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
+    "render_to_file", "write_preview",
+    # analysis
+    "Spectrogram", "clean_map_db", "compute_spectrogram", "map_errors", "noise_gain", "save_spectrogram",
+    "target_region", "window",
 ]

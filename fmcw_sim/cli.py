@@ -10,9 +10,10 @@ from pathlib import Path
 
 from ._src.errors import ConfigError, FmcwSimError
 
-FIDELITY_CHOICES = ("rd-direct", "frame", "chirp", "sample", "auto")
-#: render and spectrogram also take the ray tracer (randomised datasets are free space)
-SCENE_FIDELITY_CHOICES = FIDELITY_CHOICES + ("raytrace",)
+#: the same choices as the files' ``fidelity`` and ``backend`` keys (``raytrace`` as a
+#: fidelity is the deprecated spelling of ``--backend raytrace --fidelity chirp``)
+FIDELITY_CHOICES = ("rd-direct", "frame", "chirp", "sample", "auto", "raytrace")
+BACKEND_CHOICES = ("auto", "analytic", "raytrace")
 
 
 def _out_path(value: str, suffixes: tuple[str, ...], flag: str) -> Path:
@@ -30,7 +31,8 @@ def _render(args) -> int:
 
     out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
-    scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed, fidelity=args.fidelity)
+    scene = load_scene(args.scene).with_overrides(frames=args.frames, seed=args.seed, fidelity=args.fidelity,
+                                                  backend=args.backend)
     path = render_to_file(scene, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
                           resume=not args.no_resume)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
@@ -44,7 +46,7 @@ def _render_dataset(args) -> int:
     out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
     config = with_overrides(load_dataset_config(args.config), n_sequences=args.n_sequences, frames=args.frames,
-                            seed=args.seed, fidelity=args.fidelity)
+                            seed=args.seed, fidelity=args.fidelity, backend=args.backend)
     path = render_dataset_to_file(config, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
                                   resume=not args.no_resume)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
@@ -52,38 +54,37 @@ def _render_dataset(args) -> int:
 
 
 def _info(args) -> int:
+    from ._src.fidelity import predict_errors, resolve
     from ._src.scene import load_scene, scene_warnings
 
     scene = load_scene(args.scene)
     radar = scene.radar
-    print(f"scene {args.scene}: {scene.frames} frames, seed {scene.seed}, fidelity {scene.fidelity}, "
-          f"{len(scene.targets)} targets")
+    print(f"scene {args.scene}: {scene.frames} frames, seed {scene.seed}, backend {scene.backend}, "
+          f"fidelity {scene.fidelity}, {len(scene.targets)} targets")
     print("radar derived quantities:")
     for name, value in radar.derived().items():
         print(f"  {name:26s} {value:.6g}")
-    from ._src.fidelity import predict_errors, resolve_level
-
-    level, why = resolve_level(scene)
-    print(f"fidelity: {scene.fidelity} -> {level} ({why})")
+    res = resolve(scene)
+    print(f"backend: {scene.backend} -> {res.backend} ({res.backend_reason})")
+    print(f"fidelity: {scene.fidelity} -> {res.level} ({res.level_reason})")
     env = scene.environment
-    if level == "raytrace":
-        from ._src.raytrace.backend import retrace_interval
-
+    if res.backend == "raytrace":
         rt = scene.raytrace
         parts = [] if env is None else ([f"ground ({env.ground.material})"] if env.ground else []) + [
             f"{len(getattr(env, k))} {k}" for k in ("walls", "boxes", "meshes") if getattr(env, k)]
         print(f"environment: {', '.join(parts) or 'free space'}")
-        print(f"ray tracing: re-trace every {retrace_interval(scene)} of {radar.chirps_per_frame} chirps, "
-              f"{rt.extrapolation} extrapolation, max_depth {rt.max_depth}, {rt.samples_per_point} rays per "
-              f"scattering point, clutter {'on' if rt.clutter else 'off'}, device {rt.device}")
-    if env is None or env.is_empty:  # the analytic levels' error prediction
-        pred = predict_errors(scene)
-        if scene.fidelity != "auto":
-            auto, auto_why = pred.pick(scene.tolerance_db)
-            print(f"fidelity auto would pick {auto}: {auto_why}")
-        print("predicted error on the target region vs sample (dB): "
-              + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
-              + f"; tolerance_db {scene.tolerance_db:g}")
+        print(f"ray tracing: re-trace every {res.retrace_every_chirps} of {radar.chirps_per_frame} chirps "
+              f"({res.retrace_reason}), {rt.extrapolation} extrapolation, max_depth {rt.max_depth}, "
+              f"{rt.samples_per_point} rays per scattering point, clutter {'on' if rt.clutter else 'off'}, "
+              f"device {rt.device}")
+    pred = predict_errors(scene)
+    if scene.fidelity != "auto":
+        auto, auto_why = pred.pick(scene.tolerance_db)
+        print(f"fidelity auto would pick {auto}: {auto_why}")
+    what = "direct paths' kinematics" if res.backend == "raytrace" else "kinematics"
+    print(f"predicted error on the target region vs sample, from the {what} (dB): "
+          + ", ".join(f"{k} {v:.3f}" for k, v in pred.errors_db.items())
+          + f"; tolerance_db {scene.tolerance_db:g}")
     for w in scene_warnings(scene):
         print(f"warning: {w}")
     return 0
@@ -95,7 +96,10 @@ def _import_adc(args) -> int:
 
     out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
-    radar = load_radar(args.radar)
+    try:
+        radar = load_radar(args.radar)
+    except ConfigError as exc:  # the library names its argument; the CLI names its flag
+        raise ConfigError("--radar" if exc.field == "radar" else f"--radar: {exc.field}", exc.message) from None
     path = import_adc_to_file(args.file, radar, out, codes=args.codes, iq_order=args.iq_order, with_adc=args.adc,
                               preview=preview)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
@@ -108,7 +112,7 @@ def _spectrogram(args) -> int:
     from ._src.spectrogram import compute_spectrogram, save_spectrogram
 
     png = _out_path(args.output, (".png",), "-o/--output")
-    scene = load_scene(args.scene).with_overrides(seed=args.seed, fidelity=args.fidelity)
+    scene = load_scene(args.scene).with_overrides(seed=args.seed, fidelity=args.fidelity, backend=args.backend)
     if args.duration_s is not None and not args.duration_s > 0:
         raise ConfigError("--duration-s", f"must be > 0 s, got {args.duration_s}")
     n = scene.frames if args.duration_s is None else max(1, math.ceil(args.duration_s * scene.radar.frame_rate_hz))
@@ -131,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="override the scene's seed")
     r.add_argument("--preview", help="also write a preview image: .png (first frame) or .gif (all frames)")
     r.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
-    r.add_argument("--fidelity", choices=SCENE_FIDELITY_CHOICES, help="override the scene's fidelity level")
+    r.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
+    r.add_argument("--backend", choices=BACKEND_CHOICES, help="override the scene's backend")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-resume", action="store_true", help="ignore a .partial file of an interrupted run")
     r.set_defaults(func=_render)
@@ -145,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--preview", help="preview of sequence 0: .png or .gif")
     d.add_argument("--adc", action="store_true", help="also store the noisy IF cubes")
     d.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the config's fidelity level")
+    d.add_argument("--backend", choices=BACKEND_CHOICES, help="override the config's backend")
     d.add_argument("--no-progress", action="store_true")
     d.add_argument("--no-resume", action="store_true")
     d.set_defaults(func=_render_dataset)
@@ -155,7 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration-s", type=float, help="render this long (default: the scene's frames)")
     sp.add_argument("--seed", type=int, help="override the scene's seed")
     sp.add_argument("--clean", action="store_true", help="use the noise-free signal")
-    sp.add_argument("--fidelity", choices=SCENE_FIDELITY_CHOICES, help="override the scene's fidelity level")
+    sp.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the scene's fidelity level")
+    sp.add_argument("--backend", choices=BACKEND_CHOICES, help="override the scene's backend")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_spectrogram)
 

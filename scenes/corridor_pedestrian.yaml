@@ -5,7 +5,8 @@
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 25
-fidelity: raytrace
+backend: raytrace   # what computes the paths (auto would pick it too: the scene has an environment)
+fidelity: auto      # the level and the re-tracing interval from the error budget (tolerance_db, 0.5 dB)
 targets:
   - type: pedestrian
     position_m: [9.0, 0.2, 0.0]
@@ -18,6 +19,4 @@ environment:
     - {position_m: [6.0, 1.5, 1.4], size_m: [12.0, 2.8], material: plasterboard, thickness_m: 0.1}
     - {position_m: [6.0, -1.5, 1.4], size_m: [12.0, 2.8], material: plasterboard, thickness_m: 0.1}
     - {position_m: [12.0, 0.0, 1.4], size_m: [3.0, 2.8], orientation_deg: [90, 0, 0], material: concrete}
-raytrace:
-  retrace_every_chirps: 32     # see benchmarks/raytrace_retrace.py
 noise: {thermal: true}

@@ -7,7 +7,8 @@
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 23
-fidelity: raytrace
+backend: raytrace   # what computes the paths (auto would pick it too: the scene has an environment)
+fidelity: auto      # the level and the re-tracing interval from the error budget (tolerance_db, 0.5 dB)
 targets:
   - type: cyclist
     position_m: [9.0, 0.5, 0.0]
@@ -23,9 +24,6 @@ environment:
     # runs along x at y = 2.5 m, from x = -1 m to 21 m, 3 m high
     - {position_m: [10.0, 2.5, 1.5], size_m: [22.0, 3.0], material: concrete, thickness_m: 0.2}
 raytrace:
-  # one trace per frame: 0.07 dB mean error (target region) against tracing every chirp,
-  # 1.6 s per frame instead of 118 s at 10 000 rays per point (benchmarks/raytrace_retrace.py --cyclist)
-  retrace_every_chirps: 128
   samples_per_point: 2000       # large planar surfaces: every path is found from 300 rays per point up
   clutter_diffuse: true
 noise: {thermal: true}

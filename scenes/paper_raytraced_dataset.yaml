@@ -26,7 +26,8 @@ cyclist:
   gear_ratio: {uniform: [1.8, 3.2]}
   coasting: 0.2
 noise: {thermal: true}
-fidelity: raytrace
+backend: raytrace
+fidelity: auto
 environment:
   ground: {height_m: 0.0, material: concrete, scattering_coefficient: 0.1}
   walls:

@@ -7,7 +7,8 @@
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 21
-fidelity: raytrace
+backend: raytrace   # what computes the paths (auto would pick it too: the scene has an environment)
+fidelity: auto      # the level and the re-tracing interval from the error budget (tolerance_db, 0.5 dB)
 targets:
   - type: pedestrian
     position_m: [8.0, 0.3, 0.0]
@@ -16,6 +17,4 @@ targets:
     height_m: 1.75
 environment:
   ground: {height_m: 0.0, material: concrete}   # ITU-R P.2040 concrete: eps_r 5.24, 1.38 S/m at 77 GHz
-raytrace:
-  retrace_every_chirps: 32     # error 0.001 dB (mean, target region) against every chirp: benchmarks/raytrace_retrace.py
 noise: {thermal: true}

@@ -41,7 +41,7 @@ SCENE_CASES = [
 ]
 #: ray traced at every chirp, re-traced every 32 chirps (set explicitly: defaults may change)
 RAYTRACE_CASE = ("pedestrian_over_ground_raytrace", "scenes/pedestrian_over_ground.yaml",
-                 {"frames": 1, "raytrace": {"retrace_every_chirps": 32}})
+                 {"frames": 1, "fidelity": "chirp", "raytrace": {"retrace_every_chirps": 32}})
 DATASET_CASE = ("paper_dataset_3x2", "scenes/paper_dataset.yaml", {"n_sequences": 3, "frames": 2})
 ARRAYS = ("rd_db", "rd_clean_db", "boxes", "targets")
 #: Sionna RT on the CPU is not bit-reproducible (float32 traces, thread order): two runs of

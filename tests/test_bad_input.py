@@ -202,7 +202,7 @@ def test_error_field_is_exact_path(text, field, tmp_path):
 
 
 # ------------------------------------------------------------------ environments (ray tracing)
-ENV_BASE = BASE + "fidelity: raytrace\n"
+ENV_BASE = BASE + "backend: raytrace\n"
 BOX_M = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n" \
         "element face 2\nproperty list uchar int vertex_indices\nend_header\n" \
         "0 0 0\n{s} 0 0\n{s} {s} 0\n0 {s} {s}\n3 0 1 2\n3 0 2 3\n"
@@ -238,8 +238,11 @@ ENV_CASES = [
                  "environment.ground.scattering_coefficient", id="scattering-coefficient-above-1"),
     pytest.param(env("materials: {mud: {relative_permittivity: 0.5, conductivity_s_per_m: 1}}"), {},
                  "environment.materials.mud.relative_permittivity", id="custom-permittivity-below-1"),
-    pytest.param(BASE + "environment:\n  ground: {material: concrete}\n", {}, "fidelity",
-                 id="environment-at-analytic-level"),
+    pytest.param(BASE + "backend: analytic\nenvironment:\n  ground: {material: concrete}\n", {}, "backend",
+                 id="environment-with-analytic-backend"),
+    pytest.param(BASE + "backend: analytic\nfidelity: raytrace\n", {}, "fidelity",
+                 id="deprecated-raytrace-fidelity-with-analytic-backend"),
+    pytest.param(BASE + "backend: sionna\n", {}, "backend", id="backend-unknown"),
     pytest.param(ENV_BASE + "raytrace: {retrace_every_chirps: 0}\n", {}, "raytrace.retrace_every_chirps",
                  id="retrace-zero"),
     pytest.param(ENV_BASE + "raytrace: {device: tpu}\n", {}, "raytrace.device", id="raytrace-device-unknown"),

@@ -22,7 +22,7 @@ def test_render_with_overrides_adc_and_gif(tmp_path, capsys):
                "--seed", "11", "--adc", "--preview", str(gif), "--no-progress"])
     assert rc == 0 and "wrote" in capsys.readouterr().out
     ds = fs.read_dataset(out)
-    assert ds.rd_db.shape[1] == 3 and ds.attrs["seed"] == 11 and ds.adc is not None
+    assert ds.rd_db.shape[1] == 3 and ds.attrs.seed == 11 and ds.adc is not None
     assert gif.read_bytes()[:4] == b"GIF8"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif", "a.h5"]
 

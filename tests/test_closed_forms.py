@@ -20,7 +20,7 @@ import pytest
 from scipy import constants
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.processing import noise_gain
+from fmcw_sim import noise_gain
 
 from conftest import on_boresight, peak, point_scene
 

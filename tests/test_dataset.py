@@ -35,12 +35,17 @@ def test_layout_and_attributes(tmp_path, scene):
     assert ds.classes == fs.CLASSES
     assert ds.boxes.shape == (12, 8) and ds.boxes.dtype == np.int32
     assert ds.targets.shape == (12, 6)
-    assert set(ds.attrs) >= {"source", "scene_yaml", "radar_json", "version", "seed", "fidelity", "render_seconds"}
-    assert ds.attrs["source"] == "simulated" and ds.attrs["seed"] == 3 and ds.attrs["render_seconds"] > 0
+    assert isinstance(ds.attrs, fs.DatasetAttrs) and ds.attrs.format_version == fs.dataset.FORMAT_VERSION
+    assert ds.attrs.source == "simulated" and ds.attrs.seed == 3 and ds.attrs.render_seconds > 0
+    assert ds.attrs.backend == "analytic" and ds.attrs.fidelity == scene.fidelity
+    assert ds.attrs.seconds_per_frame == pytest.approx(ds.attrs.render_seconds / 6)
+    assert ds.attrs.version == fs.__version__ and ds.attrs.generator.startswith("fmcw_sim")
     # the stored scene and radar rebuild the same scene
-    again = fs.scene_from_dict(fs._src.scene.parse_yaml(ds.attrs["scene_yaml"]))
+    again = fs.scene_from_yaml((ds.attrs.scene_yaml))
     assert again == scene
-    assert fs.RadarConfig.model_validate(json.loads(ds.attrs["radar_json"])) == radar
+    assert ds.attrs.radar == radar
+    with h5py.File(out) as f:
+        assert fs.RadarConfig.model_validate(json.loads(f.attrs["radar_json"])) == radar
     # noisy minus clean is noise only: the stored ADC cube reproduces the noisy map
     rd = fs.range_doppler_map(ds.adc[0, 2].astype(np.complex128).real, window_name=radar.window,
                               sampling=radar.sampling, range_bins=radar.range_bins)
@@ -92,16 +97,16 @@ def test_partial_of_another_job_is_not_resumed(tmp_path, scene):
         f.attrs["job_key"] = "something else"
         f.create_dataset("done", data=np.ones((1, 6), bool))
     fs.render_to_file(scene, out)
-    assert fs.read_dataset(out).attrs["seed"] == 3
+    assert fs.read_dataset(out).attrs.seed == 3
 
 
 @pytest.mark.parametrize("damage, message", [
     ("missing", "does not exist"),
-    ("garbage", "not a readable HDF5"),
+    ("garbage", "not an HDF5 file"),
     ("no_rd", "missing dataset 'rd_db'"),
     ("bad_source", "source"),
     ("shape", "axes"),
-    ("boxes", "outside rd_db"),
+    ("boxes", "doppler_hi = 999 is outside 0..127"),
 ])
 def test_corrupt_dataset_is_a_clear_error(tmp_path, scene, damage, message):
     out = tmp_path / "a.h5"

@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.metrics import map_errors
-from fmcw_sim._src.core.processing import noise_gain
-from fmcw_sim._src.fidelity import LEVELS, clean_map_db, predict_errors, resolve_level
-from fmcw_sim._src.render import AnalyticBackend, frame_labels
+from fmcw_sim import map_errors
+from fmcw_sim import noise_gain
+from fmcw_sim import LEVELS, clean_map_db, predict_errors
+from fmcw_sim._src.fidelity import resolve_level
+from fmcw_sim import AnalyticBackend, frame_labels
 
 from conftest import on_boresight, peak, point_scene
 from test_closed_forms import expected_bins
@@ -29,7 +30,7 @@ def errors(scene, level, frame=0, precision="float64", ref=None):
     b = AnalyticBackend()
     ref = clean_map_db(scene, frame, "sample", b) if ref is None else ref
     test = clean_map_db(scene.with_overrides(precision=precision), frame, level, b)
-    return map_errors(ref, test, frame_labels(scene, frame=frame, backend=b)[1], region_db=REGION_DB,
+    return map_errors(ref, test, frame_labels(scene, frame=frame)[1], region_db=REGION_DB,
                       dynamic_range_db=60.0)
 
 
@@ -161,7 +162,7 @@ def test_float32_matches_float64(level):
     b = AnalyticBackend()
     ref = clean_map_db(scene, 3, level, b)
     f32 = clean_map_db(scene.with_overrides(precision="float32"), 3, level, b)
-    e = map_errors(ref, f32, frame_labels(scene, frame=3, backend=b)[1], region_db=REGION_DB, dynamic_range_db=60.0)
+    e = map_errors(ref, f32, frame_labels(scene, frame=3)[1], region_db=REGION_DB, dynamic_range_db=60.0)
     assert e["max_db"] < 0.01
 
 
@@ -174,5 +175,5 @@ def test_rd_direct_has_no_adc_cube(tmp_path):
 def test_render_records_the_level_auto_picked(tmp_path):
     out = fs.render_to_file(pedestrian_scene(frames=2), tmp_path / "a.h5")
     ds = fs.read_dataset(out)
-    assert ds.attrs["fidelity_requested"] == "auto" and ds.attrs["fidelity"] in LEVELS
-    assert "predicted error" in ds.attrs["fidelity_reason"]
+    assert ds.attrs.fidelity_requested == "auto" and ds.attrs.fidelity in LEVELS
+    assert "predicted error" in ds.attrs.fidelity_reason

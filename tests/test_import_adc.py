@@ -134,7 +134,7 @@ def test_measured_capture_peaks_where_readme_says(tmp_path, name, r_lo, r_hi, v_
     assert main(["import-adc", str(capture), "--radar", PRESET, "-o", str(out), "--preview", str(png)]) == 0
 
     ds = fs.read_dataset(out)
-    assert ds.attrs["source"] == "measured"
+    assert ds.attrs.source == "measured"
     assert ds.rd_clean_db is None
     assert ds.boxes.shape[0] == 0
     assert ds.rd_db.shape == (1, 1, 128, 128)
@@ -175,7 +175,7 @@ def test_bin_round_trip_matches_simulated_map(tmp_path, capsys, iq_order):
     assert _import_cli(capture, out, "--iq-order", iq_order, "--adc") == 0
     capsys.readouterr()
     imp = fs.read_dataset(out)
-    assert imp.attrs["source"] == "measured"
+    assert imp.attrs.source == "measured"
     assert imp.rd_clean_db is None and imp.boxes.shape[0] == 0
     assert imp.rd_db.shape == sim.rd_clean_db.shape == (1, 2, 128, 128)
     np.testing.assert_array_equal(imp.range_m, sim.range_m)

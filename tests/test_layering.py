@@ -47,7 +47,7 @@ def test_environment_scene_validates_without_the_ray_tracer():
     code = (
         "import sys, fmcw_sim as fs\n"
         "s = fs.load_scene('scenes/corridor_pedestrian.yaml')\n"
-        "assert s.fidelity == 'raytrace'\n"
+        "assert s.backend == 'raytrace'\n"
         "bad = [m for m in ('sionna', 'mitsuba', 'drjit') if m in sys.modules]\n"
         "print(','.join(bad))\n"
     )

@@ -17,9 +17,9 @@ import fmcw_sim as fs
 from fmcw_sim._src.core.paths import Paths
 from fmcw_sim._src.core.processing import power_db, range_doppler_spectrum
 from fmcw_sim._src.core.synthesis import synthesize_if
-from fmcw_sim._src.fidelity import clean_map_db
+from fmcw_sim import clean_map_db
 from fmcw_sim._src.materials import ITU_MATERIALS, fresnel_reflection, material_properties
-from fmcw_sim._src.render import backend_for
+from fmcw_sim import backend_for
 
 
 
@@ -45,7 +45,7 @@ RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0]}
 
 
 def rt_scene(targets, environment=None, radar=RADAR, **kw) -> fs.Scene:
-    d = {"radar": radar, "frames": 1, "fidelity": "raytrace", "targets": targets, "noise": {"thermal": False}, **kw}
+    d = {"radar": radar, "frames": 1, "backend": "raytrace", "targets": targets, "noise": {"thermal": False}, **kw}
     if environment is not None:
         d["environment"] = environment
     return fs.scene_from_dict(d)
@@ -70,7 +70,7 @@ def test_free_space_point_matches_analytic(preset, pos, vel):
     """Same peak bin, amplitude within 1 dB (issue 4); measured: within 0.01 dB."""
     radar = {"preset": preset, "position_m": [0.0, 0.0, 1.0]}
     scene = rt_scene([point(pos, vel)], radar=radar)
-    traced = clean_map_db(scene, 0, "raytrace", backend=backend_for(scene))
+    traced = clean_map_db(scene, 0, "chirp", backend=backend_for(scene))
     analytic = clean_map_db(scene.with_overrides(fidelity="chirp"), 0, "chirp")
     i = np.unravel_index(np.argmax(analytic), analytic.shape)
     assert np.unravel_index(np.argmax(traced), traced.shape) == i
@@ -122,7 +122,7 @@ def test_ground_return_follows_two_ray_model(material):
         pos = (x, 0.0, 0.6)
         scene = rt_scene([point(pos)], env, raytrace={"clutter": False})
         backend = backend_for(scene)
-        traced, _ = backend.paths(scene, 0.0)
+        traced = backend.paths(scene, 0.0).paths
         assert np.count_nonzero(np.abs(traced.amplitude[0, 0]) > 0) == 4  # LoS and ground on both legs
         ref_paths = two_ray_paths(scene, pos, 0.0, material)
         # each path: amplitude (incl. Fresnel phase) and length against the image method
@@ -145,7 +145,7 @@ def test_wall_gives_static_return_at_its_range_and_a_ghost_at_the_bounce_length(
     target = (4.0, 0.5, 1.0)
     scene = rt_scene([point(target, (1.0, 0.0, 0.0))], env)
     radar = scene.radar
-    paths, _ = backend_for(scene).paths(scene, 0.0)
+    paths = backend_for(scene).paths(scene, 0.0).paths
     a, tau, fd = paths.amplitude[0, 0], paths.delay_s[0, 0], paths.doppler_hz[0, 0]
     live = np.abs(a) > 0
     half = tau[live] * constants.c / 2.0
@@ -159,7 +159,7 @@ def test_wall_gives_static_return_at_its_range_and_a_ghost_at_the_bounce_length(
     assert np.any(np.isclose(half, ghost, atol=1e-3))
     assert np.any(np.isclose(half, np.linalg.norm(mirror), atol=1e-3))  # both legs via the wall
     # and in the map: a peak at the wall's range bin on the zero-Doppler row, one near the ghost's range
-    rd = clean_map_db(scene, 0, "raytrace")
+    rd = clean_map_db(scene, 0, "chirp")
     rng = radar.range_axis_m
     zero = radar.chirps_per_frame // 2
     j_wall = int(np.argmin(np.abs(rng - d)))
@@ -176,8 +176,8 @@ def test_target_behind_a_box_disappears():
     box = {"boxes": [{"position_m": [3.0, 0.0, 1.0], "size_m": [0.5, 2.0, 2.0], "material": "metal"}]}
     side = {"boxes": [{"position_m": [3.0, 3.0, 1.0], "size_m": [0.5, 2.0, 2.0], "material": "metal"}]}
     cfg = {"clutter": False}
-    hidden = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], box, raytrace=cfg), 0, "raytrace")
-    open_ = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], side, raytrace=cfg), 0, "raytrace")
+    hidden = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], box, raytrace=cfg), 0, "chirp")
+    open_ = clean_map_db(rt_scene([point(target, (-1.0, 0, 0))], side, raytrace=cfg), 0, "chirp")
     i = np.unravel_index(np.argmax(open_), open_.shape)
     assert hidden[i] < open_[i] - 60.0
     # a fully shadowed target keeps its truth row but gets no box; a visible one keeps its box
@@ -206,7 +206,7 @@ def test_mesh_units_are_applied(tmp_path):
     trimesh.creation.box(extents=(500.0, 2000.0, 2000.0)).export(tmp_path / "wall_mm.ply")
     env = {"meshes": [{"file": str(tmp_path / "wall_mm.ply"), "units": "mm", "position_m": [3.0, 0.0, 1.0],
                        "material": "metal"}]}
-    paths, _ = backend_for(s := rt_scene([point((6.0, 0.0, 1.0))], env)).paths(s, 0.0)
+    paths = backend_for(s := rt_scene([point((6.0, 0.0, 1.0))], env)).paths(s, 0.0).paths
     half = paths.delay_s[0, 0][np.abs(paths.amplitude[0, 0]) > 0] * constants.c / 2
     np.testing.assert_allclose(half, [2.75], atol=1e-3)  # only the box's front face, at 3 - 0.25 m
 
@@ -218,7 +218,7 @@ def test_pedestrian_over_ground_keeps_limb_micro_doppler():
            "height_m": 1.75}
     scene = rt_scene([ped], {"ground": {"height_m": 0.0, "material": "concrete"}}, raytrace={"clutter": False})
     free = rt_scene([ped])
-    rd = clean_map_db(scene, 0, "raytrace")
+    rd = clean_map_db(scene, 0, "chirp")
     an = clean_map_db(free.with_overrides(fidelity="chirp"), 0, "chirp")
     assert np.unravel_index(np.argmax(rd), rd.shape)[0] == np.unravel_index(np.argmax(an), an.shape)[0]
     spread = lambda m: np.ptp(np.flatnonzero(m.max(axis=1) > m.max() - 25.0))  # noqa: E731
@@ -228,7 +228,7 @@ def test_pedestrian_over_ground_keeps_limb_micro_doppler():
 @pytest.fixture(scope="module")
 def walker_over_ground():
     """A walker over concrete and its map traced at every chirp (the reference), computed once."""
-    from fmcw_sim._src.render import frame_labels
+    from fmcw_sim import frame_labels
 
     ped = {"type": "pedestrian", "position_m": [6.0, 0.3, 0.0], "heading_deg": 180.0, "speed_mps": 1.4,
            "height_m": 1.75}
@@ -239,14 +239,14 @@ def walker_over_ground():
         return base.with_overrides(raytrace={**base.raytrace.model_dump(), "retrace_every_chirps": k,
                                              "extrapolation": mode})
 
-    return variant, clean_map_db(variant(1, "kinematic"), 0, "raytrace"), frame_labels(base, frame=0)[1]
+    return variant, clean_map_db(variant(1, "kinematic"), 0, "chirp"), frame_labels(base, frame=0)[1]
 
 
 def _retrace_error(walker, k, mode) -> float:
-    from fmcw_sim._src.core.metrics import map_errors
+    from fmcw_sim import map_errors
 
     variant, ref, boxes = walker
-    test = clean_map_db(variant(k, mode), 0, "raytrace")
+    test = clean_map_db(variant(k, mode), 0, "chirp")
     return map_errors(ref, test, boxes, region_db=20.0, dynamic_range_db=60.0)["mean_db"]
 
 
@@ -278,9 +278,9 @@ def test_diffuse_ground_clutter_is_static_and_spread_over_range():
 
     specular, diffuse = scene(0.0, False), scene(0.3, True)
     b = backend_for(diffuse)
-    m0 = clean_map_db(specular, 0, "raytrace")
-    m1 = clean_map_db(diffuse, 0, "raytrace", backend=b)
-    m1_next = clean_map_db(diffuse, 1, "raytrace", backend=b)
+    m0 = clean_map_db(specular, 0, "chirp")
+    m1 = clean_map_db(diffuse, 0, "chirp", backend=b)
+    m1_next = clean_map_db(diffuse, 1, "chirp", backend=b)
     radar = diffuse.radar
     zero = radar.chirps_per_frame // 2
     cols = [int(np.argmin(np.abs(radar.range_axis_m - r))) for r in (2.0, 4.0, 6.0, 8.0)]
@@ -303,8 +303,10 @@ def test_cli_renders_a_ray_traced_scene_to_a_dataset(tmp_path):
     assert main(["render", str(root / "scenes" / "corridor_pedestrian.yaml"), "-o", str(out), "--frames", "1",
                  "--preview", str(png), "--no-progress"]) == 0
     ds = fs.read_dataset(out)
-    assert ds.attrs["fidelity"] == "raytrace" and ds.attrs["backend"] == "raytrace"
-    assert ds.attrs["fidelity_reason"] == "the scene has an environment"
+    assert ds.attrs.backend == "raytrace" and ds.attrs.fidelity in fs.LEVELS
+    res = fs.resolve(fs.load_scene(root / "scenes" / "corridor_pedestrian.yaml").with_overrides(frames=1))
+    assert ds.attrs.fidelity == res.level and ds.attrs.fidelity_reason == res.why
+    assert ds.attrs.extra["retrace_every_chirps"] == res.retrace_every_chirps
     assert len(ds.boxes) >= 1 and png.stat().st_size > 0
 
 
@@ -318,7 +320,7 @@ def test_extremes_stay_finite_and_agree_with_analytic(where):
                 "near-max-range": ((0.98 * r.map_max_range_m, 0.0, 1.0), (-1.0, 0.0, 0.0)),
                 "past-v-max": ((6.0, 0.0, 1.0), (-1.5 * r.max_velocity_mps, 0.0, 0.0))}[where]
     scene = rt_scene([point(pos, vel)])
-    traced = clean_map_db(scene, 0, "raytrace")
+    traced = clean_map_db(scene, 0, "chirp")
     assert np.all(np.isfinite(traced))
     if where != "at-radar":  # inside a wavelength the far-field amplitudes differ by model (both clamp)
         analytic = clean_map_db(scene.with_overrides(fidelity="chirp"), 0, "chirp")
@@ -351,12 +353,14 @@ def test_randomised_dataset_over_ground(tmp_path):
         "raytrace": {"retrace_every_chirps": 128, "clutter": False, "samples_per_point": 1000}})
     out = render_dataset_to_file(cfg, tmp_path / "d.h5")
     ds = fs.read_dataset(out)
-    assert ds.attrs["backend"] == "raytrace"
+    assert ds.attrs.backend == "raytrace"
     import h5py
 
     with h5py.File(out) as f:
-        assert [x.decode() if isinstance(x, bytes) else x for x in f["sequence_fidelity"][:]] == ["raytrace"] * 3
+        levels = [x.decode() if isinstance(x, bytes) else x for x in f["sequence_fidelity"][:]]
         scenes = [fs.scene_from_dict(__import__("yaml").safe_load(x)) for x in f["sequence_scenes"][:]]
+    assert levels == [fs.resolve(s).level for s in scenes] and ds.sequences["fidelity"] == levels
+    assert all(fs.resolve(s).backend == "raytrace" for s in scenes)
     assert all(s.environment is not None and s.environment.ground.material == "concrete" for s in scenes)
     assert sorted(set(ds.boxes[:, 0])) == [0, 1, 2]
 
@@ -365,12 +369,13 @@ def test_chunked_tracing_finds_the_same_paths(monkeypatch):
     """Scattering points go to the solver in chunks (its leg pairing is quadratic in
     the points of one call); chunks of 5 give the paths of one call of 16."""
     from fmcw_sim._src.raytrace import backend as rb
-    from fmcw_sim._src.render import chirp_offsets_s, scene_scatterers
+    from fmcw_sim import chirp_offsets_s
+    from fmcw_sim._src.backend import scene_scatterers
 
     ped = {"type": "pedestrian", "position_m": [6.0, 0.3, 0.0], "heading_deg": 180.0, "speed_mps": 1.4}
     env = {"ground": {"height_m": 0.0, "material": "concrete"}}
     scene = rt_scene([ped], env, raytrace={"clutter": False, "samples_per_point": 2000})
-    groups, _ = scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1])
+    groups, _, _ = scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1])
     pos = np.concatenate([g.positions_m for g in groups], axis=-2)[0, 0]
 
     def legs(chunk):
@@ -397,7 +402,7 @@ def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
     # raised ground
     pos = (5.0, 0.0, 0.9)
     scene = rt_scene([point(pos)], {"ground": {"height_m": 0.3, "material": "concrete"}}, raytrace={"clutter": False})
-    traced, _ = backend_for(scene).paths(scene, 0.0)
+    traced = backend_for(scene).paths(scene, 0.0).paths
     live = np.abs(traced.amplitude[0, 0]) > 0
     ref = two_ray_paths(scene, pos, 0.3, "concrete")
     np.testing.assert_allclose(np.sort(traced.delay_s[0, 0][live]), np.sort(ref.delay_s[0, 0]), atol=1e-6 / constants.c)
@@ -409,7 +414,7 @@ def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
     wall = {"walls": [{"position_m": [6.0, 0.0, 1.0], "size_m": [12.0, 3.0], "orientation_deg": [30, 0, 0],
                        "material": "metal"}]}
     scene = rt_scene([point((3.0, -2.0, 1.0))], wall)
-    paths, _ = backend_for(scene).paths(scene, 0.0)
+    paths = backend_for(scene).paths(scene, 0.0).paths
     half = paths.delay_s[0, 0][(np.abs(paths.amplitude[0, 0]) > 0) & (paths.doppler_hz[0, 0] == 0)] * constants.c / 2
     assert np.any(np.isclose(half, 3.0, atol=1e-3))
     # OBJ mesh of a 2 x 0.5 x 2 box (x, y, z) turned 90 degrees: the 0.5 m side faces the radar
@@ -417,6 +422,6 @@ def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
     env = {"meshes": [{"file": str(tmp_path / "slab.obj"), "units": "m", "position_m": [3.0, 0.0, 1.0],
                        "orientation_deg": [90, 0, 0], "material": "metal"}]}
     scene = rt_scene([point((6.0, 0.0, 1.0))], env)
-    paths, _ = backend_for(scene).paths(scene, 0.0)
+    paths = backend_for(scene).paths(scene, 0.0).paths
     half = paths.delay_s[0, 0][np.abs(paths.amplitude[0, 0]) > 0] * constants.c / 2
     np.testing.assert_allclose(half, [2.75], atol=1e-3)

@@ -99,8 +99,9 @@ def test_device_cuda_without_a_gpu_is_a_clear_error(tmp_path):
         pytest.skip("no libLLVM >= 19 here")
     root = Path(__file__).resolve().parents[1]
     scene = tmp_path / "s.yaml"
-    scene.write_text((root / "scenes" / "pedestrian_over_ground.yaml").read_text().replace(
-        "raytrace:\n", "raytrace:\n  device: cuda\n"))
+    text = (root / "scenes" / "pedestrian_over_ground.yaml").read_text()
+    assert "\nraytrace:" not in text
+    scene.write_text(text + "raytrace: {device: cuda}\n")
     out = subprocess.run([sys.executable, "-m", "fmcw_sim.cli", "render", str(scene), "-o", str(tmp_path / "o.h5"),
                           "--no-progress"], capture_output=True, text=True, cwd=root, env=dict(os.environ))
     assert out.returncode != 0

@@ -35,7 +35,7 @@ def test_same_seed_same_dataset_and_labels_match_the_scenes(tmp_path):
     with h5py.File(tmp_path / "a.h5") as f:
         texts = [t.decode() for t in f["sequence_scenes"][...]]
     for s, text in enumerate(texts):
-        scene = fs.scene_from_dict(fs._src.scene.parse_yaml(text))
+        scene = fs.scene_from_yaml((text))
         assert scene == cfg.sequence_scene(s)
         assert 1 <= len(scene.targets) <= 2
         rows = a.targets[a.targets[:, 0] == s]
@@ -90,7 +90,7 @@ def test_cli_render_dataset_with_overrides(tmp_path, capsys):
                str(tmp_path / "d.png")])
     assert rc == 0
     ds = fs.read_dataset(tmp_path / "d.h5")
-    assert ds.rd_db.shape[:2] == (3, 2) and ds.attrs["seed"] == 1
+    assert ds.rd_db.shape[:2] == (3, 2) and ds.attrs.seed == 1
     assert (tmp_path / "d.png").exists()
 
 
@@ -103,9 +103,9 @@ def test_cli_render_dataset_with_overrides(tmp_path, capsys):
     ({"cyclist": {"n_spokes": 0}}, "cyclist.n_spokes"),
     ({"n_sequences": 0}, "n_sequences"),
     ({"colour": "red"}, "colour"),
-    ({"environment": {"ground": {"material": "concrete"}}}, "fidelity"),  # an analytic level
-    ({"fidelity": "raytrace", "environment": {"ground": {"material": "brick"}}}, "environment.ground.material"),
-    ({"fidelity": "raytrace", "raytrace": {"max_depth": 0}}, "raytrace.max_depth"),
+    ({"backend": "analytic", "environment": {"ground": {"material": "concrete"}}}, "backend"),
+    ({"backend": "raytrace", "environment": {"ground": {"material": "brick"}}}, "environment.ground.material"),
+    ({"backend": "raytrace", "raytrace": {"max_depth": 0}}, "raytrace.max_depth"),
 ])
 def test_bad_dataset_config_names_the_field(change, field):
     with pytest.raises(fs.ConfigError) as info:

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.metrics import map_errors
-from fmcw_sim._src.fidelity import LEVELS, clean_map_db, predict_errors
-from fmcw_sim._src.render import AnalyticBackend, frame_labels
+from fmcw_sim import map_errors
+from fmcw_sim import LEVELS, clean_map_db, predict_errors
+from fmcw_sim import AnalyticBackend, frame_labels
 
 from conftest import on_boresight, peak, point_scene
 from test_closed_forms import expected_bins
@@ -30,7 +30,7 @@ def maps(scene, frame=0, levels=LEVELS, precision="float64"):
 def mean_error(scene, level, frame=0, precision="float64"):
     ref = clean_map_db(scene, frame, "sample", B)
     test = clean_map_db(scene.with_overrides(precision=precision), frame, level, B)
-    return map_errors(ref, test, frame_labels(scene, frame=frame, backend=B)[1], region_db=20.0,
+    return map_errors(ref, test, frame_labels(scene, frame=frame)[1], region_db=20.0,
                       dynamic_range_db=60.0)["mean_db"]
 
 

@@ -10,7 +10,7 @@ from scipy import constants
 
 import fmcw_sim as fs
 from fmcw_sim._src.core.synthesis import synthesize_if_direct
-from fmcw_sim._src.render import chirp_offsets_s
+from fmcw_sim import chirp_offsets_s
 
 from conftest import on_boresight, peak, point_scene
 
@@ -91,9 +91,9 @@ def test_virtual_array_phase_follows_angle():
     r = 4.0
     scene = point_scene("openradar-xwr", [{"position_m": [r * np.cos(theta), r * np.sin(theta), 0.0]}],
                         position_m=[0, 0, 0])
-    from fmcw_sim._src.render import AnalyticBackend
+    from fmcw_sim import AnalyticBackend
 
-    paths, _ = AnalyticBackend().paths(scene, 0.0)
+    paths = AnalyticBackend().paths(scene, 0.0).paths
     phase = 2 * np.pi * radar.carrier_frequency_hz * paths.delay_s[:, 0, 0]  # (8 channels,)
     step = np.angle(np.exp(-1j * np.diff(phase)))
     assert np.allclose(step, np.pi * np.sin(theta), atol=0.01)

@@ -16,7 +16,7 @@ import pytest
 
 import fmcw_sim as fs
 from fmcw_sim._src.core import walker
-from fmcw_sim._src.render import AnalyticBackend, chirp_offsets_s
+from fmcw_sim import AnalyticBackend, chirp_offsets_s
 from fmcw_sim._src.targets import CyclistTarget, PedestrianTarget
 
 RADAR = fs.load_preset("tef810x-paper")
@@ -265,7 +265,7 @@ def test_cyclist_has_about_360_scatterers():
 def test_box_covers_every_part_of_the_target():
     s = scene([{"type": "pedestrian", "position_m": [6.0, 0.3, 0.0], "heading_deg": 180.0, "speed_mps": 1.5}])
     frame = fs.render_frame(s, 0)
-    paths, _ = AnalyticBackend().paths(s, 0.0)
+    paths = AnalyticBackend().paths(s, 0.0).paths
     r_bins = (RADAR.slope_hz_per_s * paths.delay_s[0] - paths.doppler_hz[0]) / RADAR.sample_rate_hz * 512
     (box,) = frame.boxes
     assert box[3] == fs.CLASSES.index("pedestrian")

@@ -1,43 +1,73 @@
-"""The one HDF5 dataset layout this project writes and reads.
+"""The one dataset format of the project: simulated, neural and measured maps alike.
 
-Layout (``version`` 1)::
+Everything that writes or reads a dataset goes through this module: the writer owns
+every table of the file, the reader checks every one. It sits at a low floor of the
+package (it imports the radar model, the box layout and the dB conventions, never
+scenes, rendering or jobs), so ``neural_gen`` and ``compare`` use it as it is.
 
-    rd_db         float32 (n_sequences, n_frames, n_doppler, n_range)  noisy RD maps (dB)
-    rd_clean_db   float32, same shape       noise-free maps; absent for measured data
-    range_m       float64 (n_range,)        range of each bin
-    velocity_mps  float64 (n_doppler,)      radial velocity of each bin, positive receding
-    boxes         int32   (n_boxes, 8)      sequence, frame, target, class_id,
-                                            doppler_lo, doppler_hi, range_lo, range_hi
-                                            (inclusive bins); attrs classes, columns
-    targets       float64 (n_rows, 6)       sequence, frame, target, class_id, range_m,
-                                            radial_velocity_mps (truth at mid-frame); attrs columns
-    adc           complex64 (n_sequences, n_frames, n_channels, n_chirps, n_samples), optional
-    attrs: source (simulated | neural | measured), scene_yaml, radar_json, version, seed,
-           fidelity, render_seconds, power_unit
+Layout (``format_version`` 2; HDF5)::
 
-Writing is atomic: everything goes to ``OUT.partial`` beside the target, which is
-renamed over ``OUT`` only when complete. A render that stops early leaves the
-``.partial`` file with a ``done`` mask; rerunning the same job resumes from it.
+    rd_db            float32 (n_sequences, n_frames, n_doppler, n_range)  noisy maps (dB, power_unit)
+    rd_clean_db      float32, same shape    noise-free maps; absent for measured data
+    range_m          float64 (n_range,)     range of each bin
+    velocity_mps     float64 (n_doppler,)   radial velocity of each bin, positive receding
+    boxes            int32   (n_boxes, 8)   fmcw_sim.boxes.BOX_COLUMNS; attrs classes, columns
+    targets          float64 (n_rows, 6)    fmcw_sim.boxes.TARGET_COLUMNS (truth at mid-frame)
+    adc              complex64 (n_sequences, n_frames, n_channels, n_chirps, n_samples), optional
+    sequence_<name>  str (n_sequences,)     per-sequence metadata, optional:
+                                            sequence_scenes (the scene of each sequence, YAML),
+                                            sequence_fidelity (its resolved level), ...
+    attrs            the fields of :class:`DatasetAttrs`
+
+Files written by format 1 (before ``format_version`` existed; ``version`` was the
+layout number then, and ``fidelity: raytrace`` named the backend) still read.
+
+Writing is atomic: everything goes to ``OUT.partial`` beside the target, renamed over
+``OUT`` only when complete. A job that stops early leaves the ``.partial`` with a
+``done`` mask; the same job resumes from it. Readers refuse ``.partial`` files.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
+import math
 import os
-from dataclasses import dataclass
+import platform
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator, Mapping
 
 import h5py
 import numpy as np
 
+from . import __version__
+from .boxes import BOX_COLUMNS, CLASSES, TARGET_COLUMNS, Box, empty_targets, validate_boxes
+from .db import POWER_UNITS
 from .errors import DatasetError
-from .render import BOX_COLUMNS, TARGET_COLUMNS
-from .targets import CLASSES
+from .radar import RadarConfig, radar_from_dict
 
-VERSION = 1
+#: the layout version this module writes; readers accept it and every older one
+FORMAT_VERSION = 2
+#: where a dataset's maps come from
 SOURCES = ("simulated", "neural", "measured")
+#: what computed them: the analytic or ray-traced propagation, a network, a receiver
+BACKENDS = ("analytic", "raytrace", "neural", "measured")
+#: how finely time was sampled (fmcw_sim's levels); ``auto``: per sequence, see the
+#: ``sequence_fidelity`` table; ``neural`` and ``measured`` for the other sources
+FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto", "neural", "measured")
+PRECISIONS = ("float64", "float32")
+#: the backends each source may name
+_SOURCE_BACKENDS = {"simulated": ("analytic", "raytrace"), "neural": ("neural",), "measured": ("measured",)}
+#: per-sequence tables with a historical name; any other field ``x`` is ``sequence_x``
+_SEQUENCE_TABLES = {"scene": "sequence_scenes", "fidelity": "sequence_fidelity"}
+_REQUIRED = ("rd_db", "range_m", "velocity_mps", "boxes")
+
+
+def sequence_table(name: str) -> str:
+    """HDF5 name of the per-sequence field ``name`` (``scene`` -> ``sequence_scenes``)."""
+    return _SEQUENCE_TABLES.get(name, f"sequence_{name}")
 
 
 def partial_path(path: str | Path) -> Path:
@@ -45,22 +75,203 @@ def partial_path(path: str | Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+def cost_device() -> str:
+    """Where a cost was measured: ``cpu: <processor> x<cores>``."""
+    cpu = platform.processor() or platform.machine() or "cpu"
+    return f"cpu: {cpu} x{os.cpu_count() or 1}"
+
+
+@dataclass(frozen=True)
+class DatasetAttrs:
+    """The file attributes of a dataset, every one documented and checked.
+
+    Attributes
+    ----------
+    source : {"simulated", "neural", "measured"}
+        Where the maps come from.
+    radar : RadarConfig
+        The radar the maps are of (stored as ``radar_json``).
+    generator : str
+        What wrote the file and how, e.g. ``"fmcw_sim 0.1.0 render"``.
+    backend : {"analytic", "raytrace", "neural", "measured"}
+        What computed the maps: simulated files name the propagation backend.
+    fidelity : str
+        Time sampling of the scatterers' motion (``rd-direct``, ``frame``, ``chirp``,
+        ``sample``); ``auto`` when it was resolved per sequence (``sequence_fidelity``);
+        ``neural`` or ``measured`` for those sources.
+    power_unit : str
+        Unit of the dB maps: ``dBm``, ``dBW`` or ``dB re 1 ADC code^2`` (fmcw_sim.db).
+    seed : int
+        Seed of the random streams; -1 when there is none.
+    scene_yaml : str
+        The validated scene or dataset config the file was made from ("" if none).
+    precision : {"float64", "float32"}
+        Arithmetic of the synthesis.
+    fidelity_requested, fidelity_reason : str
+        What the scene asked for and why the level was chosen ("" if not applicable).
+    render_seconds : float
+        Wall-clock seconds spent producing the frames, start-up excluded.
+    startup_seconds : float
+        One-off cost before the first frame (ray-tracer JIT, scene compilation, loading a model).
+    seconds_per_frame : float
+        ``render_seconds / frames``: the per-frame cost ``compare`` reads whatever
+        made the file (NaN until the file is complete).
+    cost_device : str
+        Where the costs were measured (``cpu: ... x2``, ``cuda: NVIDIA H100``).
+    extra : mapping of str to str, int or float
+        Source-specific facts (``capture`` of an imported recording...).
+    version : str
+        Version of the package that wrote the file.
+    format_version : int
+        Layout version (:data:`FORMAT_VERSION` when written by this module).
+    """
+
+    source: str
+    radar: RadarConfig
+    generator: str
+    backend: str
+    fidelity: str
+    power_unit: str = "dBm"
+    seed: int = -1
+    scene_yaml: str = ""
+    precision: str = "float64"
+    fidelity_requested: str = ""
+    fidelity_reason: str = ""
+    render_seconds: float = 0.0
+    startup_seconds: float = 0.0
+    seconds_per_frame: float = math.nan
+    cost_device: str = field(default_factory=cost_device)
+    extra: Mapping[str, Any] = field(default_factory=dict)
+    version: str = __version__
+    format_version: int = FORMAT_VERSION
+
+    def __post_init__(self):
+        problem = self.problem()
+        if problem:
+            raise ValueError(problem)
+        object.__setattr__(self, "extra", dict(self.extra))
+
+    def problem(self) -> str | None:
+        """The first thing wrong with these attributes (naming it and what is allowed), or None."""
+        choices = {"source": SOURCES, "backend": BACKENDS, "fidelity": FIDELITIES, "power_unit": tuple(POWER_UNITS),
+                   "precision": PRECISIONS}
+        for name, allowed in choices.items():
+            value = getattr(self, name)
+            if value not in allowed:
+                return f"attribute '{name}' = {value!r}; allowed: {', '.join(allowed)}"
+        if self.backend not in _SOURCE_BACKENDS[self.source]:
+            return (f"attribute 'backend' = {self.backend!r} does not fit source {self.source!r} "
+                    f"(allowed: {', '.join(_SOURCE_BACKENDS[self.source])})")
+        if not isinstance(self.radar, RadarConfig):
+            return f"attribute 'radar' must be a RadarConfig, got {type(self.radar).__name__}"
+        for name in ("render_seconds", "startup_seconds"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v >= 0 and math.isfinite(v)):
+                return f"attribute '{name}' = {v!r}; must be a finite number of seconds >= 0"
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < -1:
+            return f"attribute 'seed' = {self.seed!r}; must be an integer >= 0, or -1 for none"
+        if not isinstance(self.format_version, int) or self.format_version < 1:
+            return f"attribute 'format_version' = {self.format_version!r}; must be an integer >= 1"
+        for k, v in dict(self.extra).items():
+            if k in _ATTR_NAMES or not isinstance(v, (str, int, float)) or isinstance(v, bool):
+                return f"extra attribute {k!r} = {v!r}: must be a new name with a str, int or float value"
+        return None
+
+    def replace(self, **changes) -> "DatasetAttrs":
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ HDF5
+    def to_hdf5(self) -> dict[str, Any]:
+        """The HDF5 attributes (radar as ``radar_json``, extras under their own names)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("radar", "extra")}
+        out["radar_json"] = self.radar.to_json()
+        out.update(self.extra)
+        out["extra_keys"] = json.dumps(sorted(self.extra))
+        return out
+
+    @classmethod
+    def from_hdf5(cls, raw: Mapping[str, Any], where: str = "") -> "DatasetAttrs":
+        """Parse a file's attributes (format 1 or 2); :class:`DatasetError` naming the
+        attribute when one is missing, malformed or not an allowed value."""
+        raw = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in raw.items()}
+        raw = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in raw.items()}
+        pre = f"{where}: " if where else ""
+        if "format_version" in raw:
+            fmt = raw["format_version"]
+        elif "version" in raw:  # format 1: 'version' was the layout number
+            fmt = raw["version"]
+        else:
+            raise DatasetError(f"{pre}missing attribute 'format_version': not a dataset of this project")
+        if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt < 1:
+            raise DatasetError(f"{pre}attribute 'format_version' = {fmt!r}; must be an integer >= 1")
+        if fmt > FORMAT_VERSION:
+            raise DatasetError(f"{pre}format_version {fmt} is newer than this reader's ({FORMAT_VERSION}): "
+                               f"it was written by a newer fmcw-synth; upgrade to read it")
+        for name in ("source", "radar_json"):
+            if name not in raw:
+                raise DatasetError(f"{pre}missing attribute '{name}'")
+        try:
+            radar = radar_from_dict(json.loads(raw["radar_json"]))
+        except (ValueError, TypeError) as exc:  # ConfigError is a ValueError; JSONDecodeError too
+            raise DatasetError(f"{pre}attribute 'radar_json' is not a valid radar: {exc}") from None
+        names = {f.name for f in dataclasses.fields(cls)}
+        kw: dict[str, Any] = {k: raw[k] for k in names & raw.keys() if k not in ("radar", "extra", "format_version")}
+        kw["format_version"] = fmt
+        if fmt == 1:
+            kw = _upgrade_format_1(kw, raw)
+        extra_keys = json.loads(raw["extra_keys"]) if "extra_keys" in raw else sorted(
+            set(raw) - names - {"radar_json", "job_key", "extra_keys"})
+        kw["extra"] = {k: raw[k] for k in extra_keys if k in raw}
+        kw.setdefault("generator", "unknown")
+        kw.setdefault("backend", {"simulated": "analytic"}.get(raw["source"], raw["source"]))
+        kw.setdefault("fidelity", {"simulated": "chirp"}.get(raw["source"], raw["source"]))
+        kw.setdefault("cost_device", "")
+        for name in ("render_seconds", "startup_seconds", "seconds_per_frame"):
+            if name in kw and isinstance(kw[name], int) and not isinstance(kw[name], bool):
+                kw[name] = float(kw[name])
+        try:
+            return cls(radar=radar, **kw)
+        except (ValueError, TypeError) as exc:
+            raise DatasetError(f"{pre}{exc}") from None
+
+
+_ATTR_NAMES = {f.name for f in dataclasses.fields(DatasetAttrs)} | {"radar_json", "job_key", "extra_keys"}
+
+
+def _upgrade_format_1(kw: dict, raw: Mapping[str, Any]) -> dict:
+    """Format-1 attributes in format-2 terms: ``version`` was the layout number,
+    ``fidelity: raytrace`` named the backend (it sampled every chirp), measured files
+    had ``fidelity: measured`` and no backend."""
+    kw = dict(kw)
+    gen = str(raw.get("generator", ""))
+    kw["version"] = gen.split(" ", 1)[1] if gen.startswith("fmcw_sim ") else "unknown"
+    if kw.get("fidelity") == "raytrace":
+        kw["fidelity"], kw["backend"] = "chirp", "raytrace"
+    if raw["source"] == "measured":
+        kw["backend"] = "measured"
+    return kw
+
+
+# =============================================================================== writer
 class DatasetWriter:
-    """Write a dataset frame by frame, atomically, resumably.
+    """Write a dataset frame by frame, atomically, resumably. It owns every table.
 
     Parameters
     ----------
     path : path
         Final file. Nothing appears there until :meth:`commit`.
+    attrs : DatasetAttrs
+        The file's attributes (its cost fields are kept up to date by the writer).
     shape : (n_sequences, n_frames, n_doppler, n_range)
-    range_m, velocity_mps : ndarray
-        Map axes.
-    attrs : dict
-        File attributes (``source``, ``scene_yaml``, ``radar_json``, ``seed``, ``fidelity``...).
+    range_m, velocity_mps : ndarray, optional
+        Map axes (default: the radar's, ``radar.range_axis_m`` and ``velocity_axis_mps``).
     adc_shape : tuple, optional
         (n_channels, n_chirps, n_samples) to store IF cubes.
     with_clean : bool
         Store ``rd_clean_db`` (not for measured data).
+    sequence_fields : tuple of str
+        Per-sequence string metadata to be written with :meth:`write_sequence`
+        (``"scene"``, ``"fidelity"``, ...).
     resume : bool
         Continue a ``.partial`` file of the *same* job (same attributes and shapes);
         a different or unreadable one is replaced.
@@ -70,60 +281,74 @@ class DatasetWriter:
     touches ``path``.
     """
 
-    def __init__(self, path, shape, range_m, velocity_mps, attrs: dict[str, Any], *,
-                 adc_shape=None, with_clean=True, resume=True):
+    def __init__(self, path, attrs: DatasetAttrs, shape, *, range_m=None, velocity_mps=None, adc_shape=None,
+                 with_clean: bool = True, sequence_fields: tuple[str, ...] = (), resume: bool = True):
+        if not isinstance(attrs, DatasetAttrs):
+            raise TypeError(f"attrs must be a DatasetAttrs, got {type(attrs).__name__}")
         self.path = Path(path)
         self.tmp = partial_path(self.path)
+        self.attrs = attrs
         self.shape = tuple(int(x) for x in shape)
-        key_src = json.dumps({"attrs": attrs, "shape": self.shape, "adc": adc_shape, "clean": with_clean},
-                             sort_keys=True, default=str)
+        if len(self.shape) != 4 or min(self.shape) < 1:
+            raise ValueError(f"shape must be (n_sequences, n_frames, n_doppler, n_range) >= 1, got {shape}")
+        radar = attrs.radar
+        range_m = radar.range_axis_m if range_m is None else np.asarray(range_m, dtype="f8")
+        velocity_mps = radar.velocity_axis_mps if velocity_mps is None else np.asarray(velocity_mps, dtype="f8")
+        if (velocity_mps.size, range_m.size) != self.shape[2:]:
+            raise ValueError(f"maps are {self.shape[2:]} but the axes give ({velocity_mps.size}, {range_m.size})")
+        self.adc_shape = None if adc_shape is None else tuple(int(x) for x in adc_shape)
+        self.with_clean = with_clean
+        self.sequence_fields = tuple(sequence_fields)
+        identity = {k: v for k, v in attrs.to_hdf5().items()
+                    if k not in ("render_seconds", "startup_seconds", "seconds_per_frame", "cost_device")}
+        key_src = json.dumps({"attrs": identity, "shape": self.shape, "adc": self.adc_shape, "clean": with_clean,
+                              "sequence": self.sequence_fields, "format": FORMAT_VERSION}, sort_keys=True, default=str)
         self.job_key = hashlib.sha256(key_src.encode()).hexdigest()
-        self.f: h5py.File | None = None
+        self._f: h5py.File | None = None
         if resume and self.tmp.exists():
             try:
                 f = h5py.File(self.tmp, "r+")
                 if f.attrs.get("job_key") == self.job_key and "done" in f:
-                    self.f = f
+                    self._f = f
                 else:
                     f.close()
             except OSError:
-                self.f = None
-        if self.f is None:
-            self.tmp.parent.mkdir(parents=True, exist_ok=True)
-            f = h5py.File(self.tmp, "w")
-            n_seq, n_frames, n_d, n_r = self.shape
-            chunks = (1, 1, n_d, n_r)
-            f.create_dataset("rd_db", shape=self.shape, dtype="f4", chunks=chunks, compression="gzip",
-                             compression_opts=1, shuffle=True)
-            if with_clean:
-                f.create_dataset("rd_clean_db", shape=self.shape, dtype="f4", chunks=chunks,
-                                 compression="gzip", compression_opts=1, shuffle=True)
-            f.create_dataset("range_m", data=np.asarray(range_m, dtype="f8"))
-            f.create_dataset("velocity_mps", data=np.asarray(velocity_mps, dtype="f8"))
-            b = f.create_dataset("boxes", shape=(0, len(BOX_COLUMNS)), maxshape=(None, len(BOX_COLUMNS)),
-                                 dtype="i4", chunks=(1024, len(BOX_COLUMNS)))
-            b.attrs["classes"] = json.dumps(list(CLASSES))
-            b.attrs["columns"] = json.dumps(list(BOX_COLUMNS))
-            t = f.create_dataset("targets", shape=(0, len(TARGET_COLUMNS)), maxshape=(None, len(TARGET_COLUMNS)),
-                                 dtype="f8", chunks=(1024, len(TARGET_COLUMNS)))
-            t.attrs["columns"] = json.dumps(list(TARGET_COLUMNS))
-            if adc_shape is not None:
-                f.create_dataset("adc", shape=self.shape[:2] + tuple(adc_shape), dtype="c8",
-                                 chunks=(1, 1) + tuple(adc_shape))
-            f.create_dataset("done", shape=self.shape[:2], dtype=bool)
-            for k, v in attrs.items():
-                f.attrs[k] = v
-            f.attrs["version"] = VERSION
-            f.attrs["job_key"] = self.job_key
-            f.attrs["render_seconds"] = 0.0
-            self.f = f
+                self._f = None
+        if self._f is None:
+            self._create(range_m, velocity_mps)
         self._drop_rows_of_unfinished_frames()
+
+    def _create(self, range_m, velocity_mps) -> None:
+        self.tmp.parent.mkdir(parents=True, exist_ok=True)
+        f = h5py.File(self.tmp, "w")
+        chunks = (1, 1) + self.shape[2:]
+        gz = dict(compression="gzip", compression_opts=1, shuffle=True)
+        f.create_dataset("rd_db", shape=self.shape, dtype="f4", chunks=chunks, **gz)
+        if self.with_clean:
+            f.create_dataset("rd_clean_db", shape=self.shape, dtype="f4", chunks=chunks, **gz)
+        f.create_dataset("range_m", data=range_m)
+        f.create_dataset("velocity_mps", data=velocity_mps)
+        nb, nt = len(BOX_COLUMNS), len(TARGET_COLUMNS)
+        b = f.create_dataset("boxes", shape=(0, nb), maxshape=(None, nb), dtype="i4", chunks=(1024, nb))
+        b.attrs["classes"] = json.dumps(list(CLASSES))
+        b.attrs["columns"] = json.dumps(list(BOX_COLUMNS))
+        t = f.create_dataset("targets", shape=(0, nt), maxshape=(None, nt), dtype="f8", chunks=(1024, nt))
+        t.attrs["columns"] = json.dumps(list(TARGET_COLUMNS))
+        if self.adc_shape is not None:
+            f.create_dataset("adc", shape=self.shape[:2] + self.adc_shape, dtype="c8", chunks=(1, 1) + self.adc_shape)
+        for name in self.sequence_fields:
+            f.create_dataset(sequence_table(name), shape=(self.shape[0],), dtype=h5py.string_dtype())
+        f.create_dataset("done", shape=self.shape[:2], dtype=bool)
+        for k, v in self.attrs.to_hdf5().items():
+            f.attrs[k] = v
+        f.attrs["job_key"] = self.job_key
+        self._f = f
 
     # a crash between appending rows and marking the frame done leaves stray rows
     def _drop_rows_of_unfinished_frames(self) -> None:
-        done = self.f["done"][...]
+        done = self._f["done"][...]
         for name in ("boxes", "targets"):
-            ds = self.f[name]
+            ds = self._f[name]
             rows = ds[...]
             if len(rows):
                 keep = done[rows[:, 0].astype(int), rows[:, 1].astype(int)]
@@ -135,18 +360,40 @@ class DatasetWriter:
     @property
     def done(self) -> np.ndarray:
         """Bool mask (n_sequences, n_frames) of frames already written."""
-        return self.f["done"][...]
+        return self._f["done"][...]
+
+    def write_sequence(self, sequence: int, **values: str) -> None:
+        """Per-sequence metadata: ``write_sequence(s, scene=yaml_text, fidelity="chirp")``;
+        every name must be one of the writer's ``sequence_fields``."""
+        for name, value in values.items():
+            if name not in self.sequence_fields:
+                raise ValueError(f"{name!r} is not a sequence field of this writer ({', '.join(self.sequence_fields)})")
+            self._f[sequence_table(name)][sequence] = str(value)
 
     def write_frame(self, sequence: int, frame: int, rd_db, rd_clean_db=None, adc=None,
                     boxes=None, targets=None) -> None:
-        f = self.f
+        """Write one frame's maps, cube and label rows, then mark it done (flushed)."""
+        f = self._f
+        n_map = self.shape[2:]
+        for name, arr in (("rd_db", rd_db), ("rd_clean_db", rd_clean_db)):
+            if arr is not None and np.shape(arr) != n_map:
+                raise ValueError(f"{name} of frame ({sequence}, {frame}) has shape {np.shape(arr)}; expected {n_map}")
+        if rd_clean_db is not None and not self.with_clean:
+            raise ValueError("this dataset stores no rd_clean_db (with_clean=False)")
+        if adc is not None and self.adc_shape is None:
+            raise ValueError("this dataset stores no adc (adc_shape not given)")
         f["rd_db"][sequence, frame] = rd_db
         if rd_clean_db is not None:
             f["rd_clean_db"][sequence, frame] = rd_clean_db
         if adc is not None:
             f["adc"][sequence, frame] = adc
-        for name, rows in (("boxes", boxes), ("targets", targets)):
+        for name, rows, width in (("boxes", boxes, len(BOX_COLUMNS)), ("targets", targets, len(TARGET_COLUMNS))):
             if rows is not None and len(rows):
+                rows = np.asarray(rows)
+                if rows.ndim != 2 or rows.shape[1] != width:
+                    raise ValueError(f"{name} rows must have shape (n, {width}), got {rows.shape}")
+                if not ((rows[:, 0] == sequence) & (rows[:, 1] == frame)).all():
+                    raise ValueError(f"{name} rows of frame ({sequence}, {frame}) name another sequence or frame")
                 ds = f[name]
                 n = ds.shape[0]
                 ds.resize((n + len(rows), ds.shape[1]))
@@ -155,29 +402,39 @@ class DatasetWriter:
         f.flush()
 
     def add_seconds(self, seconds: float) -> None:
-        self.f.attrs["render_seconds"] = float(self.f.attrs["render_seconds"]) + seconds
+        """Add to ``render_seconds`` (the frames' own cost)."""
+        self._f.attrs["render_seconds"] = float(self._f.attrs["render_seconds"]) + float(seconds)
+
+    def add_startup_seconds(self, seconds: float) -> None:
+        """Add to ``startup_seconds`` (one-off costs before frames can be made)."""
+        self._f.attrs["startup_seconds"] = float(self._f.attrs["startup_seconds"]) + float(seconds)
 
     def commit(self) -> Path:
-        """Check completeness, sort the tables, close and rename onto ``path``."""
-        f = self.f
-        if not f["done"][...].all():
-            raise DatasetError(f"{self.tmp}: {int((~f['done'][...]).sum())} frames were never written")
+        """Check completeness, sort the tables, record the per-frame cost, close and
+        rename onto ``path``."""
+        f = self._f
+        done = f["done"][...]
+        if not done.all():
+            raise DatasetError(f"{self.tmp}: {int((~done).sum())} frames were never written")
         for name in ("boxes", "targets"):
             rows = f[name][...]
             if len(rows):
                 order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
                 f[name][...] = rows[order]
+        f.attrs["seconds_per_frame"] = float(f.attrs["render_seconds"]) / done.size
         del f["done"]
         del f.attrs["job_key"]
         f.close()
-        self.f = None
+        self._f = None
+        with open(self.tmp, "rb") as fh:  # on disk before it gets the final name
+            os.fsync(fh.fileno())
         os.replace(self.tmp, self.path)
         return self.path
 
     def close(self) -> None:
-        if self.f is not None:
-            self.f.close()
-            self.f = None
+        if self._f is not None:
+            self._f.close()
+            self._f = None
 
     def __enter__(self) -> "DatasetWriter":
         return self
@@ -186,9 +443,267 @@ class DatasetWriter:
         self.close()
 
 
+# =============================================================================== reader
+class LazyArray:
+    """A read-only view of one array of an open dataset: index it like numpy
+    (``rd_db[s, f]``, ``rd_db[s, 2:5]``) and only those elements are read."""
+
+    def __init__(self, reader: "DatasetReader", name: str, shape: tuple[int, ...], dtype):
+        self._reader, self.name, self.shape, self.dtype = reader, name, shape, np.dtype(dtype)
+
+    @property
+    def ndim(self) -> int:
+        return len(self.shape)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, index) -> np.ndarray:
+        return self._reader._read(self.name, index)
+
+    def __array__(self, dtype=None, copy=None):
+        a = self[...]
+        return a if dtype is None else a.astype(dtype)
+
+    def __repr__(self) -> str:
+        return f"LazyArray({self.name!r}, shape={self.shape}, dtype={self.dtype})"
+
+
+class DatasetReader:
+    """An open dataset: checked at open, read lazily by sequence and frame.
+
+    Made by :func:`open_dataset`. The label tables (small) are read at open; maps and
+    cubes are read when indexed. Safe across processes: the HDF5 handle is reopened
+    read-only in each process that uses it (a PyTorch DataLoader's forked or spawned
+    workers), and pickling carries only the path.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._f: h5py.File | None = None
+        self._pid = -1
+        self._check()
+
+    # ------------------------------------------------------------------ file handle
+    def _file(self) -> h5py.File:
+        if self._f is None or self._pid != os.getpid():
+            self._f = _open_h5(self.path)  # a handle inherited over fork is never used
+            self._pid = os.getpid()
+        return self._f
+
+    def _read(self, name: str, index) -> np.ndarray:
+        try:
+            return self._file()[name][index]
+        except (OSError, RuntimeError, KeyError) as exc:
+            raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
+
+    def close(self) -> None:
+        if self._f is not None and self._pid == os.getpid():
+            self._f.close()
+        self._f = None
+
+    def __enter__(self) -> "DatasetReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_f"], state["_pid"] = None, -1
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+    # ------------------------------------------------------------------ checks at open
+    def _check(self) -> None:
+        p = str(self.path)
+        f = self._file()
+        for name in _REQUIRED:
+            if name not in f:
+                raise DatasetError(f"{p}: missing dataset '{name}' (required: {', '.join(_REQUIRED)}); "
+                                   "not a dataset of this project, or a damaged one")
+        if "done" in f or "job_key" in f.attrs:
+            raise DatasetError(f"{p}: an unfinished render (it still has the resume state of a .partial file)")
+        self.attrs = DatasetAttrs.from_hdf5(dict(f.attrs), p)
+        try:
+            rd = f["rd_db"]
+            self.range_m = np.asarray(f["range_m"][...], dtype=np.float64)
+            self.velocity_mps = np.asarray(f["velocity_mps"][...], dtype=np.float64)
+            boxes = np.asarray(f["boxes"][...])
+            self.targets = np.asarray(f["targets"][...], dtype=np.float64) if "targets" in f else empty_targets()
+            self.classes = tuple(json.loads(f["boxes"].attrs.get("classes", "[]"))) or CLASSES
+            shape = tuple(rd.shape)
+            clean = tuple(f["rd_clean_db"].shape) if "rd_clean_db" in f else None
+            adc = (tuple(f["adc"].shape), f["adc"].dtype) if "adc" in f else None
+            names = [k for k in f.keys() if k.startswith("sequence_")]
+            self._sequence_names = {k: k for k in names}
+        except (OSError, RuntimeError, ValueError, TypeError) as exc:
+            raise DatasetError(f"{p}: corrupt data ({exc})") from None
+        if len(shape) != 4:
+            raise DatasetError(f"{p}: rd_db must be 4-D (sequences, frames, doppler, range), got shape {shape}")
+        if rd.dtype.kind != "f":
+            raise DatasetError(f"{p}: rd_db must hold floats (dB), got {rd.dtype}")
+        if self.range_m.ndim != 1 or self.velocity_mps.ndim != 1 or shape[2:] != (self.velocity_mps.size,
+                                                                                   self.range_m.size):
+            raise DatasetError(f"{p}: rd_db maps are {shape[2:]} but the axes give "
+                               f"({self.velocity_mps.size}, {self.range_m.size})")
+        if not (np.isfinite(self.range_m).all() and np.isfinite(self.velocity_mps).all()):
+            raise DatasetError(f"{p}: range_m or velocity_mps holds NaN or infinity")
+        if clean is not None and clean != shape:
+            raise DatasetError(f"{p}: rd_clean_db shape {clean} differs from rd_db {shape}")
+        if adc is not None and adc[0][:2] != shape[:2]:
+            raise DatasetError(f"{p}: adc covers {adc[0][:2]} sequences x frames, rd_db {shape[:2]}")
+        problem = validate_boxes(boxes, n_sequences=shape[0], n_frames=shape[1], n_doppler=shape[2],
+                                 n_range=shape[3], n_classes=len(self.classes))
+        if problem:
+            raise DatasetError(f"{p}: {problem}")
+        t = self.targets
+        if t.ndim != 2 or t.shape[1] != len(TARGET_COLUMNS):
+            raise DatasetError(f"{p}: targets must have shape (n, {len(TARGET_COLUMNS)}), got {t.shape}")
+        if len(t) and (not np.isfinite(t).all() or (t[:, 0] < 0).any() or (t[:, 0] >= shape[0]).any()
+                       or (t[:, 1] < 0).any() or (t[:, 1] >= shape[1]).any() or (t[:, 4] < 0).any()):
+            raise DatasetError(f"{p}: targets rows refer to sequences or frames outside rd_db, or hold "
+                               "a negative range, NaN or infinity")
+        for name in self._sequence_names:
+            n = f[name].shape
+            if n != (shape[0],):
+                raise DatasetError(f"{p}: per-sequence table '{name}' has shape {n}, expected ({shape[0]},)")
+        self.boxes = boxes.astype(np.int32, copy=False)
+        self._box_index = _frame_index(self.boxes, shape[:2])
+        self._target_index = _frame_index(self.targets, shape[:2])
+        self.shape = shape
+        self.rd_db = LazyArray(self, "rd_db", shape, np.float32)
+        self.rd_clean_db = LazyArray(self, "rd_clean_db", shape, np.float32) if clean is not None else None
+        self.adc = LazyArray(self, "adc", adc[0], adc[1]) if adc is not None else None
+
+    # ------------------------------------------------------------------ access
+    @property
+    def n_sequences(self) -> int:
+        return self.shape[0]
+
+    @property
+    def n_frames(self) -> int:
+        return self.shape[1]
+
+    @property
+    def map_shape(self) -> tuple[int, int]:
+        """(n_doppler, n_range)"""
+        return self.shape[2], self.shape[3]
+
+    def __len__(self) -> int:
+        return self.n_sequences
+
+    def frame_boxes(self, sequence: int, frame: int) -> np.ndarray:
+        """The boxes rows of one frame (a view into the sorted table)."""
+        return self.boxes[self._rows(self._box_index, sequence, frame)]
+
+    def frame_targets(self, sequence: int, frame: int) -> np.ndarray:
+        """The truth rows of one frame."""
+        return self.targets[self._rows(self._target_index, sequence, frame)]
+
+    def sequence_boxes(self, sequence: int) -> np.ndarray:
+        lo = self._box_index[1][self._flat(sequence, 0)]
+        hi = self._box_index[1][self._flat(sequence, self.n_frames - 1) + 1]
+        return self.boxes[self._box_index[0][lo:hi]]
+
+    def _flat(self, sequence: int, frame: int) -> int:
+        if not (0 <= sequence < self.n_sequences and 0 <= frame < self.n_frames):
+            raise IndexError(f"(sequence {sequence}, frame {frame}) is outside {self.n_sequences} x {self.n_frames}")
+        return sequence * self.n_frames + frame
+
+    def _rows(self, index, sequence: int, frame: int) -> np.ndarray:
+        order, starts = index
+        k = self._flat(sequence, frame)
+        return order[starts[k]:starts[k + 1]]
+
+    def sequence_fields(self) -> tuple[str, ...]:
+        """Names of the per-sequence metadata (``scene``, ``fidelity``, ...)."""
+        inverse = {v: k for k, v in _SEQUENCE_TABLES.items()}
+        return tuple(inverse.get(n, n[len("sequence_"):]) for n in sorted(self._sequence_names))
+
+    def sequence_info(self, sequence: int) -> dict[str, str]:
+        """Per-sequence metadata of one sequence: ``{"scene": yaml_text, "fidelity": "chirp"}``."""
+        self._flat(sequence, 0)
+        out = {}
+        for name in self.sequence_fields():
+            v = self._read(sequence_table(name), sequence)
+            out[name] = v.decode() if isinstance(v, bytes) else str(v)
+        return out
+
+    def iter_frames(self, *, clean: bool = False) -> Iterator[tuple[int, int, np.ndarray]]:
+        """(sequence, frame, map) for every frame in file order."""
+        arr = self.rd_clean_db if clean else self.rd_db
+        if arr is None:
+            raise DatasetError(f"{self.path}: has no rd_clean_db (source {self.attrs.source})")
+        for s in range(self.n_sequences):
+            for f in range(self.n_frames):
+                yield s, f, arr[s, f]
+
+    def read(self, *, load_adc: bool = True) -> "Dataset":
+        """Everything in memory (see :func:`read_dataset`)."""
+        return Dataset(rd_db=self.rd_db[...], rd_clean_db=None if self.rd_clean_db is None else self.rd_clean_db[...],
+                       range_m=self.range_m, velocity_mps=self.velocity_mps, boxes=self.boxes, targets=self.targets,
+                       classes=self.classes, adc=self.adc[...] if load_adc and self.adc is not None else None,
+                       attrs=self.attrs, sequences={n: [self.sequence_info(s)[n] for s in range(self.n_sequences)]
+                                                    for n in self.sequence_fields()})
+
+
+def _frame_index(table: np.ndarray, frames: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(row order, starts): rows of frame k (flat s * n_frames + f) are order[starts[k]:starts[k + 1]]."""
+    n = frames[0] * frames[1]
+    if not len(table):
+        return np.zeros(0, np.int64), np.zeros(n + 1, np.int64)
+    flat = table[:, Box.SEQUENCE].astype(np.int64) * frames[1] + table[:, Box.FRAME].astype(np.int64)
+    order = np.argsort(flat, kind="stable")
+    starts = np.searchsorted(flat[order], np.arange(n + 1))
+    return order, starts
+
+
+def _open_h5(path: Path) -> h5py.File:
+    p = str(path)
+    if path.name.endswith(".partial"):
+        raise DatasetError(f"{p}: an unfinished render (.partial); rerun the same command to finish it, "
+                           "then open the file without .partial")
+    if not path.exists():
+        raise DatasetError(f"{p}: dataset file does not exist")
+    if path.is_dir():
+        raise DatasetError(f"{p}: is a directory, not a dataset file")
+    if not h5py.is_hdf5(p):
+        raise DatasetError(f"{p}: not an HDF5 file (a dataset of this project is HDF5; is it another format?)")
+    try:
+        return h5py.File(p, "r")
+    except OSError as exc:
+        raise DatasetError(f"{p}: corrupt or truncated HDF5 file ({exc})") from None
+
+
+def open_dataset(path: str | Path) -> DatasetReader:
+    """Open a dataset for lazy random access (use as a context manager)::
+
+        with fs.open_dataset("train.h5") as ds:
+            x = ds.rd_db[17, 2]            # one map, (n_doppler, n_range)
+            b = ds.frame_boxes(17, 2)      # its label boxes
+            ds.attrs.radar, ds.attrs.seconds_per_frame
+
+    Raises
+    ------
+    DatasetError
+        The file is missing, unfinished (``.partial``), not HDF5, truncated, of
+        another layout or a newer ``format_version``, has an attribute with a value
+        that is not allowed, or tables that disagree with the maps; the message says
+        which.
+    """
+    return DatasetReader(path)
+
+
 @dataclass(frozen=True)
 class Dataset:
-    """A dataset read into memory (see the module docstring for the layout)."""
+    """A dataset read into memory (see the module docstring for the layout).
+
+    ``sequences`` holds the per-sequence metadata by field name (``scene``,
+    ``fidelity``), one string per sequence.
+    """
 
     rd_db: np.ndarray
     rd_clean_db: np.ndarray | None
@@ -198,65 +713,25 @@ class Dataset:
     targets: np.ndarray
     classes: tuple[str, ...]
     adc: np.ndarray | None
-    attrs: dict[str, Any]
+    attrs: DatasetAttrs
+    sequences: dict[str, list[str]] = field(default_factory=dict)
 
     @property
-    def radar_config(self) -> dict[str, Any]:
-        return json.loads(self.attrs["radar_json"])
-
-
-_REQUIRED = ("rd_db", "range_m", "velocity_mps", "boxes")
-_REQUIRED_ATTRS = ("source", "radar_json", "version")
+    def radar(self) -> RadarConfig:
+        return self.attrs.radar
 
 
 def read_dataset(path: str | Path, *, load_adc: bool = True) -> Dataset:
-    """Read and check a dataset file.
+    """Read and check a whole dataset into memory (:func:`open_dataset` for lazy access).
 
     Raises
     ------
     DatasetError
-        The file is missing, not HDF5, or misses a required array or attribute, or
-        its arrays disagree in shape; the message names which.
+        As :func:`open_dataset`, and for data that cannot be decompressed.
     """
-    path = Path(path)
-    if not path.exists():
-        raise DatasetError(f"{path}: dataset file does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise DatasetError(f"{path}: not a readable HDF5 file ({exc})") from None
-    with f:
-        for name in _REQUIRED:
-            if name not in f:
-                raise DatasetError(f"{path}: missing dataset '{name}' (required: {', '.join(_REQUIRED)})")
-        for name in _REQUIRED_ATTRS:
-            if name not in f.attrs:
-                raise DatasetError(f"{path}: missing attribute '{name}'")
-        if int(f.attrs["version"]) > VERSION:
-            raise DatasetError(f"{path}: layout version {f.attrs['version']} is newer than this reader ({VERSION})")
-        if f.attrs["source"] not in SOURCES:
-            raise DatasetError(f"{path}: attribute 'source' = {f.attrs['source']!r}; allowed: {', '.join(SOURCES)}")
-        try:
-            rd = f["rd_db"][...]
-            clean = f["rd_clean_db"][...] if "rd_clean_db" in f else None
-            adc = f["adc"][...] if load_adc and "adc" in f else None
-            rng_m = f["range_m"][...]
-            vel = f["velocity_mps"][...]
-            boxes = f["boxes"][...]
-            targets = f["targets"][...] if "targets" in f else np.zeros((0, len(TARGET_COLUMNS)))
-            classes = tuple(json.loads(f["boxes"].attrs.get("classes", "[]")))
-        except (OSError, ValueError) as exc:
-            raise DatasetError(f"{path}: corrupt data ({exc})") from None
-        attrs = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in f.attrs.items()}
-    if rd.ndim != 4:
-        raise DatasetError(f"{path}: rd_db must be 4-D (sequences, frames, doppler, range), got shape {rd.shape}")
-    if rd.shape[2:] != (vel.size, rng_m.size):
-        raise DatasetError(f"{path}: rd_db maps are {rd.shape[2:]} but the axes give ({vel.size}, {rng_m.size})")
-    if clean is not None and clean.shape != rd.shape:
-        raise DatasetError(f"{path}: rd_clean_db shape {clean.shape} differs from rd_db {rd.shape}")
-    if boxes.ndim != 2 or boxes.shape[1] != len(BOX_COLUMNS):
-        raise DatasetError(f"{path}: boxes must have {len(BOX_COLUMNS)} columns, got shape {boxes.shape}")
-    if len(boxes) and (boxes[:, 0].max() >= rd.shape[0] or boxes[:, 1].max() >= rd.shape[1]
-                       or boxes[:, 5].max() >= vel.size or boxes[:, 7].max() >= rng_m.size or boxes.min() < 0):
-        raise DatasetError(f"{path}: boxes refer to sequences, frames or bins outside rd_db")
-    return Dataset(rd, clean, rng_m, vel, boxes, targets, classes, adc, attrs)
+    with open_dataset(path) as ds:
+        return ds.read(load_adc=load_adc)
+
+
+__all__ = ["BACKENDS", "FIDELITIES", "FORMAT_VERSION", "SOURCES", "Dataset", "DatasetAttrs", "DatasetReader",
+           "DatasetWriter", "LazyArray", "open_dataset", "read_dataset"]

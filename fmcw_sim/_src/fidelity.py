@@ -1,23 +1,33 @@
-"""Fidelity levels: how exactly a frame is synthesised, from cheapest to reference.
+"""Fidelity levels: how finely a frame samples the scatterers' motion in time.
+
+The level is independent of the backend that computes the paths (``analytic`` or
+``raytrace``): every level asks the backend for paths at its own instants.
 
 =============  ======================================================  ==========================================
 level          approximation                                           breaks when
 =============  ======================================================  ==========================================
-``rd-direct``  no IF cube: each scatterer's range and velocity are      a scatterer migrates across range bins or
-               frozen at mid-frame and its windowed range and           changes velocity by a bin within one frame
-               Doppler responses are written straight into the map      (limbs, wheels, accelerating targets)
-``frame``      IF cube; beat frequency of each scatterer constant over  a scatterer migrates by a sizeable part of a
-               the frame, exact per-chirp phase and amplitude           range bin within the frame (fast targets)
-``chirp``      stop-and-hop: exact position at every chirp start, the   never in practice: the neglected range
+``rd-direct``  no IF cube: each path's range and velocity are frozen    a scatterer migrates across range bins or
+               at mid-frame and its windowed range and Doppler          changes velocity by a bin within one frame
+               responses are written straight into the map              (limbs, wheels, accelerating targets)
+``frame``      IF cube; beat frequency of each path constant over the   a scatterer migrates by a sizeable part of a
+               frame, exact per-chirp phase and amplitude               range bin within the frame (fast targets)
+``chirp``      stop-and-hop: exact paths at every chirp start, the      never in practice: the neglected range
                Doppler term inside each chirp                           migration inside one chirp is ~1e-3 bin
-``sample``     position at every ADC sample: range migration and        (the reference)
+``sample``     paths at every ADC sample: range migration and           (the reference)
                Doppler change inside the chirp, residual video phase
 ``auto``       the cheapest level whose *predicted* error meets the
                scene's ``tolerance_db`` (see :func:`predict_errors`)
 =============  ======================================================  ==========================================
 
-``precision: float32`` runs the synthesis and FFTs in single precision (phases are
-always formed in float64 first); errors stay near 1e-4 dB on the target region.
+Paths that do not change with time (the environment's own returns in a ray-traced
+scene) are synthesised once per scene at the cube levels (``Backend.static_cube``)
+and enter ``rd-direct`` as zero-Doppler paths.
+
+``precision: float32``: the ``frame`` and ``rd-direct`` kernels compute in complex64
+(phases formed in float64 first); ``chirp`` and ``sample`` compute in complex128 and
+round the cube to complex64 (their phasor recursions would lose ~1e-3 rad per 256
+steps in single precision); the FFTs and maps of every level then run in single
+precision. See the README's fidelity table for what each costs and errs.
 """
 
 from __future__ import annotations
@@ -27,15 +37,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import constants
 
+from .backend import AnalyticBackend, Backend, PathSet
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
 from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
                              synthesize_if_sampled, thermal_noise)
+from .raytrace.backend import RaytraceBackend, retrace_choice
 from .scene import Scene
+from .timing import chirp_offsets_s, frame_rng, label_mid_index, mid_chirp_offsets_s
 
 #: levels in order of cost (cheapest first); ``auto`` resolves to one of them
 LEVELS = ("rd-direct", "frame", "chirp", "sample")
-CUBE_LEVELS = ("frame", "chirp", "sample", "raytrace")
+CUBE_LEVELS = ("frame", "chirp", "sample")
 
 #: elements (channels x chirps x samples x paths) per block of the sample-level synthesis
 _SAMPLE_BLOCK = 1 << 21
@@ -50,36 +63,39 @@ def _radar_kw(radar) -> dict:
                 sample_rate_hz=radar.sample_rate_hz, sampling=radar.sampling)
 
 
-def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
-    """Noise-free IF cube (n_channels, n_chirps, n_samples) of one frame at a cube level."""
-    from .render import chirp_offsets_s
-
+def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[np.ndarray, frozenset | None]:
+    """Noise-free IF cube (n_channels, n_chirps, n_samples) of one frame at a cube level,
+    and the targets the backend's paths reached (None: all)."""
     radar = scene.radar
     t0 = frame * radar.frame_period_s
     kw = _radar_kw(radar)
     if level == "chirp":
-        p, _ = backend.paths(scene, t0)
+        ps = backend.paths(scene, t0, include_static=False)
+        p = ps.paths
         x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
-    elif level == "raytrace":  # ray-traced target paths stop-and-hop per chirp, static paths once
-        p, _ = backend.paths(scene, t0, include_static=False)
-        x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
-        x += backend.static_cube(scene)
+        visible = ps.visible
     elif level == "frame":
-        p, _ = backend.paths(scene, t0)
+        ps = backend.paths(scene, t0, include_static=False)
+        p = ps.paths
         x = synthesize_if_frame(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
                                 dtype=_dtype(scene), **kw)
+        visible = ps.visible
     elif level == "sample":
         n_tx, n_ch = radar.n_tx, radar.n_channels
         n_c, n_s = radar.chirps_per_frame, radar.samples_per_chirp
         dt = chirp_offsets_s(radar)  # (n_tx, n_chirps)
         ts = np.arange(n_s) / radar.sample_rate_hz
         x = None
+        visible = None
         block = n_c
         c0 = 0
         while c0 < n_c:
             sl = slice(c0, min(c0 + block, n_c))
             offs = (dt[:, sl, None] + ts).reshape(n_tx, -1)  # (n_tx, chirps_in_block * n_samples)
-            p, _ = backend.paths(scene, t0, offs, with_velocity=False)
+            ps = backend.paths(scene, t0, offs, with_velocity=False, include_static=False)
+            p = ps.paths
+            if ps.visible is not None:
+                visible = ps.visible if visible is None else visible | ps.visible
             nb = sl.stop - sl.start
             shape = (n_ch, nb, n_s, p.n_paths)  # (n_ch, chirps, samples, paths)
             part = synthesize_if_sampled(p.amplitude.reshape(shape), p.delay_s.reshape(shape), **kw)
@@ -90,29 +106,35 @@ def frame_cube(scene: Scene, frame: int, level: str, backend) -> np.ndarray:
             c0 = sl.stop
     else:
         raise ValueError(f"{level!r} is not a cube level ({', '.join(CUBE_LEVELS)})")
+    static = backend.static_cube(scene)  # static paths: the same beat signal at every chirp
+    if static is not None:
+        x = x + static.astype(x.dtype, copy=False)
     if scene.precision == "float32":
         x = x.astype(np.float32 if radar.sampling == "real" else np.complex64)
-    return x
+    return x, visible
 
 
-def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np.ndarray:
-    """Noise-free normalised RD spectrum (n_channels, n_doppler, range_bins), level ``rd-direct``.
+def rd_direct_spectra(scene: Scene, frame: int, backend: Backend, label_paths: PathSet | None = None
+                      ) -> tuple[np.ndarray, frozenset | None]:
+    """Noise-free normalised RD spectrum (n_channels, n_doppler, range_bins), level
+    ``rd-direct``, and the targets the paths reached (None: all).
 
-    ``label_paths`` (paths at the label chirps, which include the middle chirp) saves
-    evaluating the kinematics again.
+    ``label_paths`` (the analytic backend's paths at the label chirps, which include
+    the middle chirp) saves evaluating the kinematics again.
     """
-    from .render import label_mid_index
-
     radar = scene.radar
     n_c = radar.chirps_per_frame
     ref = n_c // 2
     if label_paths is not None:
         i = label_mid_index(radar)
-        tau, fd, a = label_paths.delay_s[:, i], label_paths.doppler_hz[:, i], label_paths.amplitude[:, i]
-    else:
-        k = np.arange(radar.n_tx)[:, None] * (radar.chirp_interval_s / radar.n_tx)
-        p, _ = backend.paths(scene, frame * radar.frame_period_s, ref * radar.chirp_interval_s + k)
+        lp = label_paths.paths
+        tau, fd, a = lp.delay_s[:, i], lp.doppler_hz[:, i], lp.amplitude[:, i]
+        visible = label_paths.visible
+    else:  # every path at the middle chirp, static ones included (they sit at zero Doppler)
+        ps = backend.paths(scene, frame * radar.frame_period_s, mid_chirp_offsets_s(radar))
+        p = ps.paths
         tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
+        visible = ps.visible
     f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, radar.samples_per_chirp,
                         radar.sample_rate_hz)
     taudot = -fd / radar.carrier_frequency_hz
@@ -122,59 +144,59 @@ def rd_direct_spectra(scene: Scene, frame: int, backend, label_paths=None) -> np
     mu = radar.carrier_frequency_hz * taudot * radar.chirp_interval_s  # cycles per chirp
     nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample
     phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau - mu * ref
-    return rd_direct_spectrum(a, phase0, mu, nu, window_name=radar.window, n_chirps=n_c,
+    spec = rd_direct_spectrum(a, phase0, mu, nu, window_name=radar.window, n_chirps=n_c,
                               n_samples=radar.samples_per_chirp, range_bins=radar.range_bins,
                               sampling=radar.sampling, dtype=_dtype(scene))
+    return spec, visible
 
 
-def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None
-                ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Noise-free IF cube of one frame at a cube level and its thermal noise (None
-    when the scene has none), drawn from the frame's own stream (seed, sequence, frame)."""
-    from .render import backend_for, frame_rng
-
+def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend: Backend
+                ) -> tuple[np.ndarray, np.ndarray | None, frozenset | None]:
+    """Noise-free IF cube of one frame at a cube level, its thermal noise (None when
+    the scene has none) drawn from the frame's own stream (seed, sequence, frame), and
+    the targets the paths reached (None: all)."""
     radar = scene.radar
-    cube = frame_cube(scene, frame, level, backend or backend_for(scene))
+    cube, visible = frame_cube(scene, frame, level, backend)
     if not scene.noise.thermal:
-        return cube, None
+        return cube, None, visible
     noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
                           rng=frame_rng(scene.seed, sequence, frame))
-    return cube, noise.astype(cube.dtype)
+    return cube, noise.astype(cube.dtype), visible
 
 
 @dataclass(frozen=True)
 class FrameSignals:
-    """Noise-free and noisy RD spectra of one frame, and the noisy cube when one exists."""
+    """Noise-free and noisy RD spectra of one frame, the noisy cube when one exists,
+    and the targets that the backend's paths reached (None: all)."""
 
     spec_clean: np.ndarray
     spec_noisy: np.ndarray
     cube_noisy: np.ndarray | None
+    visible: frozenset | None = None
 
 
-def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend=None,
-                  label_paths=None) -> FrameSignals:
+def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend: Backend,
+                  label_paths: PathSet | None = None) -> FrameSignals:
     """Synthesise one frame at ``level`` (not ``auto``): spectra (n_ch, n_doppler, range_bins).
 
-    ``label_paths``: the frame's paths at the label chirps, if already computed.
+    ``label_paths``: the analytic backend's paths of this frame at the label chirps,
+    when ``backend`` is that backend and they are already computed.
     """
-    from .render import backend_for, frame_rng
-
     radar = scene.radar
-    backend = backend or backend_for(scene)
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     if level == "rd-direct":
-        clean = rd_direct_spectra(scene, frame, backend, label_paths)
+        clean, visible = rd_direct_spectra(scene, frame, backend, label_paths)
         noisy = clean
         if scene.noise.thermal:
             noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
                                            n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,
                                            rng=frame_rng(scene.seed, sequence, frame), dtype=clean.dtype, **kw)
-        return FrameSignals(clean, noisy, None)
-    cube, noise = frame_cubes(scene, frame, level, sequence=sequence, backend=backend)
+        return FrameSignals(clean, noisy, None, visible)
+    cube, noise, visible = frame_cubes(scene, frame, level, sequence=sequence, backend=backend)
     spec_clean = range_doppler_spectrum(cube, **kw)
     if noise is None:
-        return FrameSignals(spec_clean, spec_clean, cube)
-    return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise, **kw), cube + noise)
+        return FrameSignals(spec_clean, spec_clean, cube, visible)
+    return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise, **kw), cube + noise, visible)
 
 
 # ------------------------------------------------------------------------ auto
@@ -241,8 +263,6 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     region), and the worst frame counts. Only kinematics at two instants per frame
     are evaluated, never a synthesis.
     """
-    from .render import AnalyticBackend
-
     radar = scene.radar
     backend = AnalyticBackend()
     last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
@@ -250,7 +270,8 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     worst = dict.fromkeys(LEVELS, 0.0)
     mig_all = drift_all = q_all = 0.0
     for f in frames if scene.targets else []:
-        p, owners = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
+        ps = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
+        p, owners = ps.paths, ps.owners
         per_target, weights = [], []
         for sl in owners:
             pw = p.amplitude[0, :, sl].max(axis=0) ** 2  # (n_paths,)
@@ -277,17 +298,87 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     return Prediction({lv: e + f32 for lv, e in worst.items()}, mig_all, drift_all, q_all)
 
 
+@dataclass(frozen=True)
+class Resolution:
+    """How a scene renders: which backend, at which level, how often it re-traces, and why.
+
+    Attributes
+    ----------
+    backend : {"analytic", "raytrace"}
+    level : {"rd-direct", "frame", "chirp", "sample"}
+    retrace_every_chirps : int or None
+        Chirps per ray trace (``raytrace`` only).
+    backend_reason, level_reason, retrace_reason : str
+    """
+
+    backend: str
+    level: str
+    retrace_every_chirps: int | None
+    backend_reason: str
+    level_reason: str
+    retrace_reason: str = ""
+
+    @property
+    def why(self) -> str:
+        """One line: the three reasons."""
+        parts = [f"backend {self.backend}: {self.backend_reason}", f"level {self.level}: {self.level_reason}"]
+        if self.retrace_every_chirps is not None:
+            parts.append(f"re-trace every {self.retrace_every_chirps} chirps: {self.retrace_reason}")
+        return "; ".join(parts)
+
+
+def resolve_backend(scene: Scene) -> tuple[str, str]:
+    """The backend a scene renders with, and why: ``auto`` takes the ray tracer exactly
+    when the scene has an environment (free space needs no ray tracer)."""
+    env = scene.environment
+    has_env = env is not None and not env.is_empty
+    if scene.backend != "auto":
+        return scene.backend, "set in the scene"
+    if has_env:
+        return "raytrace", "auto: the scene has an environment"
+    return "analytic", "auto: free space"
+
+
+def backend_for(scene: Scene) -> Backend:
+    """The backend a scene renders with (``backend: auto`` resolved): the ray tracer only
+    for a scene that asks for it or has an environment. Sionna RT is imported then, and
+    never for a free-space scene with the analytic backend."""
+    name, _ = resolve_backend(scene)
+    if name == "raytrace":
+        return RaytraceBackend(scene.raytrace.device)
+    return AnalyticBackend()
+
+
+def resolve(scene: Scene) -> Resolution:
+    """Resolve ``backend: auto``, ``fidelity: auto`` and, for ray tracing, the re-tracing
+    interval. The interval is chosen first (its own share of ``tolerance_db``, see
+    :func:`fmcw_sim._src.raytrace.backend.retrace_choice`); ``fidelity: auto`` then
+    picks the cheapest level predicted within what is left of the budget. Ray-traced
+    paths move as their scatterers do (each path length changes by the scatterer's
+    displacement projected on the path's directions at it, at most twice the direct
+    path's rate), so the levels' error is predicted from the direct paths' kinematics."""
+    backend, backend_why = resolve_backend(scene)
+    k, k_why, k_err = None, "", 0.0
+    if backend == "raytrace":
+        k, k_why, k_err = retrace_choice(scene)
+    if scene.fidelity != "auto":
+        return Resolution(backend, scene.fidelity, k, backend_why, "set in the scene", k_why)
+    budget = scene.tolerance_db - k_err
+    level, why = predict_errors(scene).pick(budget)
+    if k_err > 0:
+        why += f" (tolerance less {k_err:.3f} dB predicted for re-tracing)"
+    return Resolution(backend, level, k, backend_why, why, k_why)
+
+
 def resolve_level(scene: Scene) -> tuple[str, str]:
     """The level a scene renders at, and why (``auto`` asks :func:`predict_errors`)."""
-    if scene.fidelity == "raytrace":
-        env = scene.environment
-        return "raytrace", ("set in the scene" if env is None or env.is_empty else "the scene has an environment")
-    if scene.fidelity != "auto":
-        return scene.fidelity, "set in the scene"
-    return predict_errors(scene).pick(scene.tolerance_db)
+    r = resolve(scene)
+    return r.level, r.level_reason
 
 
-def clean_map_db(scene: Scene, frame: int, level: str, backend=None) -> np.ndarray:
-    """Noise-free RD map (dBm) of one frame at a level, float64: for comparisons."""
-    return power_db(frame_signals(scene.with_overrides(noise={"thermal": False}), frame, level,
-                                  backend=backend).spec_clean.astype(np.complex128))
+def clean_map_db(scene: Scene, frame: int, level: str, backend: Backend | None = None) -> np.ndarray:
+    """Noise-free RD map (dBm) of one frame at a level, float64: for comparisons
+    (default backend: the scene's, :func:`backend_for`)."""
+    quiet = scene.with_overrides(noise={"thermal": False})
+    return power_db(frame_signals(quiet, frame, level, backend=backend or backend_for(quiet)
+                                  ).spec_clean.astype(np.complex128))

@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .dataset import DatasetWriter, read_dataset
-from .render import AnalyticBackend, backend_for, render_frame
+from .boxes import frame_rows
+from .dataset import DatasetAttrs, DatasetWriter, open_dataset
+from .fidelity import resolve
+from .render import backend_for, render_frame
 from .scene import Scene
-from .targets import CLASSES
 
 #: at most this many frames go into an animated GIF preview
 MAX_GIF_FRAMES = 200
@@ -53,33 +54,27 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     progress : bool
         Show a progress bar on stderr.
     """
-    from .fidelity import resolve_level
-
     radar = scene.radar
-    level, why = resolve_level(scene)
+    res = resolve(scene)
+    t_start = time.perf_counter()
     backend = backend_for(scene)  # the ray tracer fails here, before any output exists, if it cannot run
-    attrs = {
-        "source": "simulated",
-        "scene_yaml": scene.to_yaml(),
-        "radar_json": radar.to_json(),
-        "seed": scene.seed,
-        "fidelity": level,
-        "fidelity_requested": scene.fidelity,
-        "fidelity_reason": why,
-        "precision": scene.precision,
-        "backend": backend.name,
-        "generator": f"fmcw_sim {__version__}",
-        "power_unit": "dBm",
-    }
+    startup = time.perf_counter() - t_start
+    attrs = DatasetAttrs(
+        source="simulated", radar=radar, generator=f"fmcw_sim {__version__} render", backend=backend.name,
+        fidelity=res.level, seed=scene.seed, scene_yaml=scene.to_yaml(), precision=scene.precision,
+        fidelity_requested=scene.fidelity, fidelity_reason=res.why, power_unit="dBm",
+        extra={} if res.retrace_every_chirps is None else {"retrace_every_chirps": res.retrace_every_chirps},
+    )
     shape = (1, scene.frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
-    with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
-                       adc_shape=adc_shape, resume=resume) as writer:
+    with DatasetWriter(out, attrs, shape, adc_shape=adc_shape, resume=resume) as writer:
         todo = [f for f in range(scene.frames) if not writer.done[0, f]]
+        if todo:
+            writer.add_startup_seconds(startup)
         with _progress(len(todo), "rendering", progress and len(todo) > 1) as advance:
             for f in todo:
                 t_start = time.perf_counter()
-                fr = render_frame(scene, f, with_adc=with_adc, backend=backend, level=level)
+                fr = render_frame(scene, f, with_adc=with_adc, backend=backend, level=res.level)
                 writer.add_seconds(time.perf_counter() - t_start)
                 writer.write_frame(0, f, fr.rd_db, fr.rd_clean_db, fr.adc, fr.boxes, fr.targets)
                 advance()
@@ -97,44 +92,33 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
     (seed, s, frame). Atomic and resumable like :func:`render_to_file`; the YAML of
     every sequence's scene is stored in the dataset ``sequence_scenes``.
     """
-    import h5py
-
-    from .fidelity import resolve_level
-
     radar = config.radar
-    attrs = {
-        "source": "simulated",
-        "scene_yaml": config.to_yaml(),
-        "radar_json": radar.to_json(),
-        "seed": config.seed,
-        "fidelity": config.fidelity,
-        "precision": config.precision,
-        "backend": "raytrace" if config.fidelity == "raytrace" or config.environment is not None
-        else AnalyticBackend.name,
-        "generator": f"fmcw_sim {__version__}",
-        "power_unit": "dBm",
-    }
+    probe = config.model_copy(update={"objects": config.objects.model_copy(update={"min": 0, "max": 0})})
+    backend_name = resolve(probe.sequence_scene(0)).backend  # the same for every sequence
+    attrs = DatasetAttrs(
+        source="simulated", radar=radar, generator=f"fmcw_sim {__version__} render-dataset", backend=backend_name,
+        fidelity=config.fidelity, seed=config.seed, scene_yaml=config.to_yaml(), precision=config.precision,
+        fidelity_requested=config.fidelity,
+        fidelity_reason="set in the config" if config.fidelity != "auto" else "per sequence (sequence_fidelity)",
+        power_unit="dBm",
+    )
     n_seq, n_frames = config.n_sequences, config.frames
     shape = (n_seq, n_frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
-    backends: dict[str, object] = {}  # one per backend kind, reused over sequences (ray tracer: compiled scenes)
-    with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs,
-                       adc_shape=adc_shape, resume=resume) as writer:
+    backend = None  # one, reused over sequences (the ray tracer keeps its compiled scenes)
+    with DatasetWriter(out, attrs, shape, adc_shape=adc_shape, sequence_fields=("scene", "fidelity"),
+                       resume=resume) as writer:
         done = writer.done
         todo = [s for s in range(n_seq) if not done[s].all()]
-        for name in ("sequence_scenes", "sequence_fidelity"):
-            if name not in writer.f:
-                writer.f.create_dataset(name, shape=(n_seq,), dtype=h5py.string_dtype())
         with _progress(int((~done).sum()), "rendering dataset", progress) as advance:
             for s in todo:
                 scene = config.sequence_scene(s)
-                level = resolve_level(scene)[0]
-                kind = "raytrace" if level == "raytrace" else "analytic"
-                if kind not in backends:
-                    backends[kind] = backend_for(scene)
-                backend = backends[kind]
-                writer.f["sequence_scenes"][s] = scene.to_yaml()
-                writer.f["sequence_fidelity"][s] = level
+                level = resolve(scene).level
+                if backend is None:
+                    t_start = time.perf_counter()
+                    backend = backend_for(scene)
+                    writer.add_startup_seconds(time.perf_counter() - t_start)
+                writer.write_sequence(s, scene=scene.to_yaml(), fidelity=level)
                 for f in range(n_frames):
                     if done[s, f]:
                         continue
@@ -153,12 +137,14 @@ def write_preview(dataset_path: str | Path, preview: str | Path, *, sequence: in
     """Draw a preview of one sequence of a dataset file (PNG: first frame; GIF: all)."""
     from .preview import save_preview
 
-    ds = read_dataset(dataset_path, load_adc=False)
-    n = min(ds.rd_db.shape[1], MAX_GIF_FRAMES)
-    boxes = ds.boxes[ds.boxes[:, 0] == sequence] if len(ds.boxes) else ds.boxes
-    title = f"{Path(dataset_path).name} ({ds.attrs.get('source')})"
-    return save_preview(preview, ds.rd_db[sequence, :n], ds.range_m, ds.velocity_mps, boxes,
-                        ds.classes or CLASSES, title=title, unit=str(ds.attrs.get("power_unit", "dB")))
+    with open_dataset(dataset_path) as ds:
+        if not 0 <= sequence < ds.n_sequences:
+            raise IndexError(f"sequence {sequence} is outside 0..{ds.n_sequences - 1}")
+        n = min(ds.n_frames, MAX_GIF_FRAMES)
+        frames = ds.rd_db[sequence, :n] if Path(preview).suffix.lower() == ".gif" else ds.rd_db[sequence, :1]
+        title = f"{Path(dataset_path).name} ({ds.attrs.source})"
+        return save_preview(preview, frames, ds.range_m, ds.velocity_mps, frame_rows(ds.boxes, sequence),
+                            ds.classes, title=title, unit=ds.attrs.power_unit, n_frames=n)
 
 
 def import_adc_to_file(capture: str | Path, radar, out: str | Path, *, codes: str = "auto", iq_order: str = "iq",
@@ -176,19 +162,12 @@ def import_adc_to_file(capture: str | Path, radar, out: str | Path, *, codes: st
     rd = range_doppler_map(cube, window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins,
                            offset_db=0.0)  # (frames, n_doppler, range_bins)
     seconds = time.perf_counter() - t_start
-    attrs = {
-        "source": "measured",
-        "scene_yaml": "",
-        "radar_json": radar.to_json(),
-        "seed": -1,
-        "fidelity": "measured",
-        "capture": str(Path(capture).name),
-        "generator": f"fmcw_sim {__version__}",
-        "power_unit": "dB re 1 ADC code^2",
-    }
+    attrs = DatasetAttrs(source="measured", radar=radar, generator=f"fmcw_sim {__version__} import-adc",
+                         backend="measured", fidelity="measured", power_unit="dB re 1 ADC code^2",
+                         extra={"capture": str(Path(capture).name)})
     shape = (1, rd.shape[0]) + rd.shape[1:]
-    with DatasetWriter(out, shape, radar.range_axis_m, radar.velocity_axis_mps, attrs, with_clean=False,
-                       adc_shape=cube.shape[1:] if with_adc else None, resume=False) as writer:
+    with DatasetWriter(out, attrs, shape, with_clean=False, adc_shape=cube.shape[1:] if with_adc else None,
+                       resume=False) as writer:
         for f in range(rd.shape[0]):
             writer.write_frame(0, f, rd[f].astype(np.float32), adc=cube[f].astype(np.complex64) if with_adc else None)
         writer.add_seconds(seconds)

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .boxes import Box, class_name
+from .db import DynamicRange
+
 
 def _axes_image(ax, rd_db, range_m, velocity_mps, *, vmin, vmax):
     dr = range_m[1] - range_m[0] if range_m.size > 1 else 1.0
@@ -27,30 +30,32 @@ def _draw_boxes(ax, boxes, classes, range_m, velocity_mps, dr, dv):
 
     artists = []
     for row in boxes:
-        _, _, target, cid, d_lo, d_hi, r_lo, r_hi = (int(x) for x in row)
+        target, cid = int(row[Box.TARGET]), int(row[Box.CLASS_ID])
+        d_lo, d_hi = int(row[Box.DOPPLER_LO]), int(row[Box.DOPPLER_HI])
+        r_lo, r_hi = int(row[Box.RANGE_LO]), int(row[Box.RANGE_HI])
         x0 = range_m[r_lo] - dr / 2
         y0 = velocity_mps[d_lo] - dv / 2
         rect = Rectangle((x0, y0), (r_hi - r_lo + 1) * dr, (d_hi - d_lo + 1) * dv, fill=False,
                          edgecolor="white", linewidth=1.2)
         ax.add_patch(rect)
-        name = classes[cid] if 0 <= cid < len(classes) else str(cid)
+        name = class_name(cid, classes) if 0 <= cid < len(classes) else str(cid)
         txt = ax.text(x0, y0 + (d_hi - d_lo + 1) * dv, f"{name} {target}", color="white", fontsize=7,
                       va="bottom", ha="left")
         artists += [rect, txt]
     return artists
 
 
-def _limits(rd_db, dynamic_range_db):
+def _limits(rd_db, dynamic_range_db) -> DynamicRange:
     """[max - dynamic range, max], raised to the 0.5th percentile when the whole map is
     above that (so a noise floor shows its texture instead of one flat colour)."""
-    vmax = float(np.max(rd_db))
+    dr = DynamicRange.below_peak(rd_db, dynamic_range_db)
     low = float(np.percentile(rd_db, 0.5))
-    return max(vmax - dynamic_range_db, min(low, vmax - 1.0)), vmax
+    return DynamicRange(max(dr.floor_db, min(low, dr.ceiling_db - 1.0)), dr.ceiling_db)
 
 
 def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, velocity_mps: np.ndarray,
                  boxes: np.ndarray, classes, *, title: str = "", dynamic_range_db: float = 80.0,
-                 unit: str = "dB") -> Path:
+                 unit: str = "dB", n_frames: int | None = None) -> Path:
     """Save a PNG (one frame) or an animated GIF (all frames) of RD maps.
 
     Parameters
@@ -65,6 +70,8 @@ def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, veloc
     dynamic_range_db : float
         The colour scale spans at most [max - dynamic_range_db, max] over the shown
         frames.
+    n_frames : int, optional
+        Frames of the sequence, for the title (default: ``len(rd_db)``).
 
     The file is written atomically (temporary name, then rename).
     """
@@ -78,7 +85,8 @@ def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, veloc
     if suffix not in (".png", ".gif"):
         raise ValueError(f"preview must end in .png or .gif, got {path.name!r}")
     frames = rd_db if suffix == ".gif" else rd_db[:1]
-    vmin, vmax = _limits(frames, dynamic_range_db)
+    limits = _limits(frames, dynamic_range_db)
+    vmin, vmax = limits.floor_db, limits.ceiling_db
     fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=100)
     im, dr, dv = _axes_image(ax, frames[0], range_m, velocity_mps, vmin=vmin, vmax=vmax)
     cb = fig.colorbar(im, ax=ax)
@@ -90,9 +98,9 @@ def save_preview(path: str | Path, rd_db: np.ndarray, range_m: np.ndarray, veloc
         for a in list(ax.patches) + list(ax.texts):
             a.remove()
         im.set_data(frames[i])
-        fb = boxes[boxes[:, 1] == i] if len(boxes) else boxes
+        fb = boxes[boxes[:, Box.FRAME] == i] if len(boxes) else boxes
         _draw_boxes(ax, fb, classes, range_m, velocity_mps, dr, dv)
-        ax.set_title(f"{title}  frame {i} / {rd_db.shape[0]}".strip(), fontsize=9)
+        ax.set_title(f"{title}  frame {i} / {n_frames or rd_db.shape[0]}".strip(), fontsize=9)
         return [im]
 
     try:

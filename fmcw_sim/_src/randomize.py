@@ -23,9 +23,10 @@ Config (YAML, validated like scenes; unknown keys are errors)::
       gear_ratio: {uniform: [1.8, 3.2]}
       coasting: 0.2                               # probability of coasting
     noise: {thermal: true}
-    fidelity: chirp           # or rd-direct, frame, sample, auto (resolved per sequence), raytrace
+    fidelity: chirp           # or rd-direct, frame, sample, auto (resolved per sequence)
+    backend: auto             # analytic | raytrace | auto (the ray tracer when there is an environment)
     environment: {ground: {material: concrete}}   # optional: every sequence in it (ray traced)
-    raytrace: {retrace_every_chirps: 128}         # optional: settings of fidelity raytrace
+    raytrace: {retrace_every_chirps: 128}         # optional: settings of the ray tracer
 
 A distribution is a number (constant), ``{uniform: [lo, hi]}`` or
 ``{normal: [mean, std], clip: [lo, hi]}``. Sequence s draws from
@@ -45,7 +46,8 @@ from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
 from .errors import ConfigError, FieldValueError, from_pydantic
 from .radar import RadarConfig
 from .environment import Environment
-from .scene import NoiseConfig, RaytraceConfig, Scene, environment_keys, scene_from_dict, split_radar
+from .scene import (BackendChoice, Fidelity, NoiseConfig, RaytraceConfig, Scene, environment_keys,
+                    migrate_fidelity, scene_from_dict, split_radar)
 from .types import Number
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -159,7 +161,8 @@ class DatasetConfig(BaseModel):
     pedestrian: PedestrianDist = PedestrianDist()
     cyclist: CyclistDist = CyclistDist()
     noise: NoiseConfig = NoiseConfig()
-    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto", "raytrace"] = "chirp"
+    fidelity: Fidelity = "chirp"
+    backend: BackendChoice = "auto"
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
     precision: Literal["float64", "float32"] = "float64"
     environment: Environment | None = None
@@ -211,7 +214,7 @@ class DatasetConfig(BaseModel):
                                 "crank_phase_deg": float(rng.uniform(0, 360)),
                                 "wheel_phase_deg": float(rng.uniform(0, 360))})
         doc = {"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
-               "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity,
+               "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity, "backend": self.backend,
                "tolerance_db": self.tolerance_db, "precision": self.precision,
                "raytrace": self.raytrace.model_dump(mode="json"), "base_dir": self.base_dir}
         if self.environment is not None:
@@ -223,7 +226,7 @@ def dataset_config_from_dict(data: Any, *, base_dir=None) -> DatasetConfig:
     """Validate a dataset config; errors name the field path. An environment is checked
     as a scene's is (materials at the carrier, mesh files and units, the fidelity)."""
     radar, data = split_radar(data, "dataset config")
-    data = environment_keys(data, base_dir)
+    data = migrate_fidelity(environment_keys(data, base_dir))
     try:
         config = DatasetConfig.model_validate({"radar": radar, **data})
     except ValidationError as exc:

@@ -1,7 +1,10 @@
 """Scene files: the one place YAML is parsed and validated.
 
 A scene names a radar (a preset with optional overrides, or every field), the number
-of frames, a seed, the targets, the noise and the fidelity::
+of frames, a seed, the targets, the noise, the backend (what computes the paths:
+``analytic`` free space or ``raytrace`` through an ``environment``; ``auto`` picks
+the ray tracer exactly when there is an environment) and the fidelity level (how
+finely time is sampled)::
 
     radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
     frames: 5
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 from pathlib import Path
 from typing import Any, Literal
 
@@ -36,17 +40,24 @@ from .environment import Environment, mesh_world
 from .materials import material_properties
 from .targets import TARGET_TYPES, PointTarget, Target
 
-#: fidelity levels (see fmcw_sim._src.fidelity), cheapest first, ``auto`` and the ray tracer
-FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto", "raytrace")
+#: fidelity levels (see fmcw_sim._src.fidelity), cheapest first, and ``auto``
+FIDELITIES = ("rd-direct", "frame", "chirp", "sample", "auto")
+#: backends (what computes the paths), and ``auto``
+BACKEND_CHOICES = ("auto", "analytic", "raytrace")
+Fidelity = Literal["rd-direct", "frame", "chirp", "sample", "auto"]
+BackendChoice = Literal["auto", "analytic", "raytrace"]
 
 
 class RaytraceConfig(BaseModel):
-    """Settings of ``fidelity: raytrace`` (Sionna RT), all optional.
+    """Settings of ``backend: raytrace`` (Sionna RT), all optional.
 
     ``retrace_every_chirps``: paths are traced again every this many chirps (each trace
     at the middle chirp of its block); in between, each path keeps its geometry and
-    only its length follows the scatterer (see ``extrapolation``). Default: from
-    ``retrace_wavelengths``, the largest distance any part may move between traces.
+    only its length follows the scatterer (see ``extrapolation``). Else, with
+    ``retrace_wavelengths``: the most chirps over which no part moves more than that
+    many wavelengths. Default (neither): the most chirps whose predicted
+    extrapolation error stays within a quarter of the scene's ``tolerance_db``
+    (``fmcw_sim._src.raytrace.backend.retrace_choice``).
     ``extrapolation``: ``kinematic`` moves each path's length with the scatterer's
     true displacement projected on the path's directions at the scatterer;
     ``doppler`` keeps each path's Doppler from the trace (constant rate).
@@ -63,7 +74,7 @@ class RaytraceConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     retrace_every_chirps: StrictInt | None = Field(default=None, ge=1, le=100_000)
-    retrace_wavelengths: Number = Field(default=4.0, gt=0.0, le=1e6)
+    retrace_wavelengths: Number | None = Field(default=None, gt=0.0, le=1e6)
     extrapolation: Literal["kinematic", "doppler"] = "kinematic"
     max_depth: StrictInt = Field(default=3, ge=1, le=8)
     samples_per_point: StrictInt = Field(default=10_000, ge=100, le=100_000_000)
@@ -90,8 +101,9 @@ class Scene(BaseModel):
     radar: RadarConfig
     frames: StrictInt = Field(ge=1, le=10_000_000)
     seed: StrictInt = Field(default=0, ge=0)
-    fidelity: Literal["rd-direct", "frame", "chirp", "sample", "auto", "raytrace"] = "chirp"
-    #: error budget (dB on the target region) for ``fidelity: auto``
+    fidelity: Fidelity = "chirp"
+    backend: BackendChoice = "auto"
+    #: error budget (dB on the target region) for ``fidelity: auto`` and the re-tracing interval
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
     precision: Literal["float64", "float32"] = "float64"
     targets: tuple[Target, ...] = ()
@@ -192,6 +204,22 @@ def environment_keys(data: dict, base_dir: str | Path | None) -> dict:
     return data
 
 
+def migrate_fidelity(data: dict) -> dict:
+    """``fidelity: raytrace`` (before backends and levels were two keys) means
+    ``backend: raytrace`` at ``fidelity: chirp``: rewrite it so, with a FutureWarning
+    that says what to write. ``data`` is a copy the caller owns."""
+    if data.get("fidelity") != "raytrace":
+        return data
+    backend = data.get("backend", "auto")
+    if backend == "analytic":
+        raise ConfigError("fidelity", "'raytrace' is not a fidelity level, and backend: analytic contradicts it; "
+                          "write backend: raytrace with a level (rd-direct, frame, chirp, sample, auto)")
+    warnings.warn("fidelity: raytrace is deprecated; write backend: raytrace and fidelity: chirp (what it "
+                  "rendered), or fidelity: auto to let the error budget pick the level", FutureWarning, stacklevel=3)
+    data["fidelity"], data["backend"] = "chirp", "raytrace"
+    return data
+
+
 def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
     """Validate a scene given as plain data.
 
@@ -204,7 +232,7 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
         Naming the field path (``targets[0].rcs_dbsm``) and what is allowed.
     """
     radar, data = split_radar(data, "scene")
-    data = environment_keys(data, base_dir)
+    data = migrate_fidelity(environment_keys(data, base_dir))
     targets = data.get("targets")
     if targets is None:
         data.pop("targets", None)
@@ -221,15 +249,13 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
 
 def _check_environment(scene: Scene) -> Scene:
     """Materials defined at the carrier, mesh files readable with plausible units; an
-    environment makes ``auto`` pick the ray tracer and is an error at analytic levels."""
+    environment needs the ray tracer (``backend: auto`` takes it)."""
     env = scene.environment
     if env is None or env.is_empty:
         return scene
-    if scene.fidelity == "auto":
-        scene = scene.model_copy(update={"fidelity": "raytrace"})
-    elif scene.fidelity != "raytrace":
-        raise ConfigError("fidelity", f"{scene.fidelity!r} renders free space only; a scene with an environment "
-                          "needs fidelity: raytrace (or auto)")
+    if scene.backend == "analytic":
+        raise ConfigError("backend", "'analytic' renders free space only; a scene with an environment needs "
+                          "backend: raytrace (or auto)")
     f_hz = scene.radar.carrier_frequency_hz
     for field, obj in env.surfaces():
         try:
@@ -243,6 +269,11 @@ def _check_environment(scene: Scene) -> Scene:
                 what = "units" if "units" in str(exc) and "plausible" in str(exc) else "file"
                 raise ConfigError(f"{field}.{what}", str(exc)) from None
     return scene
+
+
+def scene_from_yaml(text: str, *, base_dir: str | Path | None = None, source: str = "<string>") -> Scene:
+    """Validate a scene given as YAML text (a dataset's ``scene_yaml`` or ``sequence_scenes`` entry)."""
+    return scene_from_dict(parse_yaml(text, source=source), base_dir=base_dir)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -324,16 +355,16 @@ def scene_warnings(scene: Scene) -> list[str]:
                 f"targets[{i}]: radial velocity {vr:+.2f} m/s is past the unambiguous +-{radar.max_velocity_mps:.2f} m/s; "
                 f"it aliases to {alias:+.2f} m/s"
             )
-        elif not isinstance(target, PointTarget) and _max_part_speed(target) >= radar.max_velocity_mps:
+        elif not isinstance(target, PointTarget) and max_part_speed(target) >= radar.max_velocity_mps:
             out.append(
                 f"targets[{i}]: {target.class_name} parts (limbs, wheel tops) reach up to "
-                f"{_max_part_speed(target):.1f} m/s, past +-{radar.max_velocity_mps:.2f} m/s: they alias "
+                f"{max_part_speed(target):.1f} m/s, past +-{radar.max_velocity_mps:.2f} m/s: they alias "
                 "(wrapped, as a real FFT does)"
             )
     return out
 
 
-def _max_part_speed(target) -> float:
+def max_part_speed(target) -> float:
     """Upper bound on the speed of any part: 2 v for a wheel top, 4 V for a foot."""
     return 2.0 * target.speed_mps if target.class_name == "cyclist" else 4.0 * target.speed_mps
 
@@ -345,8 +376,8 @@ def load_radar(spec: str | Path) -> RadarConfig:
     if str(spec) in PRESETS:
         return radar_from_dict({"preset": str(spec)})
     path = Path(spec)
-    if not path.exists():
-        raise ConfigError("--radar", f"{str(spec)!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
+    if not path.is_file():
+        raise ConfigError("radar", f"{str(spec)!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
     data = parse_yaml(path.read_text(), source=str(path))
     if isinstance(data, dict) and set(data) == {"radar"}:
         data = data["radar"]

@@ -11,6 +11,8 @@ import numpy as np
 
 from .core.processing import window
 from .core.stft import slow_time_stft
+from .db import DynamicRange, power_to_db
+from .fidelity import resolve
 from .render import backend_for, render_cubes
 from .scene import Scene
 
@@ -74,9 +76,7 @@ def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean:
     w_r = window(radar.window, radar.samples_per_chirp)
     scale = (np.sqrt(2.0) if radar.sampling == "real" else 1.0) / w_r.sum()
     if level is None:
-        from .fidelity import resolve_level
-
-        level = resolve_level(scene)[0]
+        level = resolve(scene).level
         level = "frame" if level == "rd-direct" else level
     backend = backend_for(scene)
     columns, times = [], []
@@ -94,9 +94,7 @@ def compute_spectrogram(scene: Scene, *, duration_s: float | None = None, clean:
         if progress is not None:
             progress()
     power = np.concatenate(columns, axis=0)
-    floor = 1e-33
-    return Spectrogram(np.concatenate(times), radar.velocity_axis_mps.copy(),
-                       10 * np.log10(np.maximum(power, floor)) + 30)
+    return Spectrogram(np.concatenate(times), radar.velocity_axis_mps.copy(), power_to_db(power, "dBm"))
 
 
 def save_spectrogram(spec: Spectrogram, png: str | Path, *, title: str = "", dynamic_range_db: float = 60.0,
@@ -116,14 +114,14 @@ def save_spectrogram(spec: Spectrogram, png: str | Path, *, title: str = "", dyn
     tmp_npz = npz.with_name(npz.name + ".tmp.npz")
     np.savez_compressed(tmp_npz, times_s=spec.times_s, velocity_mps=spec.velocity_mps, power_db=spec.power_db,
                         **(extra or {}))
-    vmax = float(spec.power_db.max())
+    limits = DynamicRange.below_peak(spec.power_db, dynamic_range_db)
     fig, ax = plt.subplots(figsize=(8, 4.2), dpi=100)
     dv = spec.velocity_mps[1] - spec.velocity_mps[0]
     t = spec.times_s
     dt = np.median(np.diff(t)) if t.size > 1 else 1.0
     im = ax.imshow(spec.power_db.T, origin="lower", aspect="auto", cmap="viridis", interpolation="nearest",
                    extent=(t[0] - dt / 2, t[-1] + dt / 2, spec.velocity_mps[0] - dv / 2, spec.velocity_mps[-1] + dv / 2),
-                   vmin=vmax - dynamic_range_db, vmax=vmax)
+                   vmin=limits.floor_db, vmax=limits.ceiling_db)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("radial velocity (m/s), + receding")
     ax.set_title(title, fontsize=9)

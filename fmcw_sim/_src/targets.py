@@ -23,9 +23,6 @@ from .core import walker as _walk
 from .errors import FieldValueError
 from .types import Number, Vec3
 
-#: class names of labels, in class_id order (stable across all datasets)
-CLASSES: tuple[str, ...] = ("point", "pedestrian", "cyclist")
-
 
 @dataclass(frozen=True)
 class Scatterers:

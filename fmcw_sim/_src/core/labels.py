@@ -1,10 +1,84 @@
-"""Label boxes in range-Doppler bins. Pure numpy."""
+"""Label boxes in range-Doppler bins: the table layout and its kernels. Pure numpy.
+
+The column layout is defined here, at the bottom of the package, so that the
+kernels (metrics) and every table reader share one definition;
+:mod:`fmcw_sim.boxes` is its public face.
+"""
 
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
+
+#: columns of the boxes table (dataset ``boxes``, int32), inclusive bin indices
+BOX_COLUMNS = ("sequence", "frame", "target", "class_id", "doppler_lo", "doppler_hi", "range_lo", "range_hi")
+#: columns of the per-frame truth table (dataset ``targets``, float64), at the middle chirp
+TARGET_COLUMNS = ("sequence", "frame", "target", "class_id", "range_m", "radial_velocity_mps")
+
+
+class Box(IntEnum):
+    """Column index of each field of a boxes row: ``boxes[:, Box.DOPPLER_LO]``."""
+
+    SEQUENCE = 0
+    FRAME = 1
+    TARGET = 2
+    CLASS_ID = 3
+    DOPPLER_LO = 4
+    DOPPLER_HI = 5
+    RANGE_LO = 6
+    RANGE_HI = 7
+
+
+class Truth(IntEnum):
+    """Column index of each field of a targets (truth) row."""
+
+    SEQUENCE = 0
+    FRAME = 1
+    TARGET = 2
+    CLASS_ID = 3
+    RANGE_M = 4
+    RADIAL_VELOCITY_MPS = 5
+
+
+assert tuple(c.name.lower() for c in Box) == BOX_COLUMNS
+assert tuple(c.name.lower() for c in Truth) == TARGET_COLUMNS
+
+
+def wrap_doppler_span(d_lo: int, d_hi: int, n_doppler: int) -> list[tuple[int, int]]:
+    """The Doppler span [d_lo, d_hi] (bins before wrapping, inclusive) on the map's
+    circular Doppler axis: one span, two when it wraps past +-v_max (one at each edge
+    of the map), or the whole axis when it is n_doppler bins or longer."""
+    if d_hi - d_lo + 1 >= n_doppler:
+        return [(0, n_doppler - 1)]
+    lo, hi = d_lo % n_doppler, d_hi % n_doppler
+    if lo <= hi:
+        return [(lo, hi)]
+    return [(lo, n_doppler - 1), (0, hi)]
+
+
+def box_mask(boxes: np.ndarray, shape: tuple[int, int], *, dilate: int = 0) -> np.ndarray:
+    """Bool mask (n_doppler, n_range) of the bins inside any of ``boxes``.
+
+    Parameters
+    ----------
+    boxes : ndarray, shape (n_boxes, len(BOX_COLUMNS))
+        Rows of one frame (the sequence and frame columns are not looked at).
+    shape : (n_doppler, n_range)
+    dilate : int
+        Grow every box by this many bins on each side: circularly in Doppler (the
+        axis wraps at +-v_max), clipped to the map in range.
+    """
+    if dilate < 0:
+        raise ValueError(f"dilate must be >= 0 bins, got {dilate}")
+    n_d, n_r = shape
+    mask = np.zeros(shape, bool)
+    for b in np.asarray(boxes).reshape(-1, len(BOX_COLUMNS)):
+        r0, r1 = max(int(b[Box.RANGE_LO]) - dilate, 0), min(int(b[Box.RANGE_HI]) + dilate, n_r - 1)
+        for lo, hi in wrap_doppler_span(int(b[Box.DOPPLER_LO]) - dilate, int(b[Box.DOPPLER_HI]) + dilate, n_d):
+            mask[lo:hi + 1, r0:r1 + 1] = True
+    return mask
 
 
 def rd_boxes(
@@ -47,9 +121,4 @@ def rd_boxes(
     r_lo, r_hi = max(r_lo, 0), min(r_hi, n_range - 1)
     d_lo = math.floor(float(np.min(doppler_bin)) - half_width_bins) + 1
     d_hi = math.ceil(float(np.max(doppler_bin)) + half_width_bins) - 1
-    if d_hi - d_lo + 1 >= n_doppler:
-        return [(0, n_doppler - 1, r_lo, r_hi)]
-    lo, hi = d_lo % n_doppler, d_hi % n_doppler
-    if lo <= hi:
-        return [(lo, hi, r_lo, r_hi)]
-    return [(lo, n_doppler - 1, r_lo, r_hi), (0, hi, r_lo, r_hi)]
+    return [(lo, hi, r_lo, r_hi) for lo, hi in wrap_doppler_span(d_lo, d_hi, n_doppler)]

@@ -1,8 +1,9 @@
 """Ray-traced backend: Sionna RT paths through the scene's environment.
 
-Contract: like :class:`~fmcw_sim._src.render.AnalyticBackend`, ``paths(scene, t0, dt)``
-returns :class:`~fmcw_sim._src.core.paths.Paths` (amplitude, delay, Doppler per virtual
-channel and chirp), which go through the same IF synthesis and processing.
+Contract: :class:`~fmcw_sim._src.backend.Backend`, like the analytic backend:
+``paths(scene, t0, dt)`` returns a :class:`~fmcw_sim._src.backend.PathSet` (amplitude,
+delay, Doppler per virtual channel and instant, and the targets that a path
+reaches), which goes through the same fidelity levels, IF synthesis and processing.
 
 How the paths are made
 ----------------------
@@ -16,7 +17,8 @@ How the paths are made
   aspect etc.) comes from the target model at each chirp, so the RCS is the same as
   the analytic backend's.
 * **Motion.** Paths are traced again every ``retrace_every_chirps`` chirps, at the
-  middle chirp of each block. In between, a path keeps its vertices and only its
+  middle chirp of each block (by default the interval comes from the error budget,
+  :func:`retrace_choice`). In between, a path keeps its vertices and only its
   length follows its scatterer: ``dL = dp . (u_in + u_out)`` with ``u_in``, ``u_out``
   the unit vectors from the neighbouring vertices to the scattering point, and
   ``dp`` the scatterer's true displacement (``extrapolation: kinematic``) or its
@@ -48,10 +50,15 @@ from pathlib import Path
 import numpy as np
 from scipy import constants
 
+from ..backend import PathSet, scene_scatterers
 from ..core.paths import Paths
-from ..environment import rectangle, rotation_matrix, mesh_world
+from ..core.synthesis import synthesize_if
+from ..environment import mesh_world, rectangle, rotation_matrix
 from ..errors import ConfigError
 from ..materials import ITU_MATERIALS, material_properties
+from ..scene import max_part_speed
+from ..targets import PointTarget
+from ..timing import chirp_offsets_s
 from .llvm import RayTracingUnavailable, configure_llvm
 
 #: Sionna RT's code of the scattering event on a sensing target (InteractionType.SENSING)
@@ -64,6 +71,14 @@ _SIONNA = None
 _CHUNK_POINTS = 144
 #: ray-tracing settings used per frame only: changing them keeps the Sionna scene
 _PER_FRAME_SETTINGS = {"retrace_every_chirps", "retrace_wavelengths", "extrapolation"}
+#: Sionna's shoot-and-bounce keeps, per source, a hash table of the specular chains it
+#: has found (SBCandidateGenerator.MIN_SPEC_COUNT_SIZE = 1e6 counters by default, times
+#: its number of hash functions). For scattering points it is zeroed at every call:
+#: 144 points x 4 x 1e6 counters is 2.3 GB of memset, 70 % of a cyclist trace. A
+#: point's rays find a few dozen distinct chains in these scenes, so 2^16 counters per
+#: point keep the chance of a false "seen before" (a Bloom filter over the hashes)
+#: below 1e-9; a test checks that the paths found are the same.
+_SPEC_COUNT_SIZE = 1 << 16
 
 
 def _cuda_driver_present() -> bool:
@@ -119,26 +134,114 @@ def import_sionna(device: str = "auto"):
     return _SIONNA
 
 
-def retrace_interval(scene) -> int:
-    """Chirps per trace: ``raytrace.retrace_every_chirps``, or the most chirps over which
-    no part moves more than ``retrace_wavelengths`` wavelengths (at least 1)."""
-    from ..scene import _max_part_speed
-    from ..targets import PointTarget
+#: share of a scene's ``tolerance_db`` that the default re-tracing interval may use
+RETRACE_BUDGET_SHARE = 0.25
+#: mean dB loss of a coherent sum under a quadratic phase error of peak Phi (rad) over
+#: the block: |<exp(j Phi u^2)>|^2 = 1 - (4/45) Phi^2 + ... for u uniform on [-1, 1],
+#: i.e. 10 log10(e) (4/45) Phi^2 dB
+QUADRATIC_PHASE_DB = 10.0 / math.log(10.0) * 4.0 / 45.0
+#: candidate intervals (chirps per trace) are the frame's chirps halved until 1
+_PREDICT_FRAMES = 5
 
+
+def extrapolation_error_db(scene, every: int, *, relevance_db: float = 20.0) -> float:
+    """Predicted mean error (dB, target region) of re-tracing every ``every`` chirps.
+
+    Between traces a path keeps its vertices and its length follows its scatterer
+    (see the module docstring). ``kinematic`` extrapolation uses the true
+    displacement, so what it neglects is the turning of the path's directions:
+    ``L(p) - [L(p_ref) + (p - p_ref) . w]``, second order in the displacement.
+    ``doppler`` also neglects the change of the scatterer's velocity. Both are
+    evaluated for the direct paths (a bounce path's unfolded length is longer, so
+    its second-order term is smaller) over the first block of ``every`` chirps of up
+    to 5 frames spread over the scene: the largest length error at the block's
+    edges against its middle chirp, as a phase ``Phi = 2 pi dL / lambda``, gives
+    ``QUADRATIC_PHASE_DB * Phi^2``; scatterers are weighted by their received power
+    (those within ``relevance_db`` of the strongest), and the worst frame counts.
+    """
+    radar = scene.radar
+    n = radar.chirps_per_frame
+    every = max(1, min(int(every), n))
+    if every == 1 or not scene.targets:
+        return 0.0
+    ref = every // 2
+    cols = np.array([0, ref, every - 1]) * radar.chirp_interval_s
+    dt = np.broadcast_to(cols, (radar.n_tx, 3))
+    origin = np.asarray(radar.position_m, dtype=np.float64)
+    frames = np.unique(np.linspace(0, scene.frames - 1, min(_PREDICT_FRAMES, scene.frames)).round().astype(int))
+    doppler = scene.raytrace.extrapolation == "doppler"
+    worst = 0.0
+    for f in frames:
+        groups, _, _ = scene_scatterers(scene, f * radar.frame_period_s, dt, with_velocity=doppler)
+        pos = np.concatenate([g.positions_m[0] for g in groups], axis=-2)  # (3, n, 3)
+        rcs = np.concatenate([np.broadcast_to(g.rcs_m2, g.positions_m.shape[:-1])[0] for g in groups], axis=-1)
+        d = pos - origin
+        r = np.linalg.norm(d, axis=-1)  # (3, n)
+        length = 2.0 * r
+        w = 2.0 * d[1] / np.maximum(r[1], 1e-9)[:, None]  # (n, 3): u_in + u_out of the direct path
+        if doppler:
+            vel = np.concatenate([g.velocities_mps[0] for g in groups], axis=-2)[1]
+            step = np.einsum("nx,nx->n", vel, w)[None, :] * (cols - cols[1])[:, None]
+        else:
+            step = np.einsum("tnx,nx->tn", pos - pos[1], w)
+        err = np.max(np.abs(length - (length[1] + step)), axis=0)  # (n,)
+        power = rcs[1] / np.maximum(r[1], 1e-3) ** 4
+        if not power.size or power.max() <= 0:
+            continue
+        wt = np.where(power >= power.max() * 10 ** (-relevance_db / 10), power, 0.0)
+        phi = 2.0 * np.pi * err / radar.wavelength_m
+        worst = max(worst, float(QUADRATIC_PHASE_DB * np.sum(wt * phi**2) / wt.sum()))
+    return worst
+
+
+def retrace_choice(scene) -> tuple[int, str, float]:
+    """Chirps per trace, why, and the predicted error (dB) of that choice.
+
+    ``raytrace.retrace_every_chirps`` when set; else, when ``retrace_wavelengths`` is
+    set, the most chirps over which no part moves more than that many wavelengths;
+    else (the default) the most chirps, halving from a whole frame, whose predicted
+    extrapolation error (:func:`extrapolation_error_db`) stays within
+    ``RETRACE_BUDGET_SHARE`` of the scene's ``tolerance_db``.
+    """
     radar, rt = scene.radar, scene.raytrace
     n = radar.chirps_per_frame
     if rt.retrace_every_chirps is not None:
-        return min(rt.retrace_every_chirps, n)
-    vmax = 0.0
-    for t in scene.targets:
-        if isinstance(t, PointTarget):
-            vmax = max(vmax, float(np.linalg.norm(t.velocity_mps)) + 0.5 * float(np.linalg.norm(t.acceleration_mps2))
-                       * radar.frame_period_s * scene.frames)
-        else:
-            vmax = max(vmax, _max_part_speed(t))
-    if vmax == 0.0:
-        return n
-    return int(min(n, max(1, math.floor(rt.retrace_wavelengths * radar.wavelength_m / (vmax * radar.chirp_interval_s)))))
+        k = min(rt.retrace_every_chirps, n)
+        return k, "set in the scene", extrapolation_error_db(scene, k)
+    if rt.retrace_wavelengths is not None:
+        vmax = 0.0
+        for t in scene.targets:
+            if isinstance(t, PointTarget):
+                vmax = max(vmax, float(np.linalg.norm(t.velocity_mps)) + 0.5 * float(
+                    np.linalg.norm(t.acceleration_mps2)) * radar.frame_period_s * scene.frames)
+            else:
+                vmax = max(vmax, max_part_speed(t))
+        k = n if vmax == 0.0 else int(min(n, max(1, math.floor(
+            rt.retrace_wavelengths * radar.wavelength_m / (vmax * radar.chirp_interval_s)))))
+        return k, f"no part moves more than {rt.retrace_wavelengths:g} wavelengths between traces", \
+            extrapolation_error_db(scene, k)
+    budget = RETRACE_BUDGET_SHARE * scene.tolerance_db
+    k = n
+    while True:
+        err = extrapolation_error_db(scene, k)
+        if err <= budget or k == 1:
+            break
+        k = max(1, k // 2)
+    return k, (f"predicted {rt.extrapolation} extrapolation error {err:.4f} dB <= {budget:.3g} dB "
+               f"({RETRACE_BUDGET_SHARE:g} of tolerance_db)"), err
+
+
+_RETRACE_CACHE: dict[str, int] = {}
+
+
+def retrace_interval(scene) -> int:
+    """Chirps per trace (:func:`retrace_choice`), cached per scene."""
+    key = scene.model_dump_json()
+    if key not in _RETRACE_CACHE:
+        if len(_RETRACE_CACHE) > 256:
+            _RETRACE_CACHE.clear()
+        _RETRACE_CACHE[key] = retrace_choice(scene)[0]
+    return _RETRACE_CACHE[key]
 
 
 @dataclass
@@ -321,10 +424,17 @@ class _World:
         return _Legs.concatenate(parts)
 
     def _trace_chunk(self, positions: np.ndarray, seed: int) -> _Legs:
+        from sionna.rt.path_solvers.sb_candidate_generator import SBCandidateGenerator
+
         rt_cfg = self.scene.raytrace
         self.model.spst.lcs_positions = self._points(positions)
-        p = self.solver(self.sionna_scene, max_depth=rt_cfg.max_depth, samples_per_sp=rt_cfg.samples_per_point,
-                        buffer_size_per_sp=max(64, 8 * 4**rt_cfg.max_depth), synthetic_array=True, seed=seed)
+        saved = SBCandidateGenerator.MIN_SPEC_COUNT_SIZE
+        SBCandidateGenerator.MIN_SPEC_COUNT_SIZE = _SPEC_COUNT_SIZE  # see _SPEC_COUNT_SIZE
+        try:
+            p = self.solver(self.sionna_scene, max_depth=rt_cfg.max_depth, samples_per_sp=rt_cfg.samples_per_point,
+                            buffer_size_per_sp=max(64, 8 * 4**rt_cfg.max_depth), synthetic_array=True, seed=seed)
+        finally:
+            SBCandidateGenerator.MIN_SPEC_COUNT_SIZE = saved
         coef, _, inter, prim, vert = _valid_paths(p)
         depth, n = inter.shape
         cols = np.arange(n)
@@ -373,11 +483,6 @@ class RaytraceBackend:
         import_sionna(device)  # fail here, before any output is opened, when the ray tracer cannot run
         self._world: _World | None = None  # the one used last
         self._worlds: dict[str, _World] = {}
-        self.last_visible: set[int] | None = None
-        from ..render import AnalyticBackend
-
-        #: labels come from the targets' own geometry
-        self.label_backend = AnalyticBackend()
 
     @staticmethod
     def _world_key(scene, n_points: int) -> str:
@@ -401,18 +506,17 @@ class RaytraceBackend:
         return self._world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
-              states: list | None = None, state_index: int = 0, include_static: bool = True
-              ) -> tuple[Paths, list[slice]]:
-        """Ray-traced paths at the chirp starts ``t0_s + dt_s`` (default: every chirp of
-        the frame starting at ``t0_s``); see the module docstring. ``include_static``:
-        append the environment's static paths (the same at every chirp; the renderer
-        synthesises them once with :meth:`static_cube` instead)."""
-        from ..render import chirp_offsets_s, scene_scatterers
-
+              state_index: int | None = None, include_static: bool = True) -> PathSet:
+        """Ray-traced paths at the instants ``t0_s + dt_s`` (default: every chirp of the
+        frame starting at ``t0_s``); see the module docstring. ``include_static``:
+        append the environment's static paths (the same at every instant; the cube
+        levels synthesise them once with :meth:`static_cube` instead). Paths are not
+        split by target (``owners`` are empty slices); ``visible`` names the targets
+        that at least one path reaches."""
         radar = scene.radar
         dt = chirp_offsets_s(radar) if dt_s is None else np.asarray(dt_s, dtype=np.float64)
         n_tx, n_t = dt.shape
-        groups, owners = scene_scatterers(scene, t0_s, dt, with_velocity=True, states=states, state_index=state_index)
+        groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=True, state_index=state_index)
         pos = np.concatenate([g.positions_m for g in groups], axis=-2) if groups else np.zeros((n_tx, n_t, 0, 3))
         vel = np.concatenate([g.velocities_mps for g in groups], axis=-2) if groups else np.zeros_like(pos)
         rcs = (np.concatenate([np.broadcast_to(g.rcs_m2, g.positions_m.shape[:-1]) for g in groups], axis=-1)
@@ -464,20 +568,16 @@ class RaytraceBackend:
         tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
         fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
         target = Paths(amp, tau, fd)
-        #: targets with at least one scatterer reached by a path in the last call
-        self.last_visible = {i for i, sl in enumerate(owners) if seen[sl].any()}
+        visible = frozenset(i for i, sl in enumerate(owners) if seen[sl].any())
+        no_owners = [slice(0, 0)] * len(owners)  # bounce paths are not split by target
         if not include_static:
-            return target, [slice(0, 0)] * len(owners)
+            return PathSet(target, no_owners, visible, states)
         clutter = self._clutter_paths(world, radar, d_tx, d_rx, n_t, scale)
-        # owners index the target scatterers, not paths: ray-traced paths are not split by
-        # target (labels come from label_backend); report empty slices
-        return Paths.concatenate([target, clutter], radar.n_channels, n_t), [slice(0, 0)] * len(owners)
+        return PathSet(Paths.concatenate([target, clutter], radar.n_channels, n_t), no_owners, visible, states)
 
     def static_cube(self, scene) -> np.ndarray:
         """IF samples of the static environment, (n_channels, 1, n_samples): a static
         path's beat signal is the same at every chirp. Computed once per scene."""
-        from ..core.synthesis import synthesize_if
-
         radar = scene.radar
         # the world of the scene whose paths were asked for last (frame_cube asks first)
         if self._world is None or self._world_key(scene, self._world.n_points) not in self._worlds:
@@ -498,7 +598,7 @@ class RaytraceBackend:
         """Columns of ``dt`` grouped into trace blocks: (columns, reference column)."""
         radar = scene.radar
         k = retrace_interval(scene)
-        chirp = np.rint(dt[0] / radar.chirp_interval_s).astype(np.int64)  # chirp index of each column
+        chirp = np.floor(dt[0] / radar.chirp_interval_s + 1e-6).astype(np.int64)  # chirp of each column
         block = chirp // k
         out = []
         for b in np.unique(block):

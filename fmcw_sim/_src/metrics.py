@@ -1,8 +1,12 @@
-"""Errors of one RD map against a reference. Pure functions, explicit dynamic ranges."""
+"""Errors of one RD map against a reference (fidelity levels, backends). Pure
+functions on arrays, with explicit dynamic ranges (:mod:`fmcw_sim.db`)."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from .core.labels import Box, box_mask
+from .db import DynamicRange
 
 
 def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: float) -> np.ndarray:
@@ -16,10 +20,8 @@ def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: flo
         Rows (sequence, frame, target, class_id, doppler_lo, doppler_hi, range_lo, range_hi).
     """
     mask = np.zeros(reference_db.shape, bool)
-    for target in np.unique(boxes[:, 2]) if len(boxes) else []:
-        m = np.zeros_like(mask)
-        for b in boxes[boxes[:, 2] == target]:
-            m[b[4]:b[5] + 1, b[6]:b[7] + 1] = True
+    for target in np.unique(boxes[:, Box.TARGET]) if len(boxes) else []:
+        m = box_mask(boxes[boxes[:, Box.TARGET] == target], reference_db.shape)
         if m.any():
             mask |= m & (reference_db >= reference_db[m].max() - region_db)
     return mask
@@ -44,18 +46,15 @@ def map_errors(reference_db: np.ndarray, test_db: np.ndarray, boxes: np.ndarray,
            "mean_db": float(diff[region].mean()) if region.any() else 0.0}
     n_d = reference_db.shape[0]
     peak = 0.0
-    for target in np.unique(boxes[:, 2]) if len(boxes) else []:
-        m = np.zeros(reference_db.shape, bool)
-        for b in boxes[boxes[:, 2] == target]:
-            m[b[4]:b[5] + 1, b[6]:b[7] + 1] = True
+    for target in np.unique(boxes[:, Box.TARGET]) if len(boxes) else []:
+        m = box_mask(boxes[boxes[:, Box.TARGET] == target], reference_db.shape)
         ia = np.unravel_index(np.argmax(np.where(m, reference_db, -np.inf)), m.shape)
         ib = np.unravel_index(np.argmax(np.where(m, test_db, -np.inf)), m.shape)
         dd = abs(ia[0] - ib[0])
         peak = max(peak, float(np.hypot(min(dd, n_d - dd), ia[1] - ib[1])))
     out["peak_bins"] = peak
-    top = float(reference_db.max())
-    lo = top - dynamic_range_db
-    err = np.clip(test_db, lo, top) - np.clip(reference_db, lo, top)
+    dr = DynamicRange.below_peak(reference_db, dynamic_range_db)
+    err = dr.clip(test_db) - dr.clip(reference_db)
     rmse = float(np.sqrt(np.mean(err.astype(np.float64) ** 2)))
     out["psnr_db"] = float("inf") if rmse == 0 else 20 * np.log10(dynamic_range_db / rmse)
     return out

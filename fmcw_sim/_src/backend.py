@@ -1,0 +1,161 @@
+"""The backend contract, and the analytic backend (point scatterers in free space).
+
+A *backend* answers one question: which propagation paths (amplitude, delay,
+Doppler per virtual channel and instant) does a scene produce at given times. How
+finely those times sample the motion is the fidelity level's business
+(:mod:`.fidelity`); what the paths become (IF samples, maps) is shared by every
+backend. Two backends exist: ``analytic`` (this module: the radar equation per
+scatterer, free space) and ``raytrace`` (:mod:`.raytrace.backend`: Sionna RT through
+an environment).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .core.paths import Paths, point_scatterer_paths
+from .scene import Scene
+from .targets import PointTarget, Scatterers, point_batch_scatterers
+from .timing import chirp_offsets_s
+
+#: backend names: ``analytic`` (free space, the radar equation) and ``raytrace`` (Sionna RT)
+ALL_BACKENDS = ("analytic", "raytrace")
+
+
+@dataclass(frozen=True)
+class PathSet:
+    """What a backend returns for one set of instants: paths, who owns them, who is seen.
+
+    Attributes
+    ----------
+    paths : Paths, shapes (n_channels, n_times, n_paths)
+    owners : list of slice
+        The path indices of each target, in scene order; empty slices where the
+        backend does not split its paths by target (ray tracing: bounces mix them).
+    visible : frozenset of int or None
+        Targets that at least one path reaches; None when every target is (free space).
+    states : dict
+        Target index -> (position, velocity) at the instant ``dt_s[0, state_index]``,
+        or None where the model cannot give it from the scatterers just evaluated;
+        empty unless ``state_index`` was asked for.
+    """
+
+    paths: Paths
+    owners: list[slice]
+    visible: frozenset[int] | None = None
+    states: dict = None  # type: ignore[assignment]
+
+    def __post_init__(self):
+        if self.states is None:
+            object.__setattr__(self, "states", {})
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What every backend provides (``AnalyticBackend``, ``RaytraceBackend``)."""
+
+    #: ``analytic`` or ``raytrace``: recorded as the dataset's ``backend``
+    name: str
+
+    def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
+              state_index: int | None = None, include_static: bool = True) -> PathSet:
+        """Paths of the scene at absolute times ``t0_s + dt_s`` (dt_s: (n_tx, n_times);
+        default the frame's chirp starts). ``include_static``: also the paths that do
+        not change with time (the environment's own returns), which a cube level adds
+        once through :meth:`static_cube` instead."""
+        ...
+
+    def static_cube(self, scene: Scene) -> np.ndarray | None:
+        """IF samples (n_channels, 1, n_samples) of the static paths (the same at every
+        chirp), or None when the scene has none."""
+        ...
+
+
+def scene_scatterers(scene: Scene, t0_s: float, dt_s: np.ndarray, *, with_velocity: bool = True,
+                     state_index: int | None = None) -> tuple[list[Scatterers], list[slice], dict]:
+    """Scatterers of every target at ``t0_s + dt_s`` (dt_s: (n_tx, n_times)).
+
+    Point targets are evaluated together (one group), every other model per target.
+
+    Returns
+    -------
+    groups : list of Scatterers
+        Shapes (n_tx, n_times, n_group, 3); concatenated in order they give the
+        scatterer index used by ``owners``.
+    owners : list of slice
+        The scatterer indices of each target, in scene order.
+    states : dict
+        See :class:`PathSet` (empty when ``state_index`` is None).
+    """
+    radar = scene.radar
+    points = [i for i, t in enumerate(scene.targets) if isinstance(t, PointTarget)]
+    groups: list[tuple[list[int], Scatterers]] = []
+    if points:
+        groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt_s)))
+    for i, t in enumerate(scene.targets):
+        if not isinstance(t, PointTarget):
+            groups.append(([i], t.scatterers(t0_s, dt_s, radar.position_m, with_velocity=with_velocity)))
+    owners: list[slice] = [slice(0, 0)] * len(scene.targets)
+    states: dict = {}
+    start = 0
+    for members, sc in groups:
+        per = sc.n // len(members)  # scatterers per member target
+        for k, i in enumerate(members):
+            owners[i] = slice(start + k * per, start + (k + 1) * per)
+            if state_index is not None:
+                states[i] = scene.targets[i].reference_from(sc, k, per, state_index)
+        start += sc.n
+    return [sc for _, sc in groups], owners, states
+
+
+class AnalyticBackend:
+    """Point scatterers in free space, direct paths from the radar equation.
+
+    Positions are exact at every instant asked for; each path's Doppler is its
+    scatterer's radial velocity at that instant. No environment (free space only).
+    """
+
+    name = "analytic"
+
+    def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
+              state_index: int | None = None, include_static: bool = True) -> PathSet:
+        """Paths of all targets at times ``t0_s + dt_s``.
+
+        Parameters
+        ----------
+        t0_s : float
+            Frame start (absolute time, s).
+        dt_s : ndarray, shape (n_tx, n_times), optional
+            Offsets per transmitter (default: the chirp starts, ``chirp_offsets_s``).
+        with_velocity : bool
+            Compute scatterer velocities (for the Doppler of each path); without, the
+            Doppler is zero and articulated models skip their finite differences.
+        state_index : int, optional
+            Also return each target's label reference state at ``dt_s[0, state_index]``.
+        include_static : bool
+            Free space has no static paths; accepted for the contract.
+
+        Returns
+        -------
+        PathSet
+            Paths of shape (n_channels, n_times, n_paths), split by target.
+        """
+        radar = scene.radar
+        dt = chirp_offsets_s(radar) if dt_s is None else dt_s
+        tx, rx = radar.antenna_positions_m()
+        groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=with_velocity,
+                                                  state_index=state_index)
+        items: list[Paths] = []
+        for sc in groups:
+            items.append(point_scatterer_paths(
+                sc.positions_m, sc.velocities_mps, sc.rcs_m2, tx, rx,
+                wavelength_m=radar.wavelength_m, tx_power_w=radar.tx_power_w,
+                antenna_gain=radar.antenna_gain_linear,
+            ))
+        return PathSet(Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners, None, states)
+
+    def static_cube(self, scene: Scene) -> None:
+        return None

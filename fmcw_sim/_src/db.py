@@ -1,0 +1,129 @@
+"""dB conventions shared by every package: power units, the map floor, and the
+mapping of dB maps onto [0, 1] with a dynamic range that the caller states.
+
+A dynamic range is never guessed from the data behind the caller's back: either it
+is given as absolute limits (``DynamicRange(-120.0, -40.0)``, what a network's
+normalisation stores in its checkpoint), or it is asked for explicitly relative to a
+map's peak (``DynamicRange.below_peak(rd_db, 60.0)``, what a preview or a PSNR over
+the top 60 dB means).
+
+Pure numpy; imports nothing else of the package but the kernels' floor constant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core.processing import FLOOR_DBM
+
+#: the floor of every rendered dB map (dBm): ``power_db`` never takes the log of zero
+MAP_FLOOR_DB = FLOOR_DBM
+
+#: power units of dataset maps and the dB offset of each against 10 log10(power):
+#: ``dBm`` = 10 log10(P / 1 W) + 30 (simulated and neural maps), ``dBW`` (+0), and
+#: ``dB re 1 ADC code^2`` (+0; measured maps, no absolute calibration)
+POWER_UNITS: dict[str, float] = {"dBm": 30.0, "dBW": 0.0, "dB re 1 ADC code^2": 0.0}
+#: units that are absolute powers and convert into one another
+_ABSOLUTE = ("dBm", "dBW")
+
+
+def db_offset(unit: str) -> float:
+    """dB offset of ``unit`` against 10 log10 of the power in its base unit (W or code^2)."""
+    try:
+        return POWER_UNITS[unit]
+    except KeyError:
+        raise ValueError(f"power unit {unit!r} is not known (allowed: {', '.join(POWER_UNITS)})") from None
+
+
+def power_to_db(power, unit: str = "dBm", *, floor_db: float = MAP_FLOOR_DB) -> np.ndarray:
+    """10 log10(power) + the unit's offset, never below ``floor_db`` (never log of zero).
+
+    ``power`` in W for ``dBm``/``dBW``, in ADC code^2 for ``dB re 1 ADC code^2``.
+    """
+    off = db_offset(unit)
+    p = np.asarray(power, dtype=np.float64)
+    return 10.0 * np.log10(np.maximum(p, 10.0 ** ((floor_db - off) / 10.0))) + off
+
+
+def db_to_power(x_db, unit: str = "dBm") -> np.ndarray:
+    """The inverse of :func:`power_to_db` (W or ADC code^2)."""
+    return 10.0 ** ((np.asarray(x_db, dtype=np.float64) - db_offset(unit)) / 10.0)
+
+
+def convert_db(x_db, from_unit: str, to_unit: str) -> np.ndarray:
+    """Re-express dB values in another unit; only between absolute powers (dBm, dBW).
+
+    Raises
+    ------
+    ValueError
+        For ``dB re 1 ADC code^2`` to or from an absolute unit: an uncalibrated
+        receiver's codes have no known power.
+    """
+    if from_unit == to_unit:
+        db_offset(from_unit)
+        return np.asarray(x_db)
+    for u in (from_unit, to_unit):
+        db_offset(u)
+        if u not in _ABSOLUTE:
+            raise ValueError(f"{u!r} has no absolute calibration; it converts to no other unit "
+                             f"(convertible: {', '.join(_ABSOLUTE)})")
+    return np.asarray(x_db) + (db_offset(to_unit) - db_offset(from_unit))
+
+
+@dataclass(frozen=True)
+class DynamicRange:
+    """The dB interval [floor_db, ceiling_db] that maps onto [0, 1].
+
+    Values outside are clipped. Both limits are required and finite, with
+    ``ceiling_db > floor_db``.
+    """
+
+    floor_db: float
+    ceiling_db: float
+
+    def __post_init__(self):
+        for name in ("floor_db", "ceiling_db"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not math.isfinite(float(v)):
+                raise ValueError(f"DynamicRange.{name} must be a finite number of dB, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if not self.ceiling_db > self.floor_db:
+            raise ValueError(f"DynamicRange needs ceiling_db > floor_db, got [{self.floor_db}, {self.ceiling_db}]")
+
+    @classmethod
+    def below_peak(cls, x_db, span_db: float) -> "DynamicRange":
+        """``[max(x) - span_db, max(x)]``: a range stated relative to a map's peak."""
+        if not (isinstance(span_db, (int, float)) and math.isfinite(span_db) and span_db > 0):
+            raise ValueError(f"span_db must be a finite number > 0 dB, got {span_db!r}")
+        top = float(np.max(x_db))
+        return cls(top - span_db, top)
+
+    @property
+    def span_db(self) -> float:
+        return self.ceiling_db - self.floor_db
+
+    def clip(self, x_db) -> np.ndarray:
+        """``x_db`` clipped to [floor_db, ceiling_db] (dtype kept)."""
+        x = np.asarray(x_db)
+        return np.clip(x, np.asarray(self.floor_db, x.dtype), np.asarray(self.ceiling_db, x.dtype))
+
+    def to_unit(self, x_db, dtype=np.float32) -> np.ndarray:
+        """dB -> [0, 1]: floor_db -> 0, ceiling_db -> 1, clipped outside."""
+        x = np.asarray(x_db, dtype=np.float64)
+        return np.clip((x - self.floor_db) / self.span_db, 0.0, 1.0).astype(dtype)
+
+    def from_unit(self, u, dtype=np.float32) -> np.ndarray:
+        """[0, 1] -> dB (values outside [0, 1] are clipped first)."""
+        u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+        return (self.floor_db + u * self.span_db).astype(dtype)
+
+    def to_uint8(self, x_db) -> np.ndarray:
+        """dB -> 0..255 (round to nearest), as 8-bit image detectors take them."""
+        return np.rint(self.to_unit(x_db, np.float64) * 255.0).astype(np.uint8)
+
+    def to_dict(self) -> dict[str, float]:
+        return {"floor_db": self.floor_db, "ceiling_db": self.ceiling_db}

@@ -1,0 +1,73 @@
+"""Labels of a rendered frame: per-target truth and RD boxes, from the targets' own
+geometry (the analytic direct paths), whatever backend rendered the maps."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import constants
+
+from .backend import AnalyticBackend, PathSet
+from .boxes import BOX_COLUMNS, TARGET_COLUMNS, class_id
+from .core.labels import rd_boxes
+from .radar import MAINLOBE_HALF_WIDTH_BINS
+from .scene import Scene
+from .timing import label_mid_index, label_offsets_s
+
+_ANALYTIC = AnalyticBackend()
+
+
+def label_paths(scene: Scene, frame: int) -> PathSet:
+    """Direct paths of every target at the label instants of ``frame`` (with the
+    reference states at the middle chirp): what :func:`frame_labels` needs."""
+    radar = scene.radar
+    return _ANALYTIC.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar),
+                           state_index=label_mid_index(radar))
+
+
+def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, paths: PathSet | None = None,
+                 visible: frozenset[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-target truth (range, radial velocity at the middle chirp n // 2) and RD boxes.
+
+    Boxes come from where each target's returns appear over the frame (paths at
+    ``LABEL_INSTANTS`` instants from the first to the last chirp): the IF frequency of
+    each path of channel 0 gives its range bin (this includes range-Doppler coupling
+    and range migration), its Doppler its (unwrapped) velocity bin. ``paths``: what
+    :func:`label_paths` gives, if already computed. ``visible``: the targets that the
+    rendering backend reached (None: all); the others keep their truth row but get
+    no box (a fully shadowed target shows nowhere in the map).
+    """
+    radar = scene.radar
+    paths = paths if paths is not None else label_paths(scene, frame)
+    p, owners, states = paths.paths, paths.owners, paths.states
+    origin = np.asarray(radar.position_m)
+    t_mid = frame * radar.frame_period_s + (radar.chirps_per_frame // 2) * radar.chirp_interval_s
+    hw = MAINLOBE_HALF_WIDTH_BINS[radar.window]
+    n_fft = radar.samples_per_chirp
+    rows_t, rows_b = [], []
+    for i, (target, sl) in enumerate(zip(scene.targets, owners)):
+        cid = class_id(target.class_name)
+        known = states.get(i)
+        pos, vel = known if known is not None else target.reference_state(t_mid)
+        d = pos - origin
+        r = float(np.linalg.norm(d))
+        vr = float(np.dot(d, vel) / r) if r > 0 else 0.0
+        rows_t.append((sequence, frame, i, cid, r, vr))
+        if visible is not None and i not in visible:
+            continue
+        tau = p.delay_s[0, :, sl]
+        fd = p.doppler_hz[0, :, sl]
+        nu = (radar.slope_hz_per_s * tau - fd) / radar.sample_rate_hz  # cycles / sample
+        range_bin = nu * n_fft
+        if radar.sampling == "real":
+            range_bin = np.abs(range_bin)  # a real spectrum folds negative frequencies
+        else:
+            range_bin = np.mod(range_bin, n_fft)  # a complex spectrum wraps them
+        keep = radar.slope_hz_per_s * tau < (radar.sample_rate_hz / (2 if radar.sampling == "real" else 1))
+        v = -fd * constants.c / (2.0 * radar.carrier_frequency_hz)
+        dop_bin = radar.chirps_per_frame // 2 + v / radar.velocity_resolution_mps
+        for box in rd_boxes(range_bin[keep], dop_bin[keep], n_range=radar.range_bins,
+                            n_doppler=radar.n_doppler, half_width_bins=hw):
+            rows_b.append((sequence, frame, i, cid, *box))
+    targets = np.asarray(rows_t, dtype=np.float64).reshape(-1, len(TARGET_COLUMNS))
+    boxes = np.asarray(rows_b, dtype=np.int32).reshape(-1, len(BOX_COLUMNS))
+    return targets, boxes
