@@ -32,7 +32,8 @@ from ._src.backend import ALL_BACKENDS, AnalyticBackend, Backend, PathSet
 from ._src.core.paths import Paths, point_scatterer_paths
 from ._src.core.processing import noise_gain, power_db, range_doppler_map, range_doppler_spectrum, window
 from ._src.core.synthesis import synthesize_if, thermal_noise
-from ._src.fidelity import LEVELS, Prediction, Resolution, backend_for, clean_map_db, predict_errors, resolve
+from ._src.fidelity import Resolution, backend_for, clean_map_db, resolve
+from ._src.prediction import LEVELS, Prediction, predict_errors
 from ._src.labelling import frame_labels, label_paths
 from ._src.raytrace.backend import RaytraceBackend
 from ._src.render import Frame, render_cubes, render_frame

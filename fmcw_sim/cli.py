@@ -53,10 +53,36 @@ def _render_dataset(args) -> int:
     return 0
 
 
+DATASET_SUFFIXES = (".h5", ".hdf5")
+
+
+def _dataset_info(path: str) -> int:
+    from ._src.dataset import open_dataset
+
+    with open_dataset(path) as ds:
+        a = ds.attrs
+        print(f"dataset {path}: {ds.n_sequences} sequences x {ds.n_frames} frames of {ds.map_shape[0]} x "
+              f"{ds.map_shape[1]} maps ({a.power_unit}), format_version {a.format_version}")
+        print(f"source {a.source}, backend {a.backend}, fidelity {a.fidelity}, seed {a.seed}, generator "
+              f"{a.generator!r}, version {a.version}")
+        print(f"cost: {a.seconds_per_frame * 1e3:.3g} ms per frame ({a.render_seconds:.3g} s in all, start-up "
+              f"{a.startup_seconds:.3g} s) on {a.cost_device or 'an unrecorded device'}")
+        print(f"labels: {len(ds.boxes)} boxes, {len(ds.targets)} truth rows; classes {', '.join(ds.classes)}; "
+              f"clean maps {'yes' if ds.rd_clean_db is not None else 'no'}, IF cubes "
+              f"{'yes' if ds.adc is not None else 'no'}")
+        if ds.sequence_fields():
+            print(f"per-sequence metadata: {', '.join(ds.sequence_fields())}")
+        for k, v in a.extra.items():
+            print(f"  {k}: {v}")
+    return 0
+
+
 def _info(args) -> int:
     from ._src.fidelity import predict_errors, resolve
     from ._src.scene import load_scene, scene_warnings
 
+    if Path(args.scene).suffix.lower() in DATASET_SUFFIXES:
+        return _dataset_info(args.scene)
     scene = load_scene(args.scene)
     radar = scene.radar
     print(f"scene {args.scene}: {scene.frames} frames, seed {scene.seed}, backend {scene.backend}, "
@@ -103,6 +129,22 @@ def _import_adc(args) -> int:
     path = import_adc_to_file(args.file, radar, out, codes=args.codes, iq_order=args.iq_order, with_adc=args.adc,
                               preview=preview)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
+    return 0
+
+
+def _preview(args) -> int:
+    from ._src.jobs import write_preview
+
+    png = _out_path(args.output, (".png", ".gif"), "-o/--output")
+    if args.sequence < 0:
+        raise ConfigError("--sequence", f"must be >= 0, got {args.sequence}")
+    from ._src.dataset import open_dataset
+
+    with open_dataset(args.dataset) as ds:
+        if args.sequence >= ds.n_sequences:
+            raise ConfigError("--sequence", f"{args.sequence} is outside 0..{ds.n_sequences - 1} for {args.dataset}")
+    write_preview(args.dataset, png, sequence=args.sequence)
+    print(f"wrote {png}")
     return 0
 
 
@@ -166,9 +208,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=_spectrogram)
 
-    i = sub.add_parser("info", help="derived radar quantities and warnings for a scene")
-    i.add_argument("scene")
+    i = sub.add_parser("info", help="a scene: derived radar quantities, backend, level, warnings; "
+                                    "a dataset (.h5): its attributes, shapes, labels and cost")
+    i.add_argument("scene", help="scene YAML file, or a dataset .h5 file")
     i.set_defaults(func=_info)
+
+    pv = sub.add_parser("preview", help="draw a preview of one sequence of a dataset (any source)")
+    pv.add_argument("dataset", help="dataset .h5 file")
+    pv.add_argument("-o", "--output", required=True, help=".png (first frame) or .gif (all frames)")
+    pv.add_argument("--sequence", type=int, default=0, help="which sequence (default 0)")
+    pv.set_defaults(func=_preview)
 
     m = sub.add_parser("import-adc", help="process a raw TI capture (.npy or DCA1000 .bin) into a dataset")
     m.add_argument("file", help="capture file")

@@ -24,6 +24,9 @@ environment:
     # runs along x at y = 2.5 m, from x = -1 m to 21 m, 3 m high
     - {position_m: [10.0, 2.5, 1.5], size_m: [22.0, 3.0], material: concrete, thickness_m: 0.2}
 raytrace:
-  samples_per_point: 2000       # large planar surfaces: every path is found from 300 rays per point up
+  samples_per_point: 500        # large planar surfaces: every path is found from 300 rays per point up
   clutter_diffuse: true
 noise: {thermal: true}
+# Sionna RT's coefficients are float32 on a CPU: synthesising them in float64 changes
+# the map by 4e-6 dB and costs 9 % more (benchmarks/precision.py)
+precision: float32

@@ -425,3 +425,109 @@ def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
     paths = backend_for(scene).paths(scene, 0.0).paths
     half = paths.delay_s[0, 0][np.abs(paths.amplitude[0, 0]) > 0] * constants.c / 2
     np.testing.assert_allclose(half, [2.75], atol=1e-3)
+
+
+def test_smaller_specular_chain_table_finds_the_same_paths(monkeypatch):
+    """The solver's table of specular chains seen per source is cut from Sionna's 1e6
+    counters to _SPEC_COUNT_SIZE (it was zeroed at every call: 70 % of a cyclist trace);
+    with a wall and a ground (several bounce chains per point) the same paths come out."""
+    from fmcw_sim import chirp_offsets_s
+    from fmcw_sim._src.backend import scene_scatterers
+    from fmcw_sim._src.raytrace import backend as rb
+
+    ped = {"type": "pedestrian", "position_m": [6.0, 0.8, 0.0], "heading_deg": 180.0, "speed_mps": 1.4}
+    env = {"ground": {"height_m": 0.0, "material": "concrete"},
+           "walls": [{"position_m": [6.0, 2.0, 1.5], "size_m": [12.0, 3.0], "material": "concrete"}]}
+    scene = rt_scene([ped], env, raytrace={"clutter": False, "samples_per_point": 2000})
+    groups, _, _ = scene_scatterers(scene, 0.0, chirp_offsets_s(scene.radar)[:, :1])
+    pos = np.concatenate([g.positions_m for g in groups], axis=-2)[0, 0]
+    world = rb._World(scene, pos.shape[0])
+
+    def legs(size):
+        monkeypatch.setattr(rb, "_SPEC_COUNT_SIZE", size)
+        out = world.trace(pos, seed=1)
+        order = np.lexsort((np.round(out.length_m, 9), out.point))
+        return out.point[order], out.length_m[order]
+
+    p_small, l_small = legs(rb._SPEC_COUNT_SIZE)
+    p_big, l_big = legs(int(1e6))  # Sionna's own SBCandidateGenerator.MIN_SPEC_COUNT_SIZE
+    np.testing.assert_array_equal(p_small, p_big)
+    np.testing.assert_allclose(l_small, l_big, atol=1e-9)
+    assert len(p_small) > 3 * 16  # direct, ground and wall paths of the 16 points
+
+
+def test_default_retrace_interval_comes_from_the_error_budget():
+    """No retrace setting: the most chirps (halving from a frame) whose predicted
+    kinematic extrapolation error is within a quarter of tolerance_db. The predicted
+    error is linear in the second-order term of the path length, so it grows about as
+    k^2, is near zero for radial motion and large for a fast target crossing close by."""
+    from fmcw_sim._src.raytrace.backend import RETRACE_BUDGET_SHARE, extrapolation_error_db, retrace_choice
+
+    radial = rt_scene([point((6.0, 0.0, 1.0), (-3.0, 0.0, 0.0))])
+    crossing = rt_scene([point((1.0, -2.0, 1.0), (0.0, 30.0, 0.0))], frames=1)
+    n = radial.radar.chirps_per_frame
+    assert retrace_choice(radial)[0] == n and extrapolation_error_db(radial, n) < 1e-6
+    e = [extrapolation_error_db(crossing, k) for k in (128, 64, 32)]
+    assert e[0] > e[1] > e[2] > 0
+    assert 3.0 < e[0] / e[1] < 6.0  # ~2^2: second order in the displacement
+    k, why, err = retrace_choice(crossing)
+    assert k < n and err <= RETRACE_BUDGET_SHARE * crossing.tolerance_db and "predicted" in why
+    assert extrapolation_error_db(crossing, 2 * k) > RETRACE_BUDGET_SHARE * crossing.tolerance_db
+    tight = crossing.with_overrides(tolerance_db=0.05)
+    assert retrace_choice(tight)[0] < k
+    # explicit settings win
+    fixed = crossing.with_overrides(raytrace={"retrace_every_chirps": 7})
+    assert retrace_choice(fixed)[:2] == (7, "set in the scene")
+    by_distance = crossing.with_overrides(raytrace={"retrace_wavelengths": 4.0})
+    assert "wavelengths" in retrace_choice(by_distance)[1]
+
+
+@pytest.mark.parametrize("target", [
+    point((1.0, -2.0, 1.0), (0.0, 30.0, 0.0)),
+    {"type": "cyclist", "position_m": [4.0, -1.0, 0.0], "heading_deg": 90.0, "speed_mps": 5.0, "n_spokes": 8},
+], ids=["point-crossing-30mps", "cyclist-crossing"])
+def test_auto_error_budget_holds_for_a_crossing_target(target):
+    """The interval auto picks keeps the traced map within its predicted share of the
+    budget against tracing every chirp. Measured for these (predicted / measured mean
+    dB at k = 16, 32, 64): point 0.55 / 0.28, 2.25 / 2.11, 10.0 / 7.2; cyclist
+    0.06 / 0.04, 0.24 / 0.15, 0.98 / 0.65: the prediction is an upper bound."""
+    from fmcw_sim import frame_labels, map_errors
+
+    scene = rt_scene([target], fidelity="chirp", raytrace={"clutter": False, "samples_per_point": 300})
+    res = fs.resolve(scene)
+    every = scene.with_overrides(raytrace={**scene.raytrace.model_dump(), "retrace_every_chirps": 1})
+    err = map_errors(clean_map_db(every, 0, "chirp"), clean_map_db(scene, 0, "chirp"),
+                     frame_labels(scene, frame=0)[1], region_db=20.0, dynamic_range_db=60.0)["mean_db"]
+    from fmcw_sim._src.raytrace.backend import retrace_choice
+
+    k, _, predicted = retrace_choice(scene)
+    assert k == res.retrace_every_chirps < scene.radar.chirps_per_frame
+    assert err <= predicted <= scene.tolerance_db - fs.predict_errors(scene).errors_db["chirp"]
+
+
+@pytest.mark.parametrize("level, bound_db", [("frame", 0.5), ("rd-direct", 1.5)])
+def test_ray_traced_scene_renders_at_the_cheap_levels(walker_over_ground, level, bound_db):
+    """Backend and level are two axes: a ray-traced walker over ground renders at
+    ``frame`` and ``rd-direct`` too (static ground paths at zero Doppler included),
+    within the errors these levels have for the analytic walker (README fidelity
+    table: frame 0.21 dB, rd-direct 1.06 dB mean against sample)."""
+    from fmcw_sim import map_errors
+
+    variant, ref, boxes = walker_over_ground
+    scene = variant(128, "kinematic")
+    test = clean_map_db(scene, 0, level)
+    e = map_errors(ref, test, boxes, region_db=20.0, dynamic_range_db=60.0)
+    assert e["mean_db"] < bound_db and e["peak_bins"] <= 1.0
+    frame = fs.render_frame(scene.with_overrides(noise={"thermal": True}), 0, level=level)
+    assert frame.rd_db.shape == (scene.radar.n_doppler, scene.radar.range_bins) and len(frame.boxes)
+
+
+def test_deprecated_raytrace_fidelity_still_renders_with_a_warning():
+    """``fidelity: raytrace`` means backend raytrace at the chirp level; it warns with what to write."""
+    d = rt_scene([point((6.0, 0.0, 1.0))]).to_dict()
+    d.pop("backend")
+    d["fidelity"] = "raytrace"
+    with pytest.warns(FutureWarning, match="write backend: raytrace"):
+        scene = fs.scene_from_dict(d)
+    assert (scene.backend, scene.fidelity) == ("raytrace", "chirp")
+    assert fs.resolve(scene).backend == "raytrace"

@@ -23,11 +23,11 @@ Paths that do not change with time (the environment's own returns in a ray-trace
 scene) are synthesised once per scene at the cube levels (``Backend.static_cube``)
 and enter ``rd-direct`` as zero-Doppler paths.
 
-``precision: float32``: the ``frame`` and ``rd-direct`` kernels compute in complex64
-(phases formed in float64 first); ``chirp`` and ``sample`` compute in complex128 and
-round the cube to complex64 (their phasor recursions would lose ~1e-3 rad per 256
-steps in single precision); the FFTs and maps of every level then run in single
-precision. See the README's fidelity table for what each costs and errs.
+``precision: float32``: every level computes its phasors, products and sums in
+complex64, with the phases formed and reduced modulo one cycle in float64 first (a
+delay of 60 ns at 77 GHz is 4600 cycles, which float32 could not place); the FFTs
+and maps then run in single precision. The ray tracer's own coefficients are float32
+whatever the precision. See the README's fidelity table for what float32 costs and errs.
 """
 
 from __future__ import annotations
@@ -35,19 +35,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants
 
 from .backend import AnalyticBackend, Backend, PathSet
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
 from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
                              synthesize_if_sampled, thermal_noise)
+from .prediction import LEVELS, Prediction, predict_errors  # noqa: F401  (re-exported)
 from .raytrace.backend import RaytraceBackend, retrace_choice
 from .scene import Scene
 from .timing import chirp_offsets_s, frame_rng, label_mid_index, mid_chirp_offsets_s
 
-#: levels in order of cost (cheapest first); ``auto`` resolves to one of them
-LEVELS = ("rd-direct", "frame", "chirp", "sample")
 CUBE_LEVELS = ("frame", "chirp", "sample")
 
 #: elements (channels x chirps x samples x paths) per block of the sample-level synthesis
@@ -72,7 +70,8 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
     if level == "chirp":
         ps = backend.paths(scene, t0, include_static=False)
         p = ps.paths
-        x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp, **kw)
+        x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
+                          dtype=_dtype(scene), **kw)
         visible = ps.visible
     elif level == "frame":
         ps = backend.paths(scene, t0, include_static=False)
@@ -98,7 +97,8 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
                 visible = ps.visible if visible is None else visible | ps.visible
             nb = sl.stop - sl.start
             shape = (n_ch, nb, n_s, p.n_paths)  # (n_ch, chirps, samples, paths)
-            part = synthesize_if_sampled(p.amplitude.reshape(shape), p.delay_s.reshape(shape), **kw)
+            part = synthesize_if_sampled(p.amplitude.reshape(shape), p.delay_s.reshape(shape), dtype=_dtype(scene),
+                                         **kw)
             if x is None:
                 x = np.zeros((n_ch, n_c, n_s), dtype=part.dtype)
                 block = max(1, _SAMPLE_BLOCK // max(1, n_ch * n_s * p.n_paths))
@@ -199,105 +199,6 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
     return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise, **kw), cube + noise, visible)
 
 
-# ------------------------------------------------------------------------ auto
-# Error model: mean |dB error| on the target region against ``sample`` as a function
-# of what each approximation neglects, fitted on point targets (single scatterers
-# swept in speed 0.3-6 m/s and acceleration 2-50 m/s^2 on the paper preset) so that
-# every measured point lies below the curve, then checked on the pedestrian and
-# cyclist scenes of benchmarks/fidelity_tradeoff.py:
-#   range migration m (bins per frame):  0.60 m^2 + 0.25 m^4   (frame, rd-direct)
-#   Doppler drift d (bins per frame):    0.07 d^0.8 (frame: its beat frequency keeps
-#                                        the mid-frame Doppler term),
-#                                        0.12 d^2 + 0.09 d^4 (rd-direct)
-#   quadratic phase inside a chirp q = S (2 v / c) T_adc^2 (cycles): 15 q + 0.005 (chirp)
-MIGRATION_DB = (0.60, 0.25)
-DRIFT_FRAME_DB = (0.07, 0.8)
-DRIFT_RD_DB = (0.12, 0.09)
-CHIRP_DB = (15.0, 0.005)
-#: floor for float32 (rounding of complex64 products and FFTs)
-FLOAT32_DB = 0.002
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """Predicted error of each level against ``sample`` and the scene figures behind it."""
-
-    errors_db: dict[str, float]
-    migration_bins: float  # worst target's
-    drift_bins: float
-    chirp_phase_cycles: float
-
-    def pick(self, tolerance_db: float) -> tuple[str, str]:
-        """The cheapest level within tolerance, and why."""
-        for level in LEVELS:
-            if self.errors_db[level] <= tolerance_db:
-                cheaper = [f"{lv} {self.errors_db[lv]:.2f} dB" for lv in LEVELS[:LEVELS.index(level)]]
-                why = (f"predicted error {self.errors_db[level]:.3f} dB <= tolerance {tolerance_db:g} dB "
-                       f"(range migration {self.migration_bins:.2f} bins, Doppler drift {self.drift_bins:.2f} "
-                       f"bins per frame)")
-                if cheaper:
-                    why += "; cheaper levels predicted over tolerance: " + ", ".join(cheaper)
-                return level, why
-        return "sample", "every approximation is predicted over tolerance: the reference"
-
-
-def _level_errors(mig: float, drift: float, q: float) -> dict[str, float]:
-    migration = MIGRATION_DB[0] * mig**2 + MIGRATION_DB[1] * mig**4
-    return {
-        "rd-direct": migration + DRIFT_RD_DB[0] * drift**2 + DRIFT_RD_DB[1] * drift**4,
-        "frame": migration + DRIFT_FRAME_DB[0] * drift ** DRIFT_FRAME_DB[1],
-        "chirp": CHIRP_DB[0] * q + CHIRP_DB[1],
-        "sample": 0.0,
-    }
-
-
-def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.0) -> Prediction:
-    """Predict each level's mean error on the target region from the scene's motion.
-
-    For up to ``n_frames`` frames spread over the scene, every scatterer's range and
-    radial velocity at the first and last chirp give its range migration and Doppler
-    drift in bins over the frame. Per target they are combined as a power-weighted
-    RMS over its scatterers within ``relevance_db`` of its strongest one (the region
-    the error is measured on) and turned into errors by the model above; targets are
-    averaged weighted by their number of relevant scatterers (their share of the
-    region), and the worst frame counts. Only kinematics at two instants per frame
-    are evaluated, never a synthesis.
-    """
-    radar = scene.radar
-    backend = AnalyticBackend()
-    last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
-    frames = np.unique(np.linspace(0, scene.frames - 1, min(n_frames, scene.frames)).round().astype(int))
-    worst = dict.fromkeys(LEVELS, 0.0)
-    mig_all = drift_all = q_all = 0.0
-    for f in frames if scene.targets else []:
-        ps = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
-        p, owners = ps.paths, ps.owners
-        per_target, weights = [], []
-        for sl in owners:
-            pw = p.amplitude[0, :, sl].max(axis=0) ** 2  # (n_paths,)
-            if pw.size == 0 or pw.max() == 0:
-                continue
-            w = np.where(pw >= pw.max() * 10 ** (-relevance_db / 10), pw, 0.0)
-            r = p.delay_s[0, :, sl] * constants.c / 2.0  # (2, n_paths)
-            v = -p.doppler_hz[0, :, sl] * radar.wavelength_m / 2.0
-            m = np.abs(r[1] - r[0]) / radar.range_resolution_m
-            d = np.abs(v[1] - v[0]) / radar.velocity_resolution_mps
-            mig = float(np.sqrt(np.sum(w * m * m) / w.sum()))
-            drift = float(np.sqrt(np.sum(w * d * d) / w.sum()))
-            vr = float(np.sqrt(np.sum(w * v[0] ** 2) / w.sum()))
-            q = radar.slope_hz_per_s * 2.0 * vr / constants.c * radar.adc_duration_s**2
-            per_target.append(_level_errors(mig, drift, q))
-            weights.append(float(np.count_nonzero(w)))
-            mig_all, drift_all, q_all = max(mig_all, mig), max(drift_all, drift), max(q_all, q)
-        if per_target:
-            wsum = sum(weights)
-            for level in LEVELS:
-                mean = sum(wt * e[level] for wt, e in zip(weights, per_target)) / wsum
-                worst[level] = max(worst[level], mean)
-    f32 = FLOAT32_DB if scene.precision == "float32" else 0.0
-    return Prediction({lv: e + f32 for lv, e in worst.items()}, mig_all, drift_all, q_all)
-
-
 @dataclass(frozen=True)
 class Resolution:
     """How a scene renders: which backend, at which level, how often it re-traces, and why.
@@ -351,22 +252,20 @@ def backend_for(scene: Scene) -> Backend:
 
 def resolve(scene: Scene) -> Resolution:
     """Resolve ``backend: auto``, ``fidelity: auto`` and, for ray tracing, the re-tracing
-    interval. The interval is chosen first (its own share of ``tolerance_db``, see
-    :func:`fmcw_sim._src.raytrace.backend.retrace_choice`); ``fidelity: auto`` then
-    picks the cheapest level predicted within what is left of the budget. Ray-traced
-    paths move as their scatterers do (each path length changes by the scatterer's
-    displacement projected on the path's directions at it, at most twice the direct
-    path's rate), so the levels' error is predicted from the direct paths' kinematics."""
+    interval. ``fidelity: auto`` picks the cheapest level predicted within
+    ``tolerance_db`` (:func:`predict_errors`); the ray tracer's default interval then
+    takes what that level leaves of the budget (at least a quarter of it, see
+    :func:`fmcw_sim._src.raytrace.backend.retrace_choice`). Ray-traced paths move as
+    their scatterers do (each path length changes by the scatterer's displacement
+    projected on the path's directions at it, at most twice the direct path's rate),
+    so the levels' error is predicted from the direct paths' kinematics."""
     backend, backend_why = resolve_backend(scene)
-    k, k_why, k_err = None, "", 0.0
+    k, k_why = None, ""
     if backend == "raytrace":
-        k, k_why, k_err = retrace_choice(scene)
+        k, k_why, _ = retrace_choice(scene)
     if scene.fidelity != "auto":
         return Resolution(backend, scene.fidelity, k, backend_why, "set in the scene", k_why)
-    budget = scene.tolerance_db - k_err
-    level, why = predict_errors(scene).pick(budget)
-    if k_err > 0:
-        why += f" (tolerance less {k_err:.3f} dB predicted for re-tracing)"
+    level, why = predict_errors(scene).pick(scene.tolerance_db)
     return Resolution(backend, level, k, backend_why, why, k_why)
 
 

@@ -64,8 +64,8 @@ def if_lowpass(amplitude: np.ndarray, delay_s: np.ndarray, *, slope_hz_per_s: fl
 
 
 def _powers(base: np.ndarray, n: int) -> np.ndarray:
-    """base**k for k = 0..n-1 along a new last axis, by cumulative product."""
-    out = np.empty(base.shape + (n,), dtype=np.complex128)
+    """base**k for k = 0..n-1 along a new last axis, by cumulative product (in base's dtype)."""
+    out = np.empty(base.shape + (n,), dtype=base.dtype if base.dtype == np.complex64 else np.complex128)
     out[..., 0] = 1.0
     if n > 1:
         out[..., 1:] = base[..., None]
@@ -89,6 +89,7 @@ def synthesize_if(
     n_samples: int,
     sampling: str,
     if_passband_hz: float | None = None,
+    dtype=np.complex128,
 ) -> np.ndarray:
     """Noise-free IF samples of a set of paths.
 
@@ -106,13 +107,19 @@ def synthesize_if(
         Ideal IF low-pass: paths whose beat frequency S * delay reaches this edge are
         removed, as a radar's anti-alias filter does (default: f_s / 2 for real
         sampling, f_s for complex, i.e. the unambiguous range).
+    dtype : complex128 or complex64
+        Arithmetic of the phasor powers and the sum over paths. Phases are always
+        formed and reduced in float64; complex64 then rounds each phasor to ~6e-8 and
+        its 16-step powers to ~1e-6 (the README's fidelity table has the measured
+        figures).
 
     Returns
     -------
     ndarray, shape (n_channels, n_chirps, n_samples)
-        complex128 for complex sampling, float64 for real.
+        complex for complex sampling, real for real (double, or single for complex64).
     """
     n_ch, n_chirps, n_paths = amplitude.shape
+    single = np.dtype(dtype) == np.complex64
     if sampling not in ("real", "complex"):
         raise ValueError(f"sampling must be 'real' or 'complex', got {sampling!r}")
     f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
@@ -130,15 +137,20 @@ def synthesize_if(
         phase0 = f0 * tau - 0.5 * slope_hz_per_s * tau * tau  # cycles
         w = _cis(nu)  # (n_ch, n_chirps, s)
         big_w = _cis(nu * q_len)
-        e1 = _powers(big_w, p_len) * (a * _cis(phase0))[..., None]  # (n_ch, n_chirps, s, P)
+        coef = a * _cis(phase0)
+        if single:
+            w, big_w, coef = w.astype(np.complex64), big_w.astype(np.complex64), coef.astype(np.complex64)
+        e1 = _powers(big_w, p_len) * coef[..., None]  # (n_ch, n_chirps, s, P)
         e2 = _powers(w, q_len)  # (n_ch, n_chirps, s, Q)
         s = e1.shape[2]
         e1 = e1.reshape(n_ch * n_chirps, s, p_len)
         e2 = e2.reshape(n_ch * n_chirps, s, q_len)
         acc += np.einsum("bsp,bsq->bpq", e1, e2, optimize=True)  # (batch, P, Q), batched BLAS
     x = acc.reshape(n_ch, n_chirps, p_len * q_len)[..., :n_samples]  # (n_ch, n_chirps, n_samples)
+    if single:
+        x = x.astype(np.complex64)
     if sampling == "real":
-        return np.sqrt(2.0) * x.real
+        return (np.sqrt(2.0) * x.real).astype(x.real.dtype, copy=False)
     return x
 
 
@@ -236,6 +248,7 @@ def synthesize_if_sampled(
     slope_hz_per_s: float,
     sample_rate_hz: float,
     sampling: str,
+    dtype=np.complex128,
 ) -> np.ndarray:
     r"""IF samples from a delay evaluated at every ADC sample: the reference model.
 
@@ -248,6 +261,8 @@ def synthesize_if_sampled(
     Parameters
     ----------
     amplitude, delay_s : ndarray, shape (n_channels, n_chirps, n_samples, n_paths)
+    dtype : complex128 or complex64
+        Arithmetic of the exponentials and the sum (phases reduced in float64 first).
 
     Returns
     -------
@@ -258,5 +273,9 @@ def synthesize_if_sampled(
     f0 = sweep_start_hz(carrier_frequency_hz, slope_hz_per_s, n_samples, sample_rate_hz)
     a = if_lowpass(amplitude, delay_s, slope_hz_per_s=slope_hz_per_s, sample_rate_hz=sample_rate_hz, sampling=sampling)
     cyc = f0 * delay_s + slope_hz_per_s * delay_s * (t[:, None] - 0.5 * delay_s)
+    if np.dtype(dtype) == np.complex64:
+        ph = np.exp(1j * (2.0 * np.pi * np.mod(cyc, 1.0)).astype(np.float32))  # complex64 exponentials
+        x = np.einsum("cnms,cnms->cnm", a.astype(np.float32 if np.isrealobj(a) else np.complex64), ph)
+        return (np.float32(np.sqrt(2.0)) * x.real) if sampling == "real" else x
     x = np.einsum("cnms,cnms->cnm", a, _cis(cyc))
     return np.sqrt(2.0) * x.real if sampling == "real" else x

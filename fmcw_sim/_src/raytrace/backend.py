@@ -56,6 +56,7 @@ from ..core.synthesis import synthesize_if
 from ..environment import mesh_world, rectangle, rotation_matrix
 from ..errors import ConfigError
 from ..materials import ITU_MATERIALS, material_properties
+from ..prediction import predict_errors
 from ..scene import max_part_speed
 from ..targets import PointTarget
 from ..timing import chirp_offsets_s
@@ -67,18 +68,21 @@ _SENSING = 16
 _ANCHOR_DEPTH_M = 100.0
 
 _SIONNA = None
-#: scattering points per RCSSolver call (see _World.trace)
-_CHUNK_POINTS = 144
+#: scattering points per RCSSolver call (see _World.trace): a call costs ~15 ms plus its
+#: rays, and pairs its legs quadratically; 432 takes one cyclist (423 points) in one call
+#: (53 ms, 0.4 GB peak at 500 rays per point, against 83 ms in chunks of 144)
+_CHUNK_POINTS = 432
 #: ray-tracing settings used per frame only: changing them keeps the Sionna scene
 _PER_FRAME_SETTINGS = {"retrace_every_chirps", "retrace_wavelengths", "extrapolation"}
 #: Sionna's shoot-and-bounce keeps, per source, a hash table of the specular chains it
 #: has found (SBCandidateGenerator.MIN_SPEC_COUNT_SIZE = 1e6 counters by default, times
 #: its number of hash functions). For scattering points it is zeroed at every call:
 #: 144 points x 4 x 1e6 counters is 2.3 GB of memset, 70 % of a cyclist trace. A
-#: point's rays find a few dozen distinct chains in these scenes, so 2^16 counters per
-#: point keep the chance of a false "seen before" (a Bloom filter over the hashes)
-#: below 1e-9; a test checks that the paths found are the same.
-_SPEC_COUNT_SIZE = 1 << 16
+#: point's rays find a few dozen distinct chains in these scenes (at most one per
+#: ray and depth), so 2^14 counters per point keep the chance of a false "seen
+#: before" (a Bloom filter over 4 hashes) below (64 / 2^14)^4 ~ 2e-10 per chain; a
+#: test checks that the paths found are the same as with Sionna's default.
+_SPEC_COUNT_SIZE = 1 << 14
 
 
 def _cuda_driver_present() -> bool:
@@ -134,12 +138,18 @@ def import_sionna(device: str = "auto"):
     return _SIONNA
 
 
-#: share of a scene's ``tolerance_db`` that the default re-tracing interval may use
+#: share of a scene's ``tolerance_db`` that the default re-tracing interval may use at
+#: least (it takes what the fidelity level's predicted error leaves, if that is more)
 RETRACE_BUDGET_SHARE = 0.25
-#: mean dB loss of a coherent sum under a quadratic phase error of peak Phi (rad) over
-#: the block: |<exp(j Phi u^2)>|^2 = 1 - (4/45) Phi^2 + ... for u uniform on [-1, 1],
-#: i.e. 10 log10(e) (4/45) Phi^2 dB
-QUADRATIC_PHASE_DB = 10.0 / math.log(10.0) * 4.0 / 45.0
+#: mean |dB error| on the target region per radian of extrapolation phase error (the
+#: largest at a block's edges, power-weighted RMS over the scatterers). A phase error
+#: that repeats with every trace block modulates the slow-time signal: it moves power
+#: into Doppler sidelobes n / k bins apart, whose level is linear in the phase, so
+#: the error on a box (peak to 20 dB down) is too. Fitted as an upper envelope of
+#: measured errors against tracing every chirp (tests/test_raytrace.py: a point
+#: crossing at 30 m/s 2.2 m from the radar, a walker and a cyclist crossing at 3-4 m):
+#: 0.28 dB at 0.18 rad, 2.1 dB at 0.75 rad for the point.
+RETRACE_DB_PER_RAD = 3.0
 #: candidate intervals (chirps per trace) are the frame's chirps halved until 1
 _PREDICT_FRAMES = 5
 
@@ -155,9 +165,9 @@ def extrapolation_error_db(scene, every: int, *, relevance_db: float = 20.0) -> 
     evaluated for the direct paths (a bounce path's unfolded length is longer, so
     its second-order term is smaller) over the first block of ``every`` chirps of up
     to 5 frames spread over the scene: the largest length error at the block's
-    edges against its middle chirp, as a phase ``Phi = 2 pi dL / lambda``, gives
-    ``QUADRATIC_PHASE_DB * Phi^2``; scatterers are weighted by their received power
-    (those within ``relevance_db`` of the strongest), and the worst frame counts.
+    edges against its middle chirp, as a phase ``Phi = 2 pi dL / lambda``, RMS over
+    the scatterers weighted by their received power (those within ``relevance_db``
+    of the strongest), gives ``RETRACE_DB_PER_RAD * Phi``; the worst frame counts.
     """
     radar = scene.radar
     n = radar.chirps_per_frame
@@ -190,7 +200,7 @@ def extrapolation_error_db(scene, every: int, *, relevance_db: float = 20.0) -> 
             continue
         wt = np.where(power >= power.max() * 10 ** (-relevance_db / 10), power, 0.0)
         phi = 2.0 * np.pi * err / radar.wavelength_m
-        worst = max(worst, float(QUADRATIC_PHASE_DB * np.sum(wt * phi**2) / wt.sum()))
+        worst = max(worst, float(RETRACE_DB_PER_RAD * np.sqrt(np.sum(wt * phi**2) / wt.sum())))
     return worst
 
 
@@ -200,8 +210,10 @@ def retrace_choice(scene) -> tuple[int, str, float]:
     ``raytrace.retrace_every_chirps`` when set; else, when ``retrace_wavelengths`` is
     set, the most chirps over which no part moves more than that many wavelengths;
     else (the default) the most chirps, halving from a whole frame, whose predicted
-    extrapolation error (:func:`extrapolation_error_db`) stays within
-    ``RETRACE_BUDGET_SHARE`` of the scene's ``tolerance_db``.
+    extrapolation error (:func:`extrapolation_error_db`) stays within what the
+    scene's fidelity level leaves of ``tolerance_db`` by its own predicted error
+    (the level ``fidelity: auto`` picks, when auto), and at least within
+    ``RETRACE_BUDGET_SHARE`` of it.
     """
     radar, rt = scene.radar, scene.raytrace
     n = radar.chirps_per_frame
@@ -220,15 +232,19 @@ def retrace_choice(scene) -> tuple[int, str, float]:
             rt.retrace_wavelengths * radar.wavelength_m / (vmax * radar.chirp_interval_s)))))
         return k, f"no part moves more than {rt.retrace_wavelengths:g} wavelengths between traces", \
             extrapolation_error_db(scene, k)
-    budget = RETRACE_BUDGET_SHARE * scene.tolerance_db
+    pred = predict_errors(scene)
+    level = pred.pick(scene.tolerance_db)[0] if scene.fidelity == "auto" else scene.fidelity
+    left = scene.tolerance_db - pred.errors_db[level]
+    budget = max(left, RETRACE_BUDGET_SHARE * scene.tolerance_db)
     k = n
     while True:
         err = extrapolation_error_db(scene, k)
         if err <= budget or k == 1:
             break
         k = max(1, k // 2)
-    return k, (f"predicted {rt.extrapolation} extrapolation error {err:.4f} dB <= {budget:.3g} dB "
-               f"({RETRACE_BUDGET_SHARE:g} of tolerance_db)"), err
+    share = (f"tolerance_db less {pred.errors_db[level]:.3f} dB predicted for {level}" if left > budget - 1e-12
+             and left >= RETRACE_BUDGET_SHARE * scene.tolerance_db else f"{RETRACE_BUDGET_SHARE:g} of tolerance_db")
+    return k, f"predicted {rt.extrapolation} extrapolation error {err:.4f} dB <= {budget:.3g} dB ({share})", err
 
 
 _RETRACE_CACHE: dict[str, int] = {}
@@ -408,9 +424,9 @@ class _World:
 
         Traced ``chunk`` points per solver call (RCSSolver pairs every transmit leg with
         every receive leg of a call before keeping those that share a point, which is
-        quadratic in the points of the call: 1.7e9 pairs for a 423-point cyclist in
-        one call). The last chunk is padded with copies of its last point, whose paths
-        are dropped.
+        quadratic in the points of the call: a 423-point cyclist beside a wall has 4
+        legs per point, 2.9e6 pairs in one call). The last chunk is padded with copies
+        of its last point, whose paths are dropped.
         """
         n = positions.shape[0]
         parts = []
@@ -538,9 +554,10 @@ class RaytraceBackend:
             legs = world.trace(ref_pos, seed=b + 1) if pos.shape[-2] else _Legs.empty()
             k = legs.point
             seen[k] = True
-            P = pos[:, cols][:, :, k]  # (n_tx, nb, n, 3)
-            V = vel[:, cols][:, :, k]
+            whole = len(cols) == n_t  # one block for every instant: no column gather
+            P = pos[:, :, k] if whole else pos[:, cols][:, :, k]  # (n_tx, nb, n, 3)
             if scene.raytrace.extrapolation == "kinematic":
+                V = vel[:, :, k] if whole else vel[:, cols][:, :, k]
                 dL = np.einsum("tbnx,nx->tbn", P - ref_pos[k], legs.w)
                 fd = -np.einsum("tbnx,nx->tbn", V, legs.w) / lam
             else:
@@ -548,25 +565,30 @@ class RaytraceBackend:
                 dL = rate * (dt[:, cols] - t_ref_tx0)[..., None]
                 fd = np.broadcast_to(-rate / lam, dL.shape)
             tau = (legs.length_m + dL) / c  # (n_tx, nb, n)
-            amp = scale * legs.coef * np.sqrt(np.maximum(rcs[:, cols][:, :, k], 0.0))
+            r = rcs[:, :, k] if whole else rcs[:, cols][:, :, k]
+            amp = scale * legs.coef * np.sqrt(np.maximum(r, 0.0))
             # channel k*n_rx + m: plane-wave offsets of each antenna along the path's end directions
             off_tx = -(d_tx @ legs.dep.T) / c  # (n_tx, n)
             off_rx = -(d_rx @ legs.arr.T) / c  # (n_rx, n)
             tau_ch = tau[:, None] + off_tx[:, None, None, :] + off_rx[None, :, None, :]
             nb = len(cols)
             parts_tau.append(tau_ch.reshape(n_tx * n_rx, nb, -1))
-            parts_a.append(np.broadcast_to(amp[:, None], tau_ch.shape).reshape(n_tx * n_rx, nb, -1))
-            parts_fd.append(np.broadcast_to(fd[:, None], tau_ch.shape).reshape(n_tx * n_rx, nb, -1))
-        # target paths differ in number between blocks: pad to a common width with zero amplitude
-        width = max((x.shape[-1] for x in parts_a), default=0)
+            # every receiver of transmitter t shares its amplitude and Doppler
+            parts_a.append(amp if n_rx == 1 else np.repeat(amp, n_rx, axis=0))
+            parts_fd.append(np.ascontiguousarray(fd) if n_rx == 1 else np.repeat(fd, n_rx, axis=0))
+        if len(blocks) == 1:  # one trace for all the instants: nothing to merge
+            amp, tau, fd = parts_a[0], parts_tau[0], parts_fd[0]
+        else:
+            # target paths differ in number between blocks: pad to a common width with zero amplitude
+            width = max(x.shape[-1] for x in parts_a)
 
-        def pad(x):
-            return np.pad(x, ((0, 0), (0, 0), (0, width - x.shape[-1])))
+            def pad(x):
+                return np.pad(x, ((0, 0), (0, 0), (0, width - x.shape[-1])))
 
-        order = np.argsort(np.concatenate([cols for cols, _ in blocks]))
-        amp = np.concatenate([pad(x) for x in parts_a], axis=1)[:, order]
-        tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
-        fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
+            order = np.argsort(np.concatenate([cols for cols, _ in blocks]))
+            amp = np.concatenate([pad(x) for x in parts_a], axis=1)[:, order]
+            tau = np.concatenate([pad(x) for x in parts_tau], axis=1)[:, order]
+            fd = np.concatenate([pad(x) for x in parts_fd], axis=1)[:, order]
         target = Paths(amp, tau, fd)
         visible = frozenset(i for i, sl in enumerate(owners) if seen[sl].any())
         no_owners = [slice(0, 0)] * len(owners)  # bounce paths are not split by target
