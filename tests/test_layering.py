@@ -54,3 +54,18 @@ def test_environment_scene_validates_without_the_ray_tracer():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], check=True)
     assert out.stdout.strip() == ""
+
+
+def test_import_loads_no_torch_cv2_sionna_or_heavy_scipy():
+    """``import fmcw_sim`` (what every dataset reader and DataLoader worker pays) loads
+    no torch, cv2, sionna, mitsuba, drjit, matplotlib, trimesh, and not scipy.signal or
+    scipy.interpolate (75 MB and 30 MB resident: they load when a map or a walker is made)."""
+    code = (
+        "import sys, fmcw_sim\n"
+        "heavy = ('torch', 'cv2', 'sionna', 'mitsuba', 'drjit', 'matplotlib', 'trimesh', 'scipy.signal',\n"
+        "         'scipy.interpolate')\n"
+        "print(','.join(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True)
+    assert out.stdout.strip() == ""

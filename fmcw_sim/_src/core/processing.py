@@ -13,8 +13,9 @@ Pure numpy.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
-from scipy.signal import get_window
 
 #: default floor of the dB map (dBm): never log of zero
 FLOOR_DBM = -300.0
@@ -22,8 +23,15 @@ FLOOR_DBM = -300.0
 
 def window(name: str, n: int) -> np.ndarray:
     """A periodic (DFT-even) window of length n; ``"rect"`` is all ones."""
+    return _window(name, n).copy()
+
+
+@lru_cache(maxsize=64)
+def _window(name: str, n: int) -> np.ndarray:
     if name == "rect":
         return np.ones(n)
+    from scipy.signal import get_window  # 75 MB of resident memory: only when a map is made
+
     return get_window(name, n, fftbins=True)
 
 

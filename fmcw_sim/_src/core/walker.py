@@ -44,7 +44,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 #: segment lengths as fractions of the body height (NOTES.md §3, Boulic 1990)
 LENGTH_FRACTION = {
@@ -106,7 +105,7 @@ def gait_cycle(height_m: float, speed_mps: float) -> dict[str, float]:
             "relative_support": ds / dc}
 
 
-def _periodic_pchip(x, y) -> PchipInterpolator:
+def _periodic_pchip(x, y):
     """PCHIP through periodic control points (period 1), evaluated on [0, 1).
 
     Control points are taken modulo 1; a point given twice (Boulic lists the hip's
@@ -119,6 +118,8 @@ def _periodic_pchip(x, y) -> PchipInterpolator:
     x, y = x[order], y[order]
     keep = np.concatenate([[True], np.diff(x) > 1e-9])
     x, y = x[keep], y[keep]
+    from scipy.interpolate import PchipInterpolator  # 30 MB resident: only when a walker moves
+
     return PchipInterpolator(np.concatenate([x - 1, x, x + 1]), np.concatenate([y, y, y]))
 
 
