@@ -22,7 +22,6 @@ import numpy as np
 import fmcw_sim as fs
 from fmcw_sim import map_errors
 from fmcw_sim import LEVELS, clean_map_db, predict_errors
-from fmcw_sim._src.fidelity import resolve_level
 from fmcw_sim import AnalyticBackend, frame_labels
 
 REGION_DB, DYNAMIC_RANGE_DB = 20.0, 60.0
@@ -93,7 +92,8 @@ def main(argv=None) -> dict:
     for name, scene in scenes().items():
         rows = measure(scene, error_frames(scene, args.frames), args.repeats)
         pred = predict_errors(scene, n_frames=args.frames)
-        auto, why = resolve_level(scene)
+        res = fs.resolve(scene)
+        auto, why = res.level, res.level_reason
         for row, level, precision in VARIANTS:
             r = rows[row]
             pr = predict_errors(scene.with_overrides(precision=precision), n_frames=args.frames).errors_db[level]

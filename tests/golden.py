@@ -78,9 +78,7 @@ def render_case(case, tmp: Path, *, write_maps: bool = False) -> dict:
 
     name, path, overrides = case
     if case is DATASET_CASE:
-        from fmcw_sim._src.randomize import load_dataset_config, with_overrides
-
-        cfg = with_overrides(load_dataset_config(ROOT / path), **overrides)
+        cfg = fs.load_dataset_config(ROOT / path).with_overrides(**overrides)
         out = fs.render_dataset_to_file(cfg, tmp / f"{name}.h5")
     else:
         scene = fs.load_scene(ROOT / path)

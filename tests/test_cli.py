@@ -37,7 +37,7 @@ def test_example_scenes_load_and_render(scene, tmp_path):
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_example_dataset_configs_load(config):
-    from fmcw_sim._src.randomize import load_dataset_config
+    from fmcw_sim import load_dataset_config
 
     cfg = load_dataset_config(config)
     assert cfg.sequence_scene(0).frames == cfg.frames

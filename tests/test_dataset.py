@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import fmcw_sim as fs
-from fmcw_sim._src import jobs
-from fmcw_sim._src.dataset import partial_path
+from fmcw_sim._src import jobs  # the crash test replaces the job's frame renderer
+from fmcw_sim.dataset import partial_path
 
 from conftest import point_scene
 

@@ -17,7 +17,6 @@ import fmcw_sim as fs
 from fmcw_sim import map_errors
 from fmcw_sim import noise_gain
 from fmcw_sim import LEVELS, clean_map_db, predict_errors
-from fmcw_sim._src.fidelity import resolve_level
 from fmcw_sim import AnalyticBackend, frame_labels
 
 from conftest import on_boresight, peak, point_scene
@@ -114,7 +113,8 @@ def check_auto(scene, tolerance_db=0.5, margin_db=0.125, frames=(0,)):
     """auto's level meets the tolerance (measured); no cheaper level meets it with more
     than ``margin_db`` to spare (a quarter of the tolerance)."""
     scene = scene.with_overrides(fidelity="auto", tolerance_db=tolerance_db)
-    level, why = resolve_level(scene)
+    res = fs.resolve(scene)
+    level, why = res.level, res.level_reason
     refs = {f: clean_map_db(scene, f, "sample", AnalyticBackend()) for f in frames}
     measured = {lv: max(errors(scene, lv, f, ref=refs[f])["mean_db"] for f in frames) for lv in LEVELS}
     assert measured[level] <= tolerance_db, (level, measured, why)

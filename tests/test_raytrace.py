@@ -343,8 +343,7 @@ def test_environment_without_targets_renders_its_clutter_only():
 def test_randomised_dataset_over_ground(tmp_path):
     """render-dataset with an environment: every sequence ray traced, recorded as such,
     one Sionna scene reused per number of scattering points."""
-    from fmcw_sim._src.jobs import render_dataset_to_file
-    from fmcw_sim._src.randomize import dataset_config_from_dict
+    from fmcw_sim import dataset_config_from_dict, render_dataset_to_file
 
     cfg = dataset_config_from_dict({
         "radar": RADAR, "frames": 1, "n_sequences": 3, "seed": 4, "objects": {"min": 1, "max": 1},
@@ -531,3 +530,38 @@ def test_deprecated_raytrace_fidelity_still_renders_with_a_warning():
         scene = fs.scene_from_dict(d)
     assert (scene.backend, scene.fidelity) == ("raytrace", "chirp")
     assert fs.resolve(scene).backend == "raytrace"
+
+
+def test_cli_takes_the_same_backend_and_level_choices_everywhere(tmp_path, capsys):
+    """render, render-dataset and spectrogram accept --backend and every --fidelity the
+    files accept (render-dataset --fidelity raytrace was refused before the two axes);
+    info says which backend and level a scene gets and why."""
+    from pathlib import Path
+
+    from fmcw_sim.cli import main
+
+    root = Path(__file__).resolve().parents[1]
+    scene = root / "scenes" / "pedestrian_over_ground.yaml"
+    assert main(["render", str(scene), "-o", str(tmp_path / "a.h5"), "--frames", "1", "--fidelity", "rd-direct",
+                 "--no-progress"]) == 0
+    a = fs.read_dataset(tmp_path / "a.h5").attrs
+    assert (a.backend, a.fidelity) == ("raytrace", "rd-direct")
+    cfg = tmp_path / "d.yaml"
+    cfg.write_text("radar: {preset: tef810x-paper, position_m: [0, 0, 1]}\nframes: 1\nn_sequences: 2\nseed: 1\n"
+                   "objects: {min: 1, max: 1}\nclass_mix: {pedestrian: 1.0}\n"
+                   "raytrace: {clutter: false, samples_per_point: 500}\n")
+    assert main(["render-dataset", str(cfg), "-o", str(tmp_path / "d.h5"), "--fidelity", "raytrace",
+                 "--no-progress"]) == 0
+    assert "warning: fidelity: raytrace is deprecated; write backend: raytrace" in capsys.readouterr().err
+    d = fs.read_dataset(tmp_path / "d.h5")
+    assert (d.attrs.backend, d.attrs.fidelity) == ("raytrace", "chirp") and d.sequences["fidelity"] == ["chirp"] * 2
+    assert main(["render-dataset", str(cfg), "-o", str(tmp_path / "e.h5"), "--backend", "raytrace", "--fidelity",
+                 "frame", "--no-progress"]) == 0
+    assert fs.read_dataset(tmp_path / "e.h5").attrs.backend == "raytrace"
+    assert main(["spectrogram", str(scene), "-o", str(tmp_path / "s.png"), "--duration-s", "0.05", "--fidelity",
+                 "frame", "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["info", str(scene)]) == 0
+    out = capsys.readouterr().out
+    assert "backend: raytrace -> raytrace (set in the scene)" in out
+    assert "fidelity: auto -> frame (predicted error" in out and "re-trace every 128 of 128 chirps" in out

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import fmcw_sim as fs
-from fmcw_sim._src import jobs
-from fmcw_sim._src.randomize import dataset_config_from_dict, load_dataset_config
+from fmcw_sim import dataset_config_from_dict, load_dataset_config, render_dataset_to_file
+from fmcw_sim._src import jobs  # the crash test replaces the job's frame renderer
 from fmcw_sim.cli import main
 
 
@@ -28,8 +28,8 @@ CONFIG = {
 
 def test_same_seed_same_dataset_and_labels_match_the_scenes(tmp_path):
     cfg = dataset_config_from_dict(CONFIG)
-    a = fs.read_dataset(jobs.render_dataset_to_file(cfg, tmp_path / "a.h5"))
-    b = fs.read_dataset(jobs.render_dataset_to_file(cfg, tmp_path / "b.h5"))
+    a = fs.read_dataset(render_dataset_to_file(cfg, tmp_path / "a.h5"))
+    b = fs.read_dataset(render_dataset_to_file(cfg, tmp_path / "b.h5"))
     assert a.rd_db.shape == (6, 3, 128, 128)
     assert np.array_equal(a.rd_db, b.rd_db) and np.array_equal(a.boxes, b.boxes)
     with h5py.File(tmp_path / "a.h5") as f:
@@ -42,7 +42,7 @@ def test_same_seed_same_dataset_and_labels_match_the_scenes(tmp_path):
         assert len(rows) == 3 * len(scene.targets)
         names = {t.class_name for t in scene.targets}
         assert {fs.CLASSES[int(c)] for c in rows[:, 3]} == names
-    other = fs.read_dataset(jobs.render_dataset_to_file(
+    other = fs.read_dataset(render_dataset_to_file(
         dataset_config_from_dict({**CONFIG, "seed": 6}), tmp_path / "c.h5"))
     assert not np.array_equal(a.rd_clean_db, other.rd_clean_db)
 
@@ -76,11 +76,11 @@ def test_interrupted_dataset_resumes(tmp_path, monkeypatch):
 
     monkeypatch.setattr(jobs, "render_frame", dying)
     with pytest.raises(KeyboardInterrupt):
-        jobs.render_dataset_to_file(cfg, tmp_path / "a.h5")
+        render_dataset_to_file(cfg, tmp_path / "a.h5")
     assert not (tmp_path / "a.h5").exists()
     monkeypatch.setattr(jobs, "render_frame", real)
-    resumed = fs.read_dataset(jobs.render_dataset_to_file(cfg, tmp_path / "a.h5"))
-    fresh = fs.read_dataset(jobs.render_dataset_to_file(cfg, tmp_path / "b.h5"))
+    resumed = fs.read_dataset(render_dataset_to_file(cfg, tmp_path / "a.h5"))
+    fresh = fs.read_dataset(render_dataset_to_file(cfg, tmp_path / "b.h5"))
     assert np.array_equal(resumed.rd_db, fresh.rd_db) and np.array_equal(resumed.boxes, fresh.boxes)
 
 

@@ -17,7 +17,7 @@ import pytest
 import fmcw_sim as fs
 from fmcw_sim._src.core import walker
 from fmcw_sim import AnalyticBackend, chirp_offsets_s
-from fmcw_sim._src.targets import CyclistTarget, PedestrianTarget
+from fmcw_sim import CyclistTarget, PedestrianTarget
 
 RADAR = fs.load_preset("tef810x-paper")
 ORIGIN = np.asarray(RADAR.position_m)
@@ -114,7 +114,7 @@ def test_torso_doppler_is_speed_times_cosine_of_aspect(heading):
 def test_spectrogram_envelope_repeats_every_step():
     """The legs alternate, so the micro-Doppler envelope has the period of a step,
     D_c / 2 (Boulic), though each leg's motion repeats only every D_c."""
-    from fmcw_sim._src.spectrogram import compute_spectrogram
+    from fmcw_sim import compute_spectrogram
 
     ped = {"type": "pedestrian", "position_m": [10.0, 0.0, 0.0], "heading_deg": 180.0, "speed_mps": 1.4,
            "height_m": 1.75}

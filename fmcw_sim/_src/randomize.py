@@ -180,6 +180,10 @@ class DatasetConfig(BaseModel):
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
 
+    def with_overrides(self, **changes: Any) -> "DatasetConfig":
+        """A new, re-validated config with top-level keys replaced (None leaves a key as it is)."""
+        return with_overrides(self, **changes)
+
     def sequence_scene(self, s: int) -> Scene:
         """The scene of sequence s, drawn from ``SeedSequence([seed, s])``."""
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, s]))
