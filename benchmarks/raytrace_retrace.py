@@ -11,7 +11,7 @@ full render (noise on, as a user renders; after one warm-up frame that pays the 
 compilation), and on noise-free maps against k = 1: max and mean |dB error| over the
 target region (label-box bins within 20 dB of their box's peak), PSNR (60 dB range),
 worst over the frames measured. Also the interval ``retrace_every_chirps`` would get
-by default (``retrace_wavelengths``).
+by default (from the error budget, ``retrace_choice``).
 
 First, the price of the ray tracer itself: the same walker in free space, traced once
 per frame, against the analytic ``chirp`` level (ms per frame and the error between
@@ -33,7 +33,7 @@ import numpy as np
 import fmcw_sim as fs
 from fmcw_sim import map_errors
 from fmcw_sim import clean_map_db
-from fmcw_sim._src.raytrace.backend import RaytraceBackend, retrace_interval
+from fmcw_sim._src.raytrace.backend import RaytraceBackend, retrace_choice
 from fmcw_sim import frame_labels
 
 REGION_DB, DYNAMIC_RANGE_DB = 20.0, 60.0
@@ -112,9 +112,8 @@ def main(argv=None) -> list[dict]:
         for r in rows:
             print(f"{name:>24} {r['mode']:>13} {r['k']:>7d} {r['ms']:>9.1f} {r['max_db']:>8.3f} {r['mean_db']:>8.3f} "
                   f"{r['psnr_db']:>8.1f}")
-        auto = retrace_interval(variant(scene, None, "kinematic"))
-        print(f"{name:>24} default interval from retrace_wavelengths="
-              f"{scene.raytrace.retrace_wavelengths:g}: every {auto} chirps")
+        auto, why, _ = retrace_choice(variant(scene, None, "kinematic"))
+        print(f"{name:>24} default interval: every {auto} chirps ({why})")
         out.extend({"scene": name, **r} for r in rows)
     return out
 

@@ -348,3 +348,15 @@ def test_bad_iq_order_is_refused(tmp_path, capsys):
     capture = tmp_path / "adc.bin"
     np.zeros(2 * _one_frame_samples(), dtype="<i2").tofile(capture)
     _assert_refused(capsys, capture, tmp_path / "out.h5", "--iq-order", "--iq-order", "qi")
+
+
+def test_unknown_radar_names_the_library_argument_and_the_cli_flag(tmp_path, capsys):
+    """The library names its own argument (``radar``); the CLI adds its flag (``--radar``)."""
+    with pytest.raises(fs.ConfigError) as info:
+        fs.load_radar("no-such-radar")
+    assert info.value.field == "radar" and "--radar" not in str(info.value) and "tef810x-paper" in str(info.value)
+    capture = tmp_path / "c.npy"
+    np.save(capture, np.zeros((128, 256), np.complex64))
+    assert main(["import-adc", str(capture), "--radar", "no-such-radar", "-o", str(tmp_path / "o.h5")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("fmcw-sim: error: --radar: 'no-such-radar' is neither a preset")
