@@ -324,3 +324,23 @@ def test_db_conventions():
         db.convert_db(0.0, "dB re 1 ADC code^2", "dBm")
     with pytest.raises(ValueError, match="not known"):
         db.db_offset("dBx")
+
+
+def test_a_file_the_format_1_writer_made_still_reads(tmp_path, capsys):
+    """tests/data/format1_dataset.h5 was written by the code before this format
+    (commit e1ad803: render-dataset of scenes/paper_dataset.yaml on a 16-chirp,
+    32-bin paper preset, 2 sequences x 2 frames, one walker each)."""
+    from pathlib import Path
+
+    path = Path(__file__).parent / "data" / "format1_dataset.h5"
+    ds = read_dataset(path)
+    assert ds.attrs.format_version == 1 and ds.attrs.version == "0.1.0" and ds.attrs.source == "simulated"
+    assert (ds.attrs.backend, ds.attrs.fidelity, ds.attrs.seed) == ("analytic", "chirp", 2020)
+    assert ds.rd_db.shape == (2, 2, 16, 32) and ds.attrs.radar.chirps_per_frame == 16
+    assert ds.boxes.tolist() == [[0, 0, 0, 1, 6, 11, 22, 31], [0, 1, 0, 1, 6, 11, 22, 31],
+                                 [1, 0, 0, 1, 7, 15, 28, 31], [1, 1, 0, 1, 7, 15, 28, 31]]
+    scenes = [fs.scene_from_yaml(t) for t in ds.sequences["scene"]]
+    assert [len(s.targets) for s in scenes] == [1, 1] and ds.sequences["fidelity"] == ["chirp", "chirp"]
+    with open_dataset(path) as lazy:
+        assert np.array_equal(lazy.rd_clean_db[1, 1], ds.rd_clean_db[1, 1])
+    assert main(["info", str(path)]) == 0 and "format_version 1" in capsys.readouterr().out

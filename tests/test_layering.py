@@ -28,44 +28,32 @@ def test_core_kernels_import_no_io_cli_or_heavy_libraries(module):
     assert not names & FORBIDDEN_IN_CORE
 
 
-def test_free_space_render_loads_no_plotting_torch_or_ray_tracer(tmp_path):
-    code = (
-        "import sys, fmcw_sim as fs\n"
-        "s = fs.load_scene('scenes/point_targets.yaml')\n"
-        "fs.render_to_file(s, sys.argv[1])\n"
-        "bad = [m for m in ('matplotlib', 'torch', 'sionna', 'mitsuba', 'drjit') if m in sys.modules]\n"
-        "print(','.join(bad))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "a.h5")], capture_output=True, text=True,
+def loaded_after(code: str, modules: tuple[str, ...], *args: str) -> list[str]:
+    """Which of ``modules`` a fresh interpreter has imported after running ``code``."""
+    probe = code + f"\nimport sys\nprint(','.join(m for m in {modules!r} if m in sys.modules))\n"
+    out = subprocess.run([sys.executable, "-c", probe, *args], capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], check=True)
-    assert out.stdout.strip() == ""
+    return [m for m in out.stdout.strip().split(",") if m]
+
+
+def test_free_space_render_loads_no_plotting_torch_or_ray_tracer(tmp_path):
+    code = ("import sys, fmcw_sim as fs\n"
+            "fs.render_to_file(fs.load_scene('scenes/point_targets.yaml'), sys.argv[1])")
+    assert loaded_after(code, ("matplotlib", "torch", "cv2", "sionna", "mitsuba", "drjit"), str(tmp_path / "a.h5")) == []
 
 
 def test_environment_scene_validates_without_the_ray_tracer():
     """Loading and checking a ray-traced scene (materials, meshes) imports no sionna,
     mitsuba or drjit: only rendering it does."""
-    code = (
-        "import sys, fmcw_sim as fs\n"
-        "s = fs.load_scene('scenes/corridor_pedestrian.yaml')\n"
-        "assert s.backend == 'raytrace'\n"
-        "bad = [m for m in ('sionna', 'mitsuba', 'drjit') if m in sys.modules]\n"
-        "print(','.join(bad))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=Path(__file__).resolve().parents[1], check=True)
-    assert out.stdout.strip() == ""
+    code = ("import fmcw_sim as fs\n"
+            "assert fs.load_scene('scenes/corridor_pedestrian.yaml').backend == 'raytrace'")
+    assert loaded_after(code, ("sionna", "mitsuba", "drjit")) == []
 
 
 def test_import_loads_no_torch_cv2_sionna_or_heavy_scipy():
     """``import fmcw_sim`` (what every dataset reader and DataLoader worker pays) loads
     no torch, cv2, sionna, mitsuba, drjit, matplotlib, trimesh, and not scipy.signal or
     scipy.interpolate (75 MB and 30 MB resident: they load when a map or a walker is made)."""
-    code = (
-        "import sys, fmcw_sim\n"
-        "heavy = ('torch', 'cv2', 'sionna', 'mitsuba', 'drjit', 'matplotlib', 'trimesh', 'scipy.signal',\n"
-        "         'scipy.interpolate')\n"
-        "print(','.join(m for m in heavy if m in sys.modules))\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=Path(__file__).resolve().parents[1], check=True)
-    assert out.stdout.strip() == ""
+    heavy = ("torch", "cv2", "sionna", "mitsuba", "drjit", "matplotlib", "trimesh", "scipy.signal",
+             "scipy.interpolate")
+    assert loaded_after("import fmcw_sim", heavy) == []

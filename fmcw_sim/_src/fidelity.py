@@ -86,7 +86,7 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
         ts = np.arange(n_s) / radar.sample_rate_hz
         x = None
         visible = None
-        block = n_c
+        block = 1  # a first chirp tells how many paths there are, hence the block that fits
         c0 = 0
         while c0 < n_c:
             sl = slice(c0, min(c0 + block, n_c))
