@@ -344,3 +344,18 @@ def test_a_file_the_format_1_writer_made_still_reads(tmp_path, capsys):
     with open_dataset(path) as lazy:
         assert np.array_equal(lazy.rd_clean_db[1, 1], ds.rd_clean_db[1, 1])
     assert main(["info", str(path)]) == 0 and "format_version 1" in capsys.readouterr().out
+
+
+def test_a_file_open_for_writing_elsewhere_is_a_clear_error(tmp_path):
+    """Reading a file another process holds open for writing (HDF5's file lock) says so."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "busy.h5"
+    with h5py.File(path, "w") as f:
+        f["rd_db"] = np.zeros((1, 1, 2, 2), np.float32)
+        f.flush()
+        code = ("import sys, fmcw_sim as fs\ntry:\n    fs.open_dataset(sys.argv[1])\n"
+                "except fs.DatasetError as e:\n    print(e)\n")
+        out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=60)
+    assert "is open for writing by another process" in out.stdout, out.stdout + out.stderr

@@ -537,8 +537,7 @@ class DatasetReader:
             shape = tuple(rd.shape)
             clean = tuple(f["rd_clean_db"].shape) if "rd_clean_db" in f else None
             adc = (tuple(f["adc"].shape), f["adc"].dtype) if "adc" in f else None
-            names = [k for k in f.keys() if k.startswith("sequence_")]
-            self._sequence_names = {k: k for k in names}
+            self._sequence_names = tuple(sorted(k for k in f.keys() if k.startswith("sequence_")))
         except (OSError, RuntimeError, ValueError, TypeError) as exc:
             raise DatasetError(f"{p}: corrupt data ({exc})") from None
         if len(shape) != 4:
@@ -621,7 +620,7 @@ class DatasetReader:
     def sequence_fields(self) -> tuple[str, ...]:
         """Names of the per-sequence metadata (``scene``, ``fidelity``, ...)."""
         inverse = {v: k for k, v in _SEQUENCE_TABLES.items()}
-        return tuple(inverse.get(n, n[len("sequence_"):]) for n in sorted(self._sequence_names))
+        return tuple(inverse.get(n, n[len("sequence_"):]) for n in self._sequence_names)
 
     def sequence_info(self, sequence: int) -> dict[str, str]:
         """Per-sequence metadata of one sequence: ``{"scene": yaml_text, "fidelity": "chirp"}``."""
@@ -675,6 +674,9 @@ def _open_h5(path: Path) -> h5py.File:
     try:
         return h5py.File(p, "r")
     except OSError as exc:
+        if "lock" in str(exc).lower():
+            raise DatasetError(f"{p}: is open for writing by another process; read it when that is done "
+                               f"({exc})") from None
         raise DatasetError(f"{p}: corrupt or truncated HDF5 file ({exc})") from None
 
 
