@@ -11,12 +11,26 @@ import numpy as np
 from . import __version__
 from .boxes import frame_rows
 from .dataset import DatasetAttrs, DatasetWriter, open_dataset
+from .core.processing import window
 from .fidelity import resolve
+from .labelling import label_paths
 from .render import backend_for, render_frame
 from .scene import Scene
 
 #: at most this many frames go into an animated GIF preview
 MAX_GIF_FRAMES = 200
+
+
+def start_backend(scene: Scene):
+    """The scene's backend, with the one-off costs paid (the ray tracer's scene, the
+    windows, the lazily imported scipy modules, a walker's gait curves), so that a
+    dataset's ``startup_seconds`` holds them and ``render_seconds`` only the frames."""
+    backend = backend_for(scene)  # the ray tracer fails here, before any output exists, if it cannot run
+    radar = scene.radar
+    window(radar.window, radar.samples_per_chirp)
+    window(radar.window, radar.chirps_per_frame)
+    label_paths(scene, 0)
+    return backend
 
 
 @contextlib.contextmanager
@@ -57,7 +71,7 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     radar = scene.radar
     res = resolve(scene)
     t_start = time.perf_counter()
-    backend = backend_for(scene)  # the ray tracer fails here, before any output exists, if it cannot run
+    backend = start_backend(scene)
     startup = time.perf_counter() - t_start
     attrs = DatasetAttrs(
         source="simulated", radar=radar, generator=f"fmcw_sim {__version__} render", backend=backend.name,
@@ -116,7 +130,7 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
                 level = resolve(scene).level
                 if backend is None:
                     t_start = time.perf_counter()
-                    backend = backend_for(scene)
+                    backend = start_backend(scene)
                     writer.add_startup_seconds(time.perf_counter() - t_start)
                 writer.write_sequence(s, scene=scene.to_yaml(), fidelity=level)
                 for f in range(n_frames):
