@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -235,13 +236,26 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     print(f"fmcw-sim: warning: {message}", file=sys.stderr)
 
 
+def _quiet_hdf5_cleanup(unraisable) -> None:
+    """HDF5's own failed clean-up after an I/O error the CLI has already reported."""
+    if "h5py" not in repr(getattr(unraisable, "object", "")) and "ObjectID" not in str(unraisable.err_msg or ""):
+        sys.__unraisablehook__(unraisable)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     warnings.showwarning = _show_warning
+    sys.unraisablehook = _quiet_hdf5_cleanup
     try:
         return args.func(args)
     except FmcwSimError as exc:
         print(f"fmcw-sim: error: {exc}", file=sys.stderr)
+        from ._src import dataset
+
+        if dataset.HDF5_ABANDONED and argv is None:  # the fmcw-sim command itself, not a caller of main()
+            sys.stderr.flush()
+            sys.stdout.flush()
+            os._exit(2)  # HDF5's exit-time clean-up would retry the failed writes
         return 2
     except KeyboardInterrupt:
         print("fmcw-sim: interrupted; rerun the same command to resume", file=sys.stderr)

@@ -105,8 +105,8 @@ def test_partial_of_another_job_is_not_resumed(tmp_path, scene):
     ("garbage", "not an HDF5 file"),
     ("no_rd", "missing dataset 'rd_db'"),
     ("bad_source", "source"),
-    ("shape", "axes"),
-    ("boxes", "doppler_hi = 999 is outside 0..127"),
+    ("shape", "table .range_m. fails its checksum"),
+    ("boxes", "table .boxes. fails its checksum"),
 ])
 def test_corrupt_dataset_is_a_clear_error(tmp_path, scene, damage, message):
     out = tmp_path / "a.h5"

@@ -80,8 +80,8 @@ def test_writer_owns_the_tables_and_checks_what_it_is_given(tmp_path):
         with pytest.raises(ValueError, match="shape"):
             w.write_frame(0, 0, np.zeros((3, 3), np.float32))
         with pytest.raises(ValueError, match="name another sequence or frame"):
-            w.write_frame(0, 0, np.zeros(SHAPE[2:], np.float32), boxes=np.zeros((1, 8), np.int32) + [1, 0, 0, 0, 0,
-                                                                                                      0, 0, 0])
+            z = np.zeros(SHAPE[2:], np.float32)
+            w.write_frame(0, 0, z, rd_clean_db=z, boxes=np.zeros((1, 8), np.int32) + [1, 0, 0, 0, 0, 0, 0, 0])
         with pytest.raises(ValueError, match="not a sequence field"):
             w.write_sequence(0, fidelity="chirp")
         with pytest.raises(fs.DatasetError, match="never written"):
@@ -201,12 +201,12 @@ def _damage(path, how, tmp_path):
     elif how == "partial":
         target = tmp_path / "n2.h5"
         with DatasetWriter(target, neural_attrs(), SHAPE) as w:
-            w.write_frame(0, 0, np.zeros(SHAPE[2:], np.float32))
+            w.write_frame(0, 0, np.zeros(SHAPE[2:], np.float32), rd_clean_db=np.zeros(SHAPE[2:], np.float32))
         return partial_path(target)
     elif how == "partial-renamed":
         target = tmp_path / "n2.h5"
         with DatasetWriter(target, neural_attrs(), SHAPE) as w:
-            w.write_frame(0, 0, np.zeros(SHAPE[2:], np.float32))
+            w.write_frame(0, 0, np.zeros(SHAPE[2:], np.float32), rd_clean_db=np.zeros(SHAPE[2:], np.float32))
         partial_path(target).rename(path)
     elif how == "directory":
         path.unlink()
@@ -218,6 +218,16 @@ def _damage(path, how, tmp_path):
                 f["boxes"][0] = [0, 0, 0, 2, 1048637, 127, 0, 1]
             elif key == "targets":
                 f["targets"][0, 4] = np.nan
+            elif key == "range":
+                r = f["range_m"][...]
+                r.view(np.uint64)[3] ^= 1 << 40  # one flipped bit
+                f["range_m"][...] = r
+            elif key == "map":
+                m = f["rd_db"][2, 1]
+                m.view(np.uint32)[5, 7] ^= 1 << 3
+                f["rd_db"][2, 1] = m
+            elif key == "crc":
+                f["frame_crc"][0, 0, 1] ^= 1
             elif key == "drop":
                 del f.attrs[value]
             else:
@@ -240,13 +250,16 @@ BAD = [
     ("power_unit=furlongs", "attribute 'power_unit' = 'furlongs'; allowed"),
     ("radar_json={\"bandwidth_hz\": -1}", "attribute 'radar_json' is not a valid radar"),
     ("drop=format_version", "format_version|not a dataset of this project"),
-    ("boxes=flipped", "doppler_lo = 1048637|outside"),
-    ("targets=nan", "targets rows"),
+    ("boxes=flipped", "table 'boxes' fails its checksum"),
+    ("targets=nan", "table 'targets' fails its checksum"),
+    ("range=bitflip", "table 'range_m' fails its checksum"),
+    ("map=bitflip", "rd_db of sequence 2, frame 1 fails its checksum"),
+    ("crc=bitflip", "rd_clean_db of sequence 0, frame 0 fails its checksum"),
 ]
 
 
 @pytest.mark.parametrize("how, message", BAD, ids=[b[0].split("=")[0] if "=" in b[0] and b[0].startswith(
-    ("boxes", "targets", "drop")) else b[0] for b in BAD])
+    ("boxes", "targets", "drop", "range", "map", "crc")) else b[0] for b in BAD])
 def test_bad_files_are_clear_errors_everywhere(tmp_path, capsys, how, message):
     """open_dataset, read_dataset and every CLI that reads a dataset (info, preview):
     one DatasetError / one error line saying what is wrong, never a traceback."""
@@ -259,10 +272,11 @@ def test_bad_files_are_clear_errors_everywhere(tmp_path, capsys, how, message):
             call()
 
     check(lambda: read_dataset(path))
-    if how == "overwritten":
-        # the header and labels are intact: opening works and only reading the damaged
-        # chunk fails (a clear error, above); which frames a preview or info touches
-        # decides whether they see it (per-chunk checksums: the integrity issue)
+    if how in ("overwritten", "map=bitflip", "crc=bitflip"):
+        # the header and labels are intact: opening works and reading the damaged frame
+        # fails, naming it (above); the preview of another sequence does not touch it
+        with open_dataset(path) as ds:
+            check(lambda: (ds.rd_db[...], ds.rd_clean_db[...]))
         return
     check(lambda: open_dataset(path))
     for argv in (["info", str(path)], ["preview", str(path), "-o", str(tmp_path / "p.png")]):

@@ -17,14 +17,22 @@ Layout (``format_version`` 2; HDF5)::
     sequence_<name>  str (n_sequences,)     per-sequence metadata, optional:
                                             sequence_scenes (the scene of each sequence, YAML),
                                             sequence_fidelity (its resolved level), ...
-    attrs            the fields of :class:`DatasetAttrs`
+    frame_crc        uint32 (n_sequences, n_frames, 3)  CRC-32 of each frame's rd_db,
+                                            rd_clean_db and adc as stored (0 where absent)
+    attrs            the fields of :class:`DatasetAttrs`; ``checksums``: CRC-32 of every
+                     other table (JSON, table name -> CRC)
+
+Every map read through :func:`open_dataset` is checked against its CRC, every table
+at open; a damaged part is a :class:`DatasetError` that names it.
 
 Files written by format 1 (before ``format_version`` existed; ``version`` was the
 layout number then, and ``fidelity: raytrace`` named the backend) still read.
 
 Writing is atomic: everything goes to ``OUT.partial`` beside the target, renamed over
-``OUT`` only when complete. A job that stops early leaves the ``.partial`` with a
-``done`` mask; the same job resumes from it. Readers refuse ``.partial`` files.
+``OUT`` only when complete, by one job at a time (``OUT.lock``, see
+:mod:`.integrity`). A job that stops early leaves the ``.partial`` with a ``done``
+mask; the same job resumes from it, re-doing any frame whose data no longer matches
+its CRC. Readers refuse ``.partial`` files.
 """
 
 from __future__ import annotations
@@ -46,6 +54,7 @@ from . import __version__
 from .boxes import BOX_COLUMNS, CLASSES, TARGET_COLUMNS, Box, empty_targets, validate_boxes
 from .db import POWER_UNITS
 from .errors import DatasetError
+from .integrity import OutputLock, check_room, crc32, room_left_bytes, table_crc32
 from .radar import RadarConfig, radar_from_dict
 
 #: the layout version this module writes; readers accept it and every older one
@@ -63,6 +72,13 @@ _SOURCE_BACKENDS = {"simulated": ("analytic", "raytrace"), "neural": ("neural",)
 #: per-sequence tables with a historical name; any other field ``x`` is ``sequence_x``
 _SEQUENCE_TABLES = {"scene": "sequence_scenes", "fidelity": "sequence_fidelity"}
 _REQUIRED = ("rd_db", "range_m", "velocity_mps", "boxes")
+#: bytes kept free beyond a frame's own (HDF5 metadata, the closing flush)
+_ROOM_MARGIN = 4 << 20
+#: set when an I/O error left the HDF5 library unable to close a file: the CLI then
+#: exits without running the library's own clean-up (which would retry and may crash)
+HDF5_ABANDONED = False
+#: the arrays with a CRC per frame, in the order of the frame_crc columns
+_FRAME_ARRAYS = ("rd_db", "rd_clean_db", "adc")
 
 
 def sequence_table(name: str) -> str:
@@ -235,7 +251,8 @@ class DatasetAttrs:
             raise DatasetError(f"{pre}{exc}") from None
 
 
-_ATTR_NAMES = {f.name for f in dataclasses.fields(DatasetAttrs)} | {"radar_json", "job_key", "extra_keys"}
+_ATTR_NAMES = {f.name for f in dataclasses.fields(DatasetAttrs)} | {"radar_json", "job_key", "extra_keys",
+                                                                     "checksums"}
 
 
 def _upgrade_format_1(kw: dict, raw: Mapping[str, Any]) -> dict:
@@ -305,17 +322,38 @@ class DatasetWriter:
                               "sequence": self.sequence_fields, "format": FORMAT_VERSION}, sort_keys=True, default=str)
         self.job_key = hashlib.sha256(key_src.encode()).hexdigest()
         self._f: h5py.File | None = None
+        self._lock = OutputLock(self.path)  # before anything of the output is touched
+        try:
+            self._open(resume, range_m, velocity_mps)
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, resume: bool, range_m, velocity_mps) -> None:
+        if self.tmp.is_dir() or self.path.is_dir():
+            raise DatasetError(f"{self.tmp if self.tmp.is_dir() else self.path}: is a directory; remove it or write "
+                               "elsewhere")
         if resume and self.tmp.exists():
             try:
                 f = h5py.File(self.tmp, "r+")
-                if f.attrs.get("job_key") == self.job_key and "done" in f:
+                if f.attrs.get("job_key") == self.job_key and "done" in f and "frame_crc" in f:
                     self._f = f
                 else:
                     f.close()
-            except OSError:
+            except OSError:  # an unreadable .partial (damaged while nobody held it): start again
                 self._f = None
         if self._f is None:
-            self._create(range_m, velocity_mps)
+            n_frames = self.shape[0] * self.shape[1]
+            frame = 4 * self.shape[2] * self.shape[3] * (2 if self.with_clean else 1)
+            adc = 8 * int(np.prod(self.adc_shape)) if self.adc_shape is not None else 0
+            check_room(self.tmp, disk_bytes=n_frames * (frame + adc) + 2**20, memory_bytes=4 * n_frames,
+                       what=f"{self.shape[0]} x {self.shape[1]} frames of {self.shape[2]} x {self.shape[3]}")
+            try:
+                self._create(range_m, velocity_mps)
+            except OSError as exc:
+                raise DatasetError(f"{self.tmp}: cannot write ({exc.strerror or exc})") from None
+        else:
+            self._recheck_done_frames()
         self._drop_rows_of_unfinished_frames()
 
     def _create(self, range_m, velocity_mps) -> None:
@@ -339,10 +377,37 @@ class DatasetWriter:
         for name in self.sequence_fields:
             f.create_dataset(sequence_table(name), shape=(self.shape[0],), dtype=h5py.string_dtype())
         f.create_dataset("done", shape=self.shape[:2], dtype=bool)
+        f.create_dataset("frame_crc", shape=self.shape[:2] + (len(_FRAME_ARRAYS),), dtype="u4",
+                         chunks=(min(self.shape[0], 4096), self.shape[1], len(_FRAME_ARRAYS)))
         for k, v in self.attrs.to_hdf5().items():
             f.attrs[k] = v
         f.attrs["job_key"] = self.job_key
         self._f = f
+
+    def _recheck_done_frames(self) -> None:
+        """On resume, trust no frame whose stored data does not match its CRC (a write
+        cut short by a full disk, bytes damaged while nobody held the file): it is
+        marked not done and rendered again."""
+        f = self._f
+        done = f["done"][...]
+        crc = f["frame_crc"][...]
+        bad = []
+        for s, fr in zip(*np.nonzero(done)):
+            for k, name in enumerate(_FRAME_ARRAYS):
+                if name not in f:
+                    continue
+                try:
+                    ok = crc32(f[name][s, fr]) == crc[s, fr, k]
+                except (OSError, RuntimeError, ValueError):
+                    ok = False
+                if not ok:
+                    bad.append((s, fr))
+                    break
+        for s, fr in bad:
+            f["done"][s, fr] = False
+        self.redone = bad  # (sequence, frame) pairs found damaged and to be rendered again
+        if bad:
+            f.flush()
 
     # a crash between appending rows and marking the frame done leaves stray rows
     def _drop_rows_of_unfinished_frames(self) -> None:
@@ -373,31 +438,76 @@ class DatasetWriter:
     def write_frame(self, sequence: int, frame: int, rd_db, rd_clean_db=None, adc=None,
                     boxes=None, targets=None) -> None:
         """Write one frame's maps, cube and label rows, then mark it done (flushed)."""
-        f = self._f
         n_map = self.shape[2:]
         for name, arr in (("rd_db", rd_db), ("rd_clean_db", rd_clean_db)):
             if arr is not None and np.shape(arr) != n_map:
                 raise ValueError(f"{name} of frame ({sequence}, {frame}) has shape {np.shape(arr)}; expected {n_map}")
-        if rd_clean_db is not None and not self.with_clean:
-            raise ValueError("this dataset stores no rd_clean_db (with_clean=False)")
-        if adc is not None and self.adc_shape is None:
-            raise ValueError("this dataset stores no adc (adc_shape not given)")
-        f["rd_db"][sequence, frame] = rd_db
-        if rd_clean_db is not None:
-            f["rd_clean_db"][sequence, frame] = rd_clean_db
-        if adc is not None:
-            f["adc"][sequence, frame] = adc
-        for name, rows, width in (("boxes", boxes, len(BOX_COLUMNS)), ("targets", targets, len(TARGET_COLUMNS))):
-            if rows is not None and len(rows):
-                rows = np.asarray(rows)
-                if rows.ndim != 2 or rows.shape[1] != width:
-                    raise ValueError(f"{name} rows must have shape (n, {width}), got {rows.shape}")
-                if not ((rows[:, 0] == sequence) & (rows[:, 1] == frame)).all():
-                    raise ValueError(f"{name} rows of frame ({sequence}, {frame}) name another sequence or frame")
+        if (rd_clean_db is not None) != self.with_clean:
+            raise ValueError("this dataset stores no rd_clean_db (with_clean=False)" if rd_clean_db is not None
+                             else f"this dataset stores rd_clean_db: give it for frame ({sequence}, {frame})")
+        if (adc is not None) != (self.adc_shape is not None):
+            raise ValueError("this dataset stores no adc (adc_shape not given)" if adc is not None
+                             else f"this dataset stores adc: give it for frame ({sequence}, {frame})")
+        arrays = {"rd_db": np.ascontiguousarray(rd_db, dtype=np.float32),
+                  "rd_clean_db": None if rd_clean_db is None else np.ascontiguousarray(rd_clean_db, dtype=np.float32),
+                  "adc": None if adc is None else np.ascontiguousarray(adc, dtype=np.complex64)}
+        for name, arr in arrays.items():
+            if arr is not None and not np.isfinite(arr).all():
+                bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
+                raise DatasetError(f"frame ({sequence}, {frame}): {name} holds {bad} NaN or infinite values; "
+                                   "nothing was written for it (a map is never stored with NaN or inf)")
+        boxes = self._checked_rows(sequence, frame, "boxes", boxes)
+        targets = self._checked_rows(sequence, frame, "targets", targets)
+        # stop before HDF5 meets a full disk: a failed write leaves the library unable to
+        # close the file cleanly (and the process may crash at exit)
+        need = sum(a.nbytes for a in arrays.values() if a is not None) + _ROOM_MARGIN
+        room = room_left_bytes(self.tmp)
+        if room is not None and room < need and os.environ.get("FMCW_SIM_SKIP_SPACE_CHECK") != "1":
+            raise DatasetError(f"{self.tmp}: no room for frame ({sequence}, {frame}): {room / 2**20:.3g} MiB can "
+                               f"still be written there, a frame needs up to {need / 2**20:.3g} MiB; frames before "
+                               "it are kept: free space and rerun the same command to resume")
+        try:
+            self._write_rows_and_maps(sequence, frame, arrays, boxes, targets)
+        except (OSError, RuntimeError) as exc:  # HDF5 reports a failed flush as RuntimeError
+            self._abandon()
+            raise DatasetError(f"{self.tmp}: writing frame ({sequence}, {frame}) failed ({_io_reason(exc)}); "
+                               "frames before it are kept: free space or fix the cause and rerun the same command "
+                               "to resume") from None
+
+    def _checked_rows(self, sequence: int, frame: int, name: str, rows) -> np.ndarray | None:
+        """A frame's label rows, checked before anything of the frame is written."""
+        if rows is None or not len(rows):
+            return None
+        width = len(BOX_COLUMNS) if name == "boxes" else len(TARGET_COLUMNS)
+        rows = np.asarray(rows)
+        if rows.ndim != 2 or rows.shape[1] != width:
+            raise ValueError(f"{name} rows must have shape (n, {width}), got {rows.shape}")
+        if not ((rows[:, 0] == sequence) & (rows[:, 1] == frame)).all():
+            raise ValueError(f"{name} rows of frame ({sequence}, {frame}) name another sequence or frame")
+        if name == "boxes":
+            problem = validate_boxes(rows, n_sequences=self.shape[0], n_frames=self.shape[1],
+                                     n_doppler=self.shape[2], n_range=self.shape[3])
+            if problem:
+                raise ValueError(f"frame ({sequence}, {frame}): {problem}")
+        elif not np.isfinite(rows).all():
+            raise ValueError(f"targets rows of frame ({sequence}, {frame}) hold NaN or infinity")
+        return rows
+
+    def _write_rows_and_maps(self, sequence, frame, arrays, boxes, targets) -> None:
+        f = self._f
+        crc = np.zeros(len(_FRAME_ARRAYS), np.uint32)
+        for k, name in enumerate(_FRAME_ARRAYS):
+            if arrays[name] is not None:
+                f[name][sequence, frame] = arrays[name]
+                crc[k] = crc32(arrays[name])
+        for name, rows in (("boxes", boxes), ("targets", targets)):
+            if rows is not None:
                 ds = f[name]
                 n = ds.shape[0]
                 ds.resize((n + len(rows), ds.shape[1]))
                 ds[n:] = rows
+        f["frame_crc"][sequence, frame] = crc
+        f.flush()  # the data and its CRC reach the file before the frame counts as done
         f["done"][sequence, frame] = True
         f.flush()
 
@@ -422,19 +532,55 @@ class DatasetWriter:
                 order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
                 f[name][...] = rows[order]
         f.attrs["seconds_per_frame"] = float(f.attrs["render_seconds"]) / done.size
+        f.attrs["checksums"] = json.dumps({name: table_crc32(f[name][...]) for name in _checked_tables(f)},
+                                          sort_keys=True)
         del f["done"]
         del f.attrs["job_key"]
-        f.close()
-        self._f = None
-        with open(self.tmp, "rb") as fh:  # on disk before it gets the final name
-            os.fsync(fh.fileno())
-        os.replace(self.tmp, self.path)
+        try:
+            f.close()
+            self._f = None
+            with open(self.tmp, "rb") as fh:  # on disk before it gets the final name
+                os.fsync(fh.fileno())
+            os.replace(self.tmp, self.path)
+        except OSError as exc:
+            raise DatasetError(f"{self.tmp}: finishing the file failed ({_io_reason(exc)})") from None
+        finally:
+            self.close()
         return self.path
+
+    def _abandon(self) -> None:
+        """After an I/O error: drop the handle without more writes being attempted to
+        succeed (HDF5 retries its metadata at close and fails again; the .partial keeps
+        every frame marked done before, each checked against its CRC on resume)."""
+        import sys
+
+        global HDF5_ABANDONED
+        HDF5_ABANDONED = True
+        hook = sys.unraisablehook
+        sys.unraisablehook = lambda unraisable: None  # HDF5's own failed cleanup, already reported
+        try:
+            if self._f is not None:
+                try:
+                    self._f.close()
+                except (OSError, RuntimeError):
+                    pass
+                self._f = None
+            import gc
+
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
 
     def close(self) -> None:
         if self._f is not None:
-            self._f.close()
+            try:
+                self._f.close()
+            except (OSError, RuntimeError):  # a full disk may refuse the last flush: the .partial stays
+                pass
             self._f = None
+        if getattr(self, "_lock", None) is not None:
+            self._lock.release()
+            self._lock = None
 
     def __enter__(self) -> "DatasetWriter":
         return self
@@ -492,10 +638,41 @@ class DatasetReader:
         return self._f
 
     def _read(self, name: str, index) -> np.ndarray:
+        if name in _FRAME_ARRAYS and self._has_crc:
+            return self._read_frames(name, index)
         try:
             return self._file()[name][index]
         except (OSError, RuntimeError, KeyError) as exc:
             raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
+
+    def _read_frames(self, name: str, index) -> np.ndarray:
+        """Whole frames are read and checked against their CRC, then indexed within."""
+        idx = index if isinstance(index, tuple) else (index,)
+        ndim = len(self._file()[name].shape)
+        if any(i is Ellipsis for i in idx):
+            k = next(j for j, i in enumerate(idx) if i is Ellipsis)
+            idx = idx[:k] + (slice(None),) * (ndim - len(idx) + 1) + idx[k + 1:]
+        lead = tuple(idx[:2]) + (slice(None),) * max(0, 2 - len(idx))
+        rest = tuple(idx[2:])
+        col = _FRAME_ARRAYS.index(name)
+        try:
+            data = self._file()[name][lead]
+            crc = self._file()["frame_crc"][lead + (col,)]
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+            raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
+        frame_shape = self._file()[name].shape[2:]
+        flat = np.asarray(data).reshape((-1,) + frame_shape)
+        sums = np.asarray(crc).reshape(-1)
+        seqs = np.arange(self.shape[0])[lead[0]]
+        frames = np.arange(self.shape[1])[lead[1]]
+        for k, (frame_data, want) in enumerate(zip(flat, sums)):
+            if crc32(frame_data) != int(want):
+                s = np.atleast_1d(seqs)[k // np.atleast_1d(frames).size]
+                f = np.atleast_1d(frames)[k % np.atleast_1d(frames).size]
+                raise DatasetError(f"{self.path}: {name} of sequence {s}, frame {f} fails its checksum: the file "
+                                   "is damaged there")
+        n_lead = sum(not isinstance(i, (int, np.integer)) for i in lead)
+        return data[(slice(None),) * n_lead + rest] if rest else data
 
     def close(self) -> None:
         if self._f is not None and self._pid == os.getpid():
@@ -526,7 +703,24 @@ class DatasetReader:
                                    "not a dataset of this project, or a damaged one")
         if "done" in f or "job_key" in f.attrs:
             raise DatasetError(f"{p}: an unfinished render (it still has the resume state of a .partial file)")
-        self.attrs = DatasetAttrs.from_hdf5(dict(f.attrs), p)
+        raw_attrs = dict(f.attrs)
+        checksums = raw_attrs.pop("checksums", None)
+        self.attrs = DatasetAttrs.from_hdf5(raw_attrs, p)
+        if checksums is not None:
+            try:
+                want = json.loads(checksums)
+            except (TypeError, ValueError):
+                raise DatasetError(f"{p}: attribute 'checksums' is not valid JSON") from None
+            for name in _checked_tables(f):
+                try:
+                    got = table_crc32(f[name][...])
+                except (OSError, RuntimeError, ValueError) as exc:
+                    raise DatasetError(f"{p}: corrupt data in '{name}' ({exc})") from None
+                if name not in want or got != want[name]:
+                    raise DatasetError(f"{p}: table '{name}' fails its checksum: the file is damaged there")
+        elif self.attrs.format_version >= 2:
+            raise DatasetError(f"{p}: attribute 'checksums' is missing (format 2 files have one)")
+        self._has_crc = "frame_crc" in f
         try:
             rd = f["rd_db"]
             self.range_m = np.asarray(f["range_m"][...], dtype=np.float64)
@@ -647,6 +841,23 @@ class DatasetReader:
                        classes=self.classes, adc=self.adc[...] if load_adc and self.adc is not None else None,
                        attrs=self.attrs, sequences={n: [self.sequence_info(s)[n] for s in range(self.n_sequences)]
                                                     for n in self.sequence_fields()})
+
+
+def _io_reason(exc: BaseException) -> str:
+    """The operating system's words for an I/O failure (h5py reports some as RuntimeError
+    with the errno inside the message)."""
+    import re
+
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    m = re.search(r"errno = (\d+)", str(exc))
+    return os.strerror(int(m.group(1))) if m else str(exc).splitlines()[0][:200]
+
+
+def _checked_tables(f: h5py.File) -> list[str]:
+    """The tables covered by the ``checksums`` attribute: axes, labels, per-sequence metadata."""
+    return sorted(n for n in f.keys() if n in ("range_m", "velocity_mps", "boxes", "targets")
+                  or n.startswith("sequence_"))
 
 
 def _frame_index(table: np.ndarray, frames: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,203 @@
+"""Integrity of outputs: one writer per output, checksums, and room for a job before it starts.
+
+* :class:`OutputLock`: an exclusive, non-blocking ``flock`` on ``OUT.lock`` beside the
+  output, taken before anything of the output is touched and held until the job
+  ends. A second job on the same output is refused at once, naming the process
+  that holds it. ``flock`` locks are per open file and released by the kernel when
+  the holder dies (``kill -9`` included), so a stale lock file never blocks. On
+  local filesystems (ext4, xfs, btrfs, tmpfs, APFS) this is exact. On NFS, Linux
+  emulates ``flock`` with byte-range locks held by the server (NFSv4, or v3 with
+  lockd): it works between clients when the server supports locking; with ``nolock``
+  mounts, or on SMB/CIFS without lease support, two machines can both get the lock,
+  so give each machine its own output there.
+* CRC-32 (zlib) of every stored map and label table.
+* :func:`check_room`: disk and memory a job needs against what is free, refused with
+  the figures before any output exists.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import socket
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DatasetError
+
+try:  # POSIX; on Windows only msvcrt's whole-file locks exist
+    import fcntl
+except ImportError:  # pragma: no cover - not a POSIX system
+    fcntl = None
+
+
+def lock_path(path: str | Path) -> Path:
+    path = Path(path)
+    return path.with_name(path.name + ".lock")
+
+
+class OutputLock:
+    """Exclusive lock of one output path for one job (see the module docstring).
+
+    Raises
+    ------
+    DatasetError
+        Another job holds it (its pid, host and start time are in the message), or
+        the lock file cannot be created (the folder is not writable).
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.file = lock_path(self.path)
+        self._fd: int | None = None
+        self._acquire()
+
+    def _acquire(self) -> None:
+        try:
+            self.file.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise DatasetError(f"{self.file.parent}: cannot create the output folder ({exc.strerror})") from None
+        for _ in range(10):  # retried only if the lock file is replaced while we take it
+            try:
+                fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise DatasetError(f"{self.file}: cannot create the lock of {self.path.name} ({exc.strerror}); "
+                                   "is the folder writable?") from None
+            if fcntl is None:  # pragma: no cover
+                self._fd = fd
+                return
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                holder = _read_holder(fd)
+                os.close(fd)
+                if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    raise DatasetError(f"{self.path}: another job is writing it ({holder}); wait for it to end, "
+                                       "or write to another output") from None
+                raise DatasetError(f"{self.file}: cannot lock ({exc.strerror})") from None
+            # the holder may have removed the file between our open and our lock: retry on the new one
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.file).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                                     "since": time.strftime("%Y-%m-%d %H:%M:%S")}).encode())
+            self._fd = fd
+            return
+        raise DatasetError(f"{self.file}: the lock file keeps being replaced; is another job starting and "
+                           "stopping on this output?")
+
+    def release(self) -> None:
+        """Remove the lock file and release the lock (in that order: a job that opens the
+        old file after its removal sees the inode change and retries)."""
+        if self._fd is None:
+            return
+        try:
+            self.file.unlink()
+        except OSError:
+            pass
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self) -> "OutputLock":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _read_holder(fd: int) -> str:
+    try:
+        info = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+        return f"process {info['pid']} on {info['host']} since {info['since']}"
+    except (OSError, ValueError, KeyError):
+        return "a process that has not written its name yet"
+
+
+# ------------------------------------------------------------------ checksums
+def crc32(array: np.ndarray) -> int:
+    """CRC-32 of an array's bytes (C order)."""
+    return zlib.crc32(np.ascontiguousarray(array).view(np.uint8).reshape(-1)) & 0xFFFFFFFF
+
+
+def table_crc32(values) -> int:
+    """CRC-32 of a table: a numeric array's bytes, or strings joined by NUL."""
+    if isinstance(values, np.ndarray) and values.dtype.kind not in "OSU":
+        return crc32(values)
+    text = "\0".join(v.decode() if isinstance(v, bytes) else str(v) for v in np.asarray(values).reshape(-1))
+    return zlib.crc32(text.encode()) & 0xFFFFFFFF
+
+
+# ------------------------------------------------------------------ room
+def _available_memory_bytes() -> int | None:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def room_left_bytes(path: str | Path) -> int | None:
+    """Bytes that can still be written to the file at ``path``: the free space of its
+    filesystem, and no more than the process's file-size limit (RLIMIT_FSIZE) allows."""
+    path = Path(path)
+    room = None
+    try:
+        room = shutil.disk_usage(path.parent).free
+    except OSError:
+        pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if soft != resource.RLIM_INFINITY:
+            size = path.stat().st_size if path.exists() else 0
+            room = soft - size if room is None else min(room, soft - size)
+    except (ImportError, OSError, ValueError):
+        pass
+    return room
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2**30:.3g} GiB"
+
+
+def check_room(path: str | Path, *, disk_bytes: int, memory_bytes: int, what: str) -> None:
+    """Refuse a job whose output cannot fit on the disk of ``path`` or whose working
+    memory exceeds what is available, naming both figures.
+
+    ``disk_bytes`` is the uncompressed size (an upper bound: compression only
+    shrinks it); the environment variable ``FMCW_SIM_SKIP_SPACE_CHECK=1`` turns the
+    disk check off (e.g. on a filesystem that reports no free space).
+    """
+    folder = Path(path).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if os.environ.get("FMCW_SIM_SKIP_SPACE_CHECK") != "1":
+        try:
+            free = shutil.disk_usage(folder).free
+        except OSError:
+            free = None
+        if free is not None and disk_bytes > free:
+            raise DatasetError(f"{path}: {what} needs up to {_gib(disk_bytes)} (uncompressed) but {folder} has "
+                               f"{_gib(free)} free; free space, write elsewhere, or make a smaller job "
+                               "(FMCW_SIM_SKIP_SPACE_CHECK=1 skips this check)")
+    avail = _available_memory_bytes()
+    if avail is not None and memory_bytes > avail:
+        raise DatasetError(f"{path}: {what} needs about {_gib(memory_bytes)} of memory to track its frames but "
+                           f"{_gib(avail)} is available; make a smaller job (fewer sequences or frames)")
