@@ -128,7 +128,7 @@ def _import_adc(args) -> int:
     except ConfigError as exc:  # the library names its argument; the CLI names its flag
         raise ConfigError("--radar" if exc.field == "radar" else f"--radar: {exc.field}", exc.message) from None
     path = import_adc_to_file(args.file, radar, out, codes=args.codes, iq_order=args.iq_order, with_adc=args.adc,
-                              preview=preview)
+                              preview=preview, nonfinite=args.nonfinite)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
     return 0
 
@@ -156,8 +156,11 @@ def _spectrogram(args) -> int:
 
     png = _out_path(args.output, (".png",), "-o/--output")
     scene = load_scene(args.scene).with_overrides(seed=args.seed, fidelity=args.fidelity, backend=args.backend)
-    if args.duration_s is not None and not args.duration_s > 0:
-        raise ConfigError("--duration-s", f"must be > 0 s, got {args.duration_s}")
+    if args.duration_s is not None and not (math.isfinite(args.duration_s) and args.duration_s > 0):
+        raise ConfigError("--duration-s", f"must be a finite number of seconds > 0, got {args.duration_s}")
+    if args.duration_s is not None and args.duration_s * scene.radar.frame_rate_hz > 10_000_000:
+        raise ConfigError("--duration-s", f"{args.duration_s:g} s is more than 10^7 frames at "
+                          f"{scene.radar.frame_rate_hz:g} frames/s (the most a scene has)")
     n = scene.frames if args.duration_s is None else max(1, math.ceil(args.duration_s * scene.radar.frame_rate_hz))
     with _progress(n, "spectrogram", not args.no_progress and n > 1) as advance:
         spec = compute_spectrogram(scene, duration_s=args.duration_s, clean=args.clean, progress=advance)
@@ -227,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--codes", default="auto", help="auto | uint16 | signed: how ADC codes are stored (.npy)")
     m.add_argument("--iq-order", default="iq", help="iq | iiqq: I/Q interleaving of a .bin capture")
     m.add_argument("--adc", action="store_true", help="also store the IF cubes")
+    m.add_argument("--nonfinite", default="error", help="error | zero: what to do with NaN or infinite samples")
     m.add_argument("--preview", help="preview image .png or .gif")
     m.set_defaults(func=_import_adc)
     return p

@@ -43,7 +43,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, StrictStr
 
-from .types import Number, Vec3
+from .types import Angles, Number, Position, Vec3
 
 #: mesh units and their length in metres
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
@@ -71,9 +71,9 @@ class Ground(_Strict):
 
 
 class Wall(_Strict):
-    position_m: Vec3
+    position_m: Position
     size_m: tuple[Number, Number] = Field(description="[length, height]")
-    orientation_deg: Vec3 = (0.0, 0.0, 0.0)
+    orientation_deg: Angles = (0.0, 0.0, 0.0)
     material: StrictStr
     thickness_m: Number = Field(default=0.2, gt=0.0, le=100.0)
     scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
@@ -84,9 +84,9 @@ class Wall(_Strict):
 
 
 class Box(_Strict):
-    position_m: Vec3
+    position_m: Position
     size_m: Vec3
-    orientation_deg: Vec3 = (0.0, 0.0, 0.0)
+    orientation_deg: Angles = (0.0, 0.0, 0.0)
     material: StrictStr
     scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 
@@ -94,8 +94,8 @@ class Box(_Strict):
 class MeshObject(_Strict):
     file: StrictStr
     units: Literal["m", "cm", "mm", "in", "ft"]
-    position_m: Vec3 = (0.0, 0.0, 0.0)
-    orientation_deg: Vec3 = (0.0, 0.0, 0.0)
+    position_m: Position = (0.0, 0.0, 0.0)
+    orientation_deg: Angles = (0.0, 0.0, 0.0)
     material: StrictStr
     scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 

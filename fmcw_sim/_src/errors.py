@@ -27,8 +27,17 @@ class ConfigError(FmcwSimError, ValueError):
 
     def __init__(self, field: str, message: str):
         self.field = field
-        self.message = message
-        super().__init__(f"{field}: {message}" if field else message)
+        self.message = _short(message)
+        super().__init__(f"{field}: {self.message}" if field else self.message)
+
+
+#: the longest message an error carries (a few lines); longer ones are cut with a note
+MAX_MESSAGE_CHARS = 400
+
+
+def _short(text: str) -> str:
+    text = str(text)
+    return text if len(text) <= MAX_MESSAGE_CHARS else text[:MAX_MESSAGE_CHARS] + f"... ({len(text)} characters)"
 
 
 class FieldValueError(ValueError):
@@ -94,5 +103,6 @@ def from_pydantic(exc: Any, prefix: str = "", tags: frozenset[str] = frozenset()
         msg = "required field is missing"
     inp = err.get("input")
     if kind not in ("missing", "extra_forbidden") and not isinstance(inp, (dict, list)):
-        msg += f" (got {inp!r})"
+        got = repr(inp)
+        msg += f" (got {got if len(got) <= 80 else got[:80] + '...'})"
     return ConfigError(field, msg)

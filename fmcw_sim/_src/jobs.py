@@ -21,6 +21,25 @@ from .scene import Scene
 MAX_GIF_FRAMES = 200
 
 
+def check_writable(*paths) -> None:
+    """Refuse, before any work, an output whose folder cannot be made or written."""
+    import os
+
+    from .errors import DatasetError
+
+    for p in paths:
+        if p is None:
+            continue
+        p = Path(p)
+        if p.is_dir():
+            raise DatasetError(f"{p}: is a directory; give a file name")
+        folder = p.parent
+        while not folder.exists() and folder != folder.parent:
+            folder = folder.parent
+        if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+            raise DatasetError(f"{p}: cannot be written (no writable folder {folder})")
+
+
 def start_backend(scene: Scene):
     """The scene's backend, with the one-off costs paid (the ray tracer's scene, the
     windows, the lazily imported scipy modules, a walker's gait curves), so that a
@@ -68,6 +87,7 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     progress : bool
         Show a progress bar on stderr.
     """
+    check_writable(out, preview)
     radar = scene.radar
     res = resolve(scene)
     t_start = time.perf_counter()
@@ -106,6 +126,7 @@ def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, p
     (seed, s, frame). Atomic and resumable like :func:`render_to_file`; the YAML of
     every sequence's scene is stored in the dataset ``sequence_scenes``.
     """
+    check_writable(out, preview)
     radar = config.radar
     probe = config.model_copy(update={"objects": config.objects.model_copy(update={"min": 0, "max": 0})})
     backend_name = resolve(probe.sequence_scene(0)).backend  # the same for every sequence
@@ -162,23 +183,25 @@ def write_preview(dataset_path: str | Path, preview: str | Path, *, sequence: in
 
 
 def import_adc_to_file(capture: str | Path, radar, out: str | Path, *, codes: str = "auto", iq_order: str = "iq",
-                       with_adc: bool = False, preview: str | Path | None = None) -> Path:
+                       with_adc: bool = False, preview: str | Path | None = None, nonfinite: str = "error") -> Path:
     """Process a raw TI capture into a dataset (``source: measured``, no boxes).
 
     Each frame goes through the simulator's chain (window, range FFT, Doppler FFT,
     non-coherent mean over channels). Maps are in dB re 1 ADC code^2.
     """
     from .core.processing import range_doppler_map
-    from .measured import load_adc
+    from .measured import load_adc_counted
 
-    cube = load_adc(capture, radar, codes=codes, iq_order=iq_order)  # (frames, channels, chirps, samples)
+    check_writable(out, preview)
+    cube, zeroed = load_adc_counted(capture, radar, codes=codes, iq_order=iq_order, nonfinite=nonfinite)
+    # cube: (frames, channels, chirps, samples)
     t_start = time.perf_counter()
     rd = range_doppler_map(cube, window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins,
                            offset_db=0.0)  # (frames, n_doppler, range_bins)
     seconds = time.perf_counter() - t_start
     attrs = DatasetAttrs(source="measured", radar=radar, generator=f"fmcw_sim {__version__} import-adc",
                          backend="measured", fidelity="measured", power_unit="dB re 1 ADC code^2",
-                         extra={"capture": str(Path(capture).name)})
+                         extra={"capture": str(Path(capture).name), "nonfinite_samples_zeroed": zeroed})
     shape = (1, rd.shape[0]) + rd.shape[1:]
     with DatasetWriter(out, attrs, shape, with_clean=False, adc_shape=cube.shape[1:] if with_adc else None,
                        resume=False) as writer:

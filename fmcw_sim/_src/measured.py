@@ -44,13 +44,35 @@ def _codes(a: np.ndarray, codes: str) -> np.ndarray:
     return parts[0] + 1j * parts[1] if len(parts) == 2 else parts[0]
 
 
-def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_order: str = "iq") -> np.ndarray:
-    """Read a raw capture as a cube.
+#: a capture larger than this share of the available memory is refused before it is read
+_MEMORY_SHARE = 0.5
+
+
+def _memory_available() -> int | None:
+    from .integrity import _available_memory_bytes
+
+    return _available_memory_bytes()
+
+
+def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_order: str = "iq",
+             nonfinite: str = "error") -> np.ndarray:
+    """Read a raw capture as a cube (see :func:`load_adc_counted`)."""
+    return load_adc_counted(path, radar, codes=codes, iq_order=iq_order, nonfinite=nonfinite)[0]
+
+
+def load_adc_counted(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_order: str = "iq",
+                     nonfinite: str = "error") -> tuple[np.ndarray, int]:
+    """Read a raw capture as a cube, and how many non-finite samples were set to 0.
+
+    ``nonfinite``: ``error`` (default) refuses a capture holding NaN or infinite
+    samples; ``zero`` sets them to 0 (the count is then in the imported dataset).
 
     Returns
     -------
-    ndarray, shape (n_frames, n_channels, n_chirps, n_samples)
+    cube : ndarray, shape (n_frames, n_channels, n_chirps, n_samples)
         complex128 for complex sampling, float64 for real; ADC codes.
+    zeroed : int
+        NaN or infinite samples set to 0 (``nonfinite="zero"``).
 
     Raises
     ------
@@ -63,16 +85,39 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
         raise ConfigError("--codes", f"unknown value {codes!r}; allowed: auto, uint16, signed")
     if iq_order not in ("iq", "iiqq"):
         raise ConfigError("--iq-order", f"unknown value {iq_order!r}; allowed: iq, iiqq")
+    if nonfinite not in ("error", "zero"):
+        raise ConfigError("--nonfinite", f"unknown value {nonfinite!r}; allowed: error, zero")
     if not path.exists():
         raise ConfigError("FILE", f"{str(path)!r} does not exist")
     n_s, n_c, n_ch = radar.samples_per_chirp, radar.chirps_per_frame, radar.n_channels
     complex_data = radar.sampling == "complex"
     suffix = path.suffix.lower()
+    avail = _memory_available()
     if suffix == ".npy":
-        try:
-            a = np.load(path, allow_pickle=False)
-        except (ValueError, OSError) as exc:
-            raise ConfigError("FILE", f"{str(path)!r} is not a readable .npy array ({exc})") from None
+        try:  # the header first: shape and size before any sample is read
+            a = np.load(path, allow_pickle=False, mmap_mode="r")
+        except (ValueError, OSError, EOFError) as exc:
+            raise ConfigError("FILE", f"{str(path)!r} is not a readable .npy array ({str(exc)[:120]})") from None
+        if a.size == 0:
+            raise ConfigError("FILE", f"{path.name} holds an empty array of shape {a.shape}: no samples")
+        if a.dtype.kind not in "iufc":
+            raise ConfigError("FILE", f"{path.name} holds {a.dtype} values; a capture holds numbers")
+        need = a.size * 16 * 3  # complex128 codes and the cube made of them
+        if avail is not None and need > _MEMORY_SHARE * avail:
+            raise ConfigError("FILE", f"{path.name} holds {a.size} samples ({a.nbytes / 2**30:.3g} GiB); importing "
+                                      f"needs about {need / 2**30:.3g} GiB, more than half of the "
+                                      f"{avail / 2**30:.3g} GiB available: split the capture")
+        a = np.array(a)
+        bad = ~np.isfinite(a) if a.dtype.kind in "fc" else np.zeros(a.shape, bool)
+        zeroed = int(bad.sum())
+        if zeroed:
+            where = sorted({int(i) for i in np.nonzero(bad.reshape(bad.shape[0], -1))[0]})
+            if nonfinite == "error":
+                raise ConfigError("FILE", f"{path.name} holds {zeroed} NaN or infinite samples (at index "
+                                          f"{', '.join(map(str, where[:5]))}{' ...' if len(where) > 5 else ''} of "
+                                          "its first axis); refused (--nonfinite zero sets them to 0 and records "
+                                          "how many)")
+            a = np.where(bad, 0, a)
         if np.iscomplexobj(a) != complex_data:
             raise ConfigError("radar.sampling", f"is {radar.sampling!r} but the file holds "
                                                 f"{'complex' if np.iscomplexobj(a) else 'real'} samples")
@@ -86,7 +131,14 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
                                       "(chirps, channels, samples) or (frames, chirps, channels, samples)")
         # (frames, chirps, channels, samples)
     elif suffix == ".bin":
+        zeroed = 0  # int16 codes are always finite
         size = path.stat().st_size
+        if size == 0:
+            raise ConfigError("FILE", f"{path.name} is empty: no samples")
+        if avail is not None and size * 8 * 3 > _MEMORY_SHARE * avail:
+            raise ConfigError("FILE", f"{path.name} is {size / 2**30:.3g} GiB; importing needs about "
+                                      f"{size * 24 / 2**30:.3g} GiB, more than half of the {avail / 2**30:.3g} GiB "
+                                      "available: split the capture")
         if size % 2:
             raise ConfigError("FILE", f"{path.name} has {size} bytes, not a whole number of int16 values (truncated?)")
         raw = np.fromfile(path, dtype="<i2").astype(np.float64)
@@ -118,4 +170,4 @@ def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_or
         raise ConfigError("radar.chirps_per_frame", f"is {n_c} but the capture has {chirps} chirps per frame")
     if channels not in (1, n_ch):
         raise ConfigError("radar.n_rx", f"n_tx * n_rx = {n_ch} but the capture has {channels} channels")
-    return np.ascontiguousarray(a.transpose(0, 2, 1, 3))  # (frames, channels, chirps, samples)
+    return np.ascontiguousarray(a.transpose(0, 2, 1, 3)), zeroed  # (frames, channels, chirps, samples)

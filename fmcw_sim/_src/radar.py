@@ -26,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, m
 from scipy import constants
 
 from .errors import ConfigError, FieldValueError, from_pydantic
-from .types import Number, Vec3
+from .types import Number, Position
 
 WINDOWS = ("hann", "hamming", "blackman", "rect")
 
@@ -97,7 +97,7 @@ class RadarConfig(BaseModel):
     n_tx: StrictInt = Field(default=1, ge=1, le=64)
     range_bins: StrictInt = Field(ge=1)
     window: Literal["hann", "hamming", "blackman", "rect"] = "hann"
-    position_m: Vec3 = (0.0, 0.0, 1.0)
+    position_m: Position = (0.0, 0.0, 1.0)
 
     @model_validator(mode="after")
     def _consistent(self) -> "RadarConfig":

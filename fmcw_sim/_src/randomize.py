@@ -43,7 +43,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictInt, Tag, ValidationError, model_validator
 
 from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
-from .errors import ConfigError, FieldValueError, from_pydantic
+from .errors import FieldValueError, from_pydantic
 from .radar import RadarConfig
 from .environment import Environment
 from .scene import (BackendChoice, Fidelity, NoiseConfig, RaytraceConfig, Scene, environment_keys,
@@ -152,7 +152,7 @@ class DatasetConfig(BaseModel):
     radar: RadarConfig
     frames: StrictInt = Field(default=5, ge=1, le=100_000)
     n_sequences: StrictInt = Field(default=100, ge=1, le=10_000_000)
-    seed: StrictInt = Field(default=0, ge=0)
+    seed: StrictInt = Field(default=0, ge=0, le=2**63 - 1)
     objects: Count = Count()
     class_mix: dict[Literal["pedestrian", "cyclist"], Number] = {"pedestrian": 0.5, "cyclist": 0.5}
     start_range_m: Dist = Uniform(uniform=(2.0, 11.0))
@@ -244,12 +244,11 @@ def load_dataset_config(path) -> DatasetConfig:
     """Read and validate a dataset config YAML file."""
     from pathlib import Path
 
-    from .scene import parse_yaml
+    from .scene import parse_yaml, read_text_limited
 
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError("", f"config file {str(path)!r} does not exist")
-    return dataset_config_from_dict(parse_yaml(path.read_text(), source=str(path)), base_dir=path.parent)
+    return dataset_config_from_dict(parse_yaml(read_text_limited(path, "config file"), source=str(path)),
+                                    base_dir=path.parent)
 
 
 def with_overrides(config: DatasetConfig, **changes) -> DatasetConfig:

@@ -23,6 +23,7 @@ for a number), NaN or infinite values, and out-of-range values.
 from __future__ import annotations
 
 import math
+import os
 import re
 import warnings
 from pathlib import Path
@@ -100,7 +101,7 @@ class Scene(BaseModel):
 
     radar: RadarConfig
     frames: StrictInt = Field(ge=1, le=10_000_000)
-    seed: StrictInt = Field(default=0, ge=0)
+    seed: StrictInt = Field(default=0, ge=0, le=2**63 - 1)
     fidelity: Fidelity = "chirp"
     backend: BackendChoice = "auto"
     #: error budget (dB on the target region) for ``fidelity: auto`` and the re-tracing interval
@@ -169,15 +170,101 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
 _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def parse_yaml(text: str, *, source: str = "<string>") -> Any:
-    """Parse YAML text with this project's loader; errors become ConfigError."""
+# ------------------------------------------------------------------ input limits
+def _limit(name: str, default: int) -> int:
+    """A limit on input size, raised with the environment variable ``name``."""
+    raw = os.environ.get(name)
+    if raw is None:
+        return default
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        value = int(raw)
+    except ValueError:
+        raise ConfigError(name, f"environment variable must be a whole number, got {raw!r}") from None
+    if value < 1:
+        raise ConfigError(name, f"environment variable must be >= 1, got {value}")
+    return value
+
+
+#: limits on a scene or config file, each raised by its environment variable:
+#: size (FMCW_SIM_MAX_FILE_BYTES), values after YAML aliases are expanded
+#: (FMCW_SIM_MAX_YAML_VALUES), nesting (FMCW_SIM_MAX_YAML_DEPTH), targets (FMCW_SIM_MAX_TARGETS)
+MAX_FILE_BYTES, MAX_YAML_VALUES, MAX_YAML_DEPTH, MAX_TARGETS = 10 << 20, 1_000_000, 64, 10_000
+
+
+def max_targets() -> int:
+    return _limit("FMCW_SIM_MAX_TARGETS", MAX_TARGETS)
+
+
+def read_text_limited(path: Path, what: str) -> str:
+    """A scene or config file's text, refused past FMCW_SIM_MAX_FILE_BYTES (10 MiB)."""
+    limit = _limit("FMCW_SIM_MAX_FILE_BYTES", MAX_FILE_BYTES)
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            raise ConfigError("", f"{what} {str(path)!r} is {size} bytes, over the limit of {limit} "
+                              "(set FMCW_SIM_MAX_FILE_BYTES to raise it)")
+        return path.read_text()
+    except FileNotFoundError:
+        raise ConfigError("", f"{what} {str(path)!r} does not exist") from None
+    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
+        raise ConfigError("", f"{what} {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
+
+
+def _check_node_graph(node, source: str) -> None:
+    """Refuse a YAML document whose aliases expand past FMCW_SIM_MAX_YAML_VALUES values or
+    that nests deeper than FMCW_SIM_MAX_YAML_DEPTH, before it is constructed (a
+    "billion laughs" is a few hundred bytes that expand to 10^9 values)."""
+    max_values = _limit("FMCW_SIM_MAX_YAML_VALUES", MAX_YAML_VALUES)
+    max_depth = _limit("FMCW_SIM_MAX_YAML_DEPTH", MAX_YAML_DEPTH)
+    sizes: dict[int, int] = {}
+    stack = [(node, 1, False)]
+    while stack:  # iterative post-order: expanded size of every node once (aliases share nodes)
+        n, depth, children_done = stack.pop()
+        if depth > max_depth:
+            raise ConfigError("", f"{source}: nested more than {max_depth} levels deep "
+                              "(set FMCW_SIM_MAX_YAML_DEPTH to raise it)")
+        if id(n) in sizes:
+            continue
+        kids = []
+        if isinstance(n, yaml.MappingNode):
+            kids = [x for kv in n.value for x in kv]
+        elif isinstance(n, yaml.SequenceNode):
+            kids = list(n.value)
+        if children_done or not kids:
+            total = 1 + sum(sizes[id(k)] for k in kids)
+            if total > max_values:
+                raise ConfigError("", f"{source}: expands to more than {max_values} values (YAML aliases?) "
+                                  "(set FMCW_SIM_MAX_YAML_VALUES to raise it)")
+            sizes[id(n)] = total
+        else:
+            stack.append((n, depth, True))
+            stack.extend((k, depth + 1, False) for k in kids if id(k) not in sizes)
+
+
+def parse_yaml(text: str, *, source: str = "<string>") -> Any:
+    """Parse YAML text with this project's loader; errors become ConfigError, and so do
+    documents past the input limits (see MAX_FILE_BYTES and its neighbours)."""
+    limit = _limit("FMCW_SIM_MAX_FILE_BYTES", MAX_FILE_BYTES)
+    if len(text) > limit:
+        raise ConfigError("", f"{source}: {len(text)} characters, over the limit of {limit} "
+                          "(set FMCW_SIM_MAX_FILE_BYTES to raise it)")
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_node_graph(node, source)
+        return loader.construct_document(node)
+    except RecursionError:
+        raise ConfigError("", f"{source}: nested too deeply to read (more than "
+                          f"{_limit('FMCW_SIM_MAX_YAML_DEPTH', MAX_YAML_DEPTH)} levels are refused)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError("", f"{source}: not valid YAML{where}: {problem}") from None
+    finally:
+        loader.dispose()
 
 
 # ----------------------------------------------------------------------- loading
@@ -238,6 +325,9 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
         data.pop("targets", None)
     elif not isinstance(targets, list):
         raise ConfigError("targets", f"must be a list of targets, got {type(targets).__name__}")
+    elif len(targets) > max_targets():
+        raise ConfigError("targets", f"{len(targets)} targets, over the limit of {max_targets()} "
+                          "(set FMCW_SIM_MAX_TARGETS to raise it)")
     try:
         scene = Scene.model_validate({"radar": radar, **data})
     except ValidationError as exc:
@@ -279,12 +369,7 @@ def scene_from_yaml(text: str, *, base_dir: str | Path | None = None, source: st
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene YAML file."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError("", f"scene file {str(path)!r} does not exist") from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise ConfigError("", f"scene file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
+    text = read_text_limited(path, "scene file")
     return scene_from_dict(parse_yaml(text, source=str(path)), base_dir=path.parent)
 
 
@@ -378,7 +463,7 @@ def load_radar(spec: str | Path) -> RadarConfig:
     path = Path(spec)
     if not path.is_file():
         raise ConfigError("radar", f"{str(spec)!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
-    data = parse_yaml(path.read_text(), source=str(path))
+    data = parse_yaml(read_text_limited(path, "radar file"), source=str(path))
     if isinstance(data, dict) and set(data) == {"radar"}:
         data = data["radar"]
     return radar_from_dict(data, prefix="radar")

@@ -21,7 +21,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, 
 from .core import cyclist as _cyc
 from .core import walker as _walk
 from .errors import FieldValueError
-from .types import Number, Vec3
+from .types import ANGLE_LIMIT_DEG, Acceleration, Number, Position, Velocity
 
 
 @dataclass(frozen=True)
@@ -54,9 +54,9 @@ class PointTarget(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     type: Literal["point"] = "point"
-    position_m: Vec3
-    velocity_mps: Vec3 = (0.0, 0.0, 0.0)
-    acceleration_mps2: Vec3 = (0.0, 0.0, 0.0)
+    position_m: Position
+    velocity_mps: Velocity = (0.0, 0.0, 0.0)
+    acceleration_mps2: Acceleration = (0.0, 0.0, 0.0)
     rcs_dbsm: Number = Field(default=0.0, ge=-200.0, le=100.0)
 
     @property
@@ -133,8 +133,8 @@ class _MovingTarget(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    position_m: Vec3
-    heading_deg: Number | None = None
+    position_m: Position
+    heading_deg: Number | None = Field(default=None, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
     speed_mps: Number = Field(default=1.4, ge=0.0)
     waypoints_m: tuple[XY, ...] | None = None
 
@@ -246,7 +246,7 @@ class PedestrianTarget(_MovingTarget):
         if self.speed_mps / ht > _walk.MAX_RELATIVE_VELOCITY:
             raise FieldValueError(
                 "speed_mps",
-                f"{self.speed_mps:g} m/s is a relative velocity V / H_t = {self.speed_mps / ht:.2f} (H_t = "
+                f"{self.speed_mps:g} m/s is a relative velocity V / H_t = {self.speed_mps / ht:.3g} (H_t = "
                 f"0.491 x height = {ht:.3f} m), beyond the walking model's limit 3 (allowed: 0 <= speed_mps <= "
                 f"{3 * ht:.2f} m/s for height_m = {self.height_m:g})")
         return self
@@ -324,8 +324,8 @@ class CyclistTarget(_MovingTarget):
     gear_ratio: Number = Field(default=2.5, gt=0.0, le=10.0)
     coasting: StrictBool = False
     rider_height_m: Number = Field(default=1.75, ge=1.2, le=2.2)
-    crank_phase_deg: Number = 0.0
-    wheel_phase_deg: Number = 0.0
+    crank_phase_deg: Number = Field(default=0.0, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
+    wheel_phase_deg: Number = Field(default=0.0, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
 
     @property
     def class_name(self) -> str:
