@@ -104,6 +104,14 @@ def test_cli_render_dataset_with_overrides(tmp_path, capsys):
     ({"n_sequences": 0}, "n_sequences"),
     ({"colour": "red"}, "colour"),
     ({"backend": "analytic", "environment": {"ground": {"material": "concrete"}}}, "backend"),
+    # distributions are checked at load against the field they feed (named by the config's keys)
+    ({"cyclist": {"gear_ratio": {"uniform": [0, 0]}}}, "cyclist.gear_ratio"),
+    ({"cyclist": {"gear_ratio": {"uniform": [0.01, 1.0]}}}, "cyclist.gear_ratio"),  # 1.7e4 rpm at 6 m/s
+    ({"pedestrian": {"height_m": {"normal": [1.72, 3.0]}}}, "pedestrian.height_m"),  # no clip: any height
+    ({"pedestrian": {"height_m": {"normal": [1.72, 0.1], "clip": [2.0, 1.5]}}}, "pedestrian.height_m.clip"),
+    ({"start_range_m": {"uniform": [30.0, 40.0]}}, "start_range_m"),  # beyond the unambiguous range
+    ({"cyclist": {"speed_mps": {"uniform": [2.0, 40.0]}}}, "cyclist.speed_mps"),
+    ({"azimuth_deg": 1e300}, "azimuth_deg"),
     ({"backend": "raytrace", "environment": {"ground": {"material": "brick"}}}, "environment.ground.material"),
     ({"backend": "raytrace", "raytrace": {"max_depth": 0}}, "raytrace.max_depth"),
 ])

@@ -36,6 +36,7 @@ sequence can be re-created alone.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
@@ -76,6 +77,8 @@ class Normal(BaseModel):
     def _std(self):
         if self.normal[1] < 0:
             raise FieldValueError("normal", f"needs [mean, std] with std >= 0, got {list(self.normal)}")
+        if self.clip is not None and self.clip[1] < self.clip[0]:
+            raise FieldValueError("clip", f"needs [lo, hi] with lo <= hi, got {list(self.clip)}")
         return self
 
     def sample(self, rng: np.random.Generator) -> float:
@@ -107,6 +110,47 @@ _DIST_TAGS = frozenset({"dist-number", "dist-uniform", "dist-normal"})
 
 def draw(d: Dist, rng: np.random.Generator) -> float:
     return float(d) if isinstance(d, (int, float)) else d.sample(rng)
+
+
+def support(d: Dist) -> tuple[float, float]:
+    """The interval a distribution's draws can take: a number's value, a uniform's
+    bounds, a normal's clip (or the mean when std is 0; else unbounded)."""
+    if isinstance(d, (int, float)):
+        return float(d), float(d)
+    if isinstance(d, Uniform):
+        return d.uniform
+    if d.clip is not None:
+        return d.clip
+    return (d.normal[0], d.normal[0]) if d.normal[1] == 0 else (-math.inf, math.inf)
+
+
+def _field_limits(model, name: str) -> tuple[float, float, bool, bool]:
+    """(lo, hi, lo_open, hi_open) of a target model's numeric field, from its Field constraints."""
+    lo, hi, lo_open, hi_open = -math.inf, math.inf, False, False
+    for m in model.model_fields[name].metadata:
+        if getattr(m, "ge", None) is not None:
+            lo = m.ge
+        if getattr(m, "gt", None) is not None:
+            lo, lo_open = m.gt, True
+        if getattr(m, "le", None) is not None:
+            hi = m.le
+        if getattr(m, "lt", None) is not None:
+            hi, hi_open = m.lt, True
+    return lo, hi, lo_open, hi_open
+
+
+def _check_feeds(key: str, d: Dist, model, name: str, what: str) -> None:
+    """A distribution's support must lie inside the field of the scene it feeds."""
+    lo, hi = support(d)
+    f_lo, f_hi, lo_open, hi_open = _field_limits(model, name)
+    low_bad = lo < f_lo or (lo_open and lo <= f_lo)
+    high_bad = hi > f_hi or (hi_open and hi >= f_hi)
+    if low_bad or high_bad:
+        allowed = f"{'(' if lo_open else '['}{f_lo:g}, {f_hi:g}{')' if hi_open else ']'}"
+        hint = " (a normal without clip reaches any value: add clip: [lo, hi])" if math.isinf(lo) or math.isinf(hi) \
+            else ""
+        raise FieldValueError(key, f"draws can reach [{lo:g}, {hi:g}] but a {what}'s {name} must lie in "
+                              f"{allowed}{hint}")
 
 
 class Count(BaseModel):
@@ -175,6 +219,34 @@ class DatasetConfig(BaseModel):
         w = list(self.class_mix.values())
         if not w or min(w) < 0 or sum(w) <= 0:
             raise FieldValueError("class_mix", f"weights must be >= 0 with a positive sum, got {self.class_mix}")
+        return self
+
+    @model_validator(mode="after")
+    def _supports(self):
+        """Every distribution, checked against the field it feeds, at load (not mid-run)."""
+        from .targets import MAX_CADENCE_RPM, CyclistTarget, PedestrianTarget
+        from .types import ANGLE_LIMIT_DEG
+
+        for name in ("height_m", "speed_mps"):
+            _check_feeds(f"pedestrian.{name}", getattr(self.pedestrian, name), PedestrianTarget, name, "pedestrian")
+        for name in ("speed_mps", "rider_height_m", "wheel_radius_m", "gear_ratio"):
+            _check_feeds(f"cyclist.{name}", getattr(self.cyclist, name), CyclistTarget, name, "cyclist")
+        r_lo, r_hi = support(self.start_range_m)
+        if r_lo < 0 or r_hi >= self.radar.max_range_m:
+            raise FieldValueError("start_range_m", f"draws can reach [{r_lo:g}, {r_hi:g}] m but a start must lie in "
+                                  f"[0, {self.radar.max_range_m:.3f}) m, the radar's unambiguous range")
+        a_lo, a_hi = support(self.azimuth_deg)
+        if max(abs(a_lo), abs(a_hi)) > ANGLE_LIMIT_DEG:
+            raise FieldValueError("azimuth_deg", f"draws can reach [{a_lo:g}, {a_hi:g}] deg; allowed within "
+                                  f"+-{ANGLE_LIMIT_DEG:g}")
+        if self.cyclist.coasting < 1 and self.class_mix.get("cyclist", 0) > 0:
+            v = support(self.cyclist.speed_mps)[1]
+            r, g = support(self.cyclist.wheel_radius_m)[0], support(self.cyclist.gear_ratio)[0]
+            rpm = 60.0 * v / (2.0 * math.pi * r * g)
+            if rpm > MAX_CADENCE_RPM:
+                raise FieldValueError("cyclist.gear_ratio", f"with speeds up to {v:g} m/s and wheels from {r:g} m, "
+                                      f"gear ratios from {g:g} pedal at up to {rpm:.3g} rpm, past a rider's "
+                                      f"{MAX_CADENCE_RPM:g} rpm (raise the lowest gear ratio or lower the speeds)")
         return self
 
     def to_yaml(self) -> str:

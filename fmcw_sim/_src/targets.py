@@ -306,6 +306,10 @@ class PedestrianTarget(_MovingTarget):
         return self._to_world(self._joints(t), t)
 
 
+#: the fastest pedalling a rider sustains (track sprinters reach about 200 rpm)
+MAX_CADENCE_RPM = 250.0
+
+
 class CyclistTarget(_MovingTarget):
     """A cyclist: frame, rider, pedalling legs and two spoked wheels.
 
@@ -326,6 +330,19 @@ class CyclistTarget(_MovingTarget):
     rider_height_m: Number = Field(default=1.75, ge=1.2, le=2.2)
     crank_phase_deg: Number = Field(default=0.0, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
     wheel_phase_deg: Number = Field(default=0.0, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
+
+    @model_validator(mode="after")
+    def _cadence(self):
+        """Pedalling faster than a person can is a unit or ratio mistake (and would put
+        the legs' Doppler and its label far outside the rider's real returns)."""
+        if not self.coasting and self.speed_mps > 0:
+            rpm = 60.0 * self.speed_mps / (2.0 * np.pi * self.wheel_radius_m * self.gear_ratio)
+            if rpm > MAX_CADENCE_RPM:
+                least = 60.0 * self.speed_mps / (2.0 * np.pi * self.wheel_radius_m * MAX_CADENCE_RPM)
+                raise FieldValueError("gear_ratio", f"{self.gear_ratio:g} at {self.speed_mps:g} m/s is a cadence of "
+                                      f"{rpm:.3g} rpm, past a rider's {MAX_CADENCE_RPM:g} rpm (allowed: gear_ratio "
+                                      f">= {least:.3g} at this speed and wheel, or coasting: true)")
+        return self
 
     @property
     def class_name(self) -> str:

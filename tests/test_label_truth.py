@@ -1,0 +1,81 @@
+"""Labels that tell the truth: each box holds its target's energy and is no larger than
+its scatterers' extent plus the window's mainlobe (randomised targets, extremes included)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim.boxes import Box, box_mask
+
+RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0]}
+#: Hann mainlobe half-width (first null) in bins: a box reaches this far past its scatterers
+HANN_HALF_WIDTH = 2
+
+
+def random_targets(n: int, seed: int) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        r, az = rng.uniform(2.0, 11.0), rng.uniform(-0.4, 0.4)
+        pos = [r * np.cos(az), r * np.sin(az)]
+        kind = ("point", "pedestrian", "cyclist")[i % 3]
+        if kind == "point":
+            out.append({"type": "point", "position_m": pos + [rng.uniform(0.2, 2.0)],
+                        "velocity_mps": list(rng.uniform(-12, 12, 3)), "acceleration_mps2": list(rng.uniform(-30, 30, 3))})
+        elif kind == "pedestrian":
+            h = rng.uniform(1.5, 2.0)
+            out.append({"type": "pedestrian", "position_m": pos + [0.0], "heading_deg": rng.uniform(0, 360),
+                        "height_m": h, "speed_mps": rng.uniform(0.2, 2.0), "gait_phase": rng.uniform(0, 1)})
+        else:
+            v, wheel = rng.uniform(0.5, 12.0), rng.uniform(0.2, 0.45)
+            least = 60.0 * v / (2 * np.pi * wheel * 250.0)  # the lowest gear ratio a rider can pedal
+            gear = float(np.clip(least * rng.choice([1.0, 1.5, 5.0]), 0.01, 10.0))
+            out.append({"type": "cyclist", "position_m": pos + [0.0], "heading_deg": rng.uniform(0, 360),
+                        "speed_mps": v, "wheel_radius_m": wheel, "gear_ratio": gear,
+                        "n_spokes": int(rng.choice([1, 3, 32, 72])), "coasting": bool(rng.random() < 0.2)})
+    return out
+
+
+CASES = random_targets(15, seed=11)
+
+
+@pytest.mark.parametrize("target", CASES, ids=[f"{t['type']}{i}" for i, t in enumerate(CASES)])
+def test_box_holds_the_energy_and_no_more_than_the_extent(target):
+    scene = fs.scene_from_dict({"radar": RADAR, "frames": 1, "targets": [target], "noise": {"thermal": False},
+                                "fidelity": "chirp"})
+    radar = scene.radar
+    frame = fs.render_frame(scene, 0)
+    if not len(frame.boxes):  # outside the map this frame
+        return
+    power = 10 ** (frame.rd_clean_db.astype(np.float64) / 10)
+    power[frame.rd_clean_db <= fs.db.MAP_FLOOR_DB + 1] = 0.0
+    mask = box_mask(frame.boxes, power.shape)
+    inside = power[mask].sum() / power.sum()
+    # Hann sidelobes (-31 dB and falling) and range bins past the map hold the rest
+    assert inside > 0.97, f"only {inside:.3f} of the target's energy lies in its boxes"
+    # extent: where the scatterers are over the frame (ranges and radial speeds at the
+    # chirp starts, from the model directly), plus the mainlobe and a bin of coupling
+    dt = fs.chirp_offsets_s(radar)
+    sc = scene.targets[0].scatterers(0.0, dt, radar.position_m)
+    d = sc.positions_m[0] - np.asarray(radar.position_m)
+    rng_bins = np.linalg.norm(d, axis=-1) / radar.range_resolution_m
+    vr = np.einsum("tnx,tnx->tn", d, sc.velocities_mps[0]) / np.linalg.norm(d, axis=-1)
+    dop_bins = vr / radar.velocity_resolution_mps
+    b = frame.boxes
+    range_extent = int((b[:, Box.RANGE_HI] - b[:, Box.RANGE_LO] + 1).max())
+    spread = np.ptp(rng_bins[rng_bins < radar.range_bins + HANN_HALF_WIDTH])
+    coupling = np.abs(dop_bins).max() * radar.velocity_resolution_mps * 2 / radar.wavelength_m \
+        * radar.samples_per_chirp / radar.sample_rate_hz  # Doppler's share of the IF frequency, bins
+    assert range_extent <= spread + 2 * HANN_HALF_WIDTH + 1 + 2 * coupling + 1
+    dop_extent = int((b[:, Box.DOPPLER_HI] - b[:, Box.DOPPLER_LO] + 1).sum())
+    assert dop_extent <= min(np.ptp(dop_bins) + 2 * HANN_HALF_WIDTH + 2, radar.n_doppler)
+
+
+def test_a_gear_ratio_no_rider_can_pedal_is_refused():
+    """The issue's example: gear_ratio 1e-6 put the legs' Doppler (and the box) over the
+    whole map; no rider pedals at 1e8 rpm."""
+    with pytest.raises(fs.ConfigError, match=r"targets\[0\]\.gear_ratio: 1e-06 at 4 m/s is a cadence of"):
+        fs.scene_from_dict({"radar": RADAR, "frames": 1, "targets": [
+            {"type": "cyclist", "position_m": [6.0, 0.0, 0.0], "gear_ratio": 1.0e-6}]})
