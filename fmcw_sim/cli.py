@@ -264,6 +264,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fmcw-sim: interrupted; rerun the same command to resume", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("fmcw-sim: error: out of memory; frames written so far are kept: rerun the same command with "
+              "more memory free (or a smaller job) to resume", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

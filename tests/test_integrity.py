@@ -218,3 +218,33 @@ def test_unwritable_outputs_are_clear_errors(tmp_path, capsys):
                  "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fmcw-sim: error:"), err
+
+
+def test_a_partial_with_damaged_resume_state_is_started_again(tmp_path, monkeypatch):
+    """A .partial whose bookkeeping is unreadable (its `done` table overwritten) is not
+    trusted: the job starts that output again and writes a correct file."""
+    out, real = _interrupted_partial(tmp_path, monkeypatch, KeyboardInterrupt())
+    with pytest.raises(KeyboardInterrupt):
+        fs.render_to_file(scene(), out)
+    with h5py.File(partial_path(out), "r+") as f:
+        del f["done"]
+        f["done"] = np.zeros((3, 3), np.int8)  # the wrong shape and type
+    monkeypatch.setattr(jobs, "render_frame", real)
+    fs.render_to_file(scene(), out)
+    fresh = fs.read_dataset(fs.render_to_file(scene(), tmp_path / "fresh.h5"))
+    assert np.array_equal(fs.read_dataset(out).rd_db, fresh.rd_db)
+
+
+def test_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
+    from fmcw_sim.cli import main
+
+    def oom(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(jobs, "render_frame", oom)
+    assert main(["render", str(ROOT / "scenes" / "point_targets.yaml"), "-o", str(tmp_path / "a.h5"),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["fmcw-sim: error: out of memory; frames written so far are kept: rerun the same command with "
+                   "more memory free (or a smaller job) to resume"]
+    assert partial_path(tmp_path / "a.h5").exists() and not (tmp_path / "a.h5.lock").exists()

@@ -336,12 +336,23 @@ class DatasetWriter:
         if resume and self.tmp.exists():
             try:
                 f = h5py.File(self.tmp, "r+")
-                if f.attrs.get("job_key") == self.job_key and "done" in f and "frame_crc" in f:
-                    self._f = f
-                else:
-                    f.close()
             except OSError:  # an unreadable .partial (damaged while nobody held it): start again
-                self._f = None
+                f = None
+            if f is not None:
+                try:
+                    if (f.attrs.get("job_key") == self.job_key and "done" in f and "frame_crc" in f
+                            and f["done"].shape == self.shape[:2] and f["done"].dtype == bool
+                            and f["frame_crc"].shape == self.shape[:2] + (len(_FRAME_ARRAYS),)):
+                        self._f = f
+                        self._recheck_done_frames()
+                    else:
+                        f.close()
+                except (OSError, RuntimeError, KeyError, ValueError, IndexError, TypeError):  # damaged: start again
+                    try:
+                        f.close()
+                    except (OSError, RuntimeError):
+                        pass
+                    self._f = None
         if self._f is None:
             n_frames = self.shape[0] * self.shape[1]
             frame = 4 * self.shape[2] * self.shape[3] * (2 if self.with_clean else 1)
@@ -351,9 +362,7 @@ class DatasetWriter:
             try:
                 self._create(range_m, velocity_mps)
             except OSError as exc:
-                raise DatasetError(f"{self.tmp}: cannot write ({exc.strerror or exc})") from None
-        else:
-            self._recheck_done_frames()
+                raise DatasetError(f"{self.tmp}: cannot write ({_io_reason(exc)})") from None
         self._drop_rows_of_unfinished_frames()
 
     def _create(self, range_m, velocity_mps) -> None:
