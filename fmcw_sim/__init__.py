@@ -46,6 +46,7 @@ from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_fil
 from ._src.measured import load_adc
 # --- analysis
 from ._src.metrics import map_errors, target_region
+from ._src.noise import EmptyMaps, add_map_noise
 from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
 from . import boxes, dataset, db  # noqa: E402  (the public modules)
 
@@ -66,6 +67,6 @@ __all__ = [
     "import_adc_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
     "render_to_file", "write_preview",
     # analysis
-    "Spectrogram", "clean_map_db", "compute_spectrogram", "map_errors", "noise_gain", "save_spectrogram",
-    "target_region", "window",
+    "EmptyMaps", "Spectrogram", "add_map_noise", "clean_map_db", "compute_spectrogram", "map_errors", "noise_gain",
+    "save_spectrogram", "target_region", "window",
 ]

@@ -13,7 +13,9 @@ from .core.processing import power_db
 from .errors import ConfigError
 from .fidelity import backend_for, frame_cubes, frame_signals, resolve
 from .labelling import frame_labels, label_paths
-from .scene import Scene
+from .noise import add_map_noise, empty_maps
+from .scene import Scene, empty_maps_path
+from .timing import noise_map_rng
 
 __all__ = ["Frame", "backend_for", "render_cubes", "render_frame"]
 
@@ -69,6 +71,9 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
         Also return the noisy IF cube (not available at ``rd-direct``, which makes none).
     """
     level = level or resolve(scene).level
+    if with_adc and scene.noise.empty_maps is not None:
+        raise ConfigError("noise.empty_maps", "adds noise to maps, not to IF cubes: store cubes with thermal noise, "
+                          "or no cubes")
     if with_adc and level == "rd-direct":
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; to store IF cubes use frame, "
                           "chirp or sample")
@@ -79,6 +84,11 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
                         label_paths=labelled if analytic else None)
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
+    if scene.noise.empty_maps is not None:  # the paper's noise step: a measured empty map, in power
+        radar = scene.radar
+        em = empty_maps(str(empty_maps_path(scene)), (radar.n_doppler, radar.range_bins),
+                        scene.noise.empty_maps_offset_db)
+        rd = add_map_noise(rd_clean, em.draw(noise_map_rng(scene.seed, sequence, frame)))
     targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, paths=labelled, visible=sig.visible)
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)

@@ -88,10 +88,17 @@ class RaytraceConfig(BaseModel):
 
 
 class NoiseConfig(BaseModel):
-    """Noise added to the IF samples. ``thermal``: k T0 F B_n receiver noise."""
+    """Noise of the maps. ``thermal``: k T0 F B_n receiver noise added to the IF samples.
+    ``empty_maps``: a dataset of empty maps (measured or simulated, the project's
+    format; relative to the scene file) whose maps are added in power to the clean
+    ones, one drawn per frame (the paper's noise step; needs ``thermal: false``).
+    ``empty_maps_offset_db``: dB that turn those maps into dBm, required when they are
+    in ``dB re 1 ADC code^2``."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     thermal: StrictBool = True
+    empty_maps: str | None = None
+    empty_maps_offset_db: Number | None = Field(default=None, ge=-400.0, le=400.0)
 
 
 class Scene(BaseModel):
@@ -334,7 +341,30 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
         raise from_pydantic(exc, tags=frozenset(TARGET_TYPES)) from None
     _check_targets_against_radar(scene)
     scene = _check_environment(scene)
+    _check_noise(scene)
     return scene
+
+
+def _check_noise(scene: Scene) -> None:
+    """Empty-map noise: replaces the thermal noise; the file must be a dataset whose maps
+    match the radar's and whose unit converts to dBm."""
+    n = scene.noise
+    if n.empty_maps is None:
+        if n.empty_maps_offset_db is not None:
+            raise ConfigError("noise.empty_maps_offset_db", "applies to noise.empty_maps, which is not given")
+        return
+    if n.thermal:
+        raise ConfigError("noise.thermal", "must be false with noise.empty_maps: the measured maps already hold "
+                          "the receiver's noise")
+    from .noise import empty_maps
+
+    empty_maps(str(empty_maps_path(scene)), (scene.radar.n_doppler, scene.radar.range_bins), n.empty_maps_offset_db)
+
+
+def empty_maps_path(scene: Scene) -> Path:
+    """The scene's ``noise.empty_maps``, relative to the scene file's folder."""
+    p = Path(scene.noise.empty_maps)
+    return p if p.is_absolute() else Path(scene.base_dir) / p
 
 
 def _check_environment(scene: Scene) -> Scene:

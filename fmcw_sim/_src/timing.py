@@ -68,3 +68,8 @@ def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
     """Independent, reproducible noise stream per (seed, sequence, frame) (SFC64: the
     fastest of numpy's generators for the millions of normals a frame draws)."""
     return np.random.Generator(np.random.SFC64(np.random.SeedSequence([seed, sequence, frame])))
+
+
+def noise_map_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
+    """The stream that picks a frame's empty map (independent of the thermal stream)."""
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence([seed, sequence, frame, 1])))

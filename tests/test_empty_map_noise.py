@@ -1,0 +1,99 @@
+"""The paper's noise step: measured (or simulated) empty maps added in power to clean maps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim.dataset import DatasetAttrs, DatasetWriter
+
+RADAR = fs.load_preset("tef810x-paper")
+
+
+def write_empty(path, *, n=3, unit="dBm", level=-120.0, shape=None):
+    """A dataset of n empty maps, map k a flat -120 dB floor with one marker bin at k."""
+    shape = shape or (RADAR.n_doppler, RADAR.range_bins)
+    attrs = DatasetAttrs(source="measured", radar=RADAR, generator="test", backend="measured", fidelity="measured",
+                         power_unit=unit)
+    maps = []
+    with DatasetWriter(path, attrs, (1, n) + shape, with_clean=False, range_m=np.arange(shape[1]) * 0.1,
+                       velocity_mps=np.arange(shape[0]) * 0.1) as w:
+        for k in range(n):
+            m = np.full(shape, level, np.float32)
+            m[0, k] = level + 30.0
+            maps.append(m)
+            w.write_frame(0, k, m)
+        w.commit()
+    return np.stack(maps)
+
+
+def scene_with(tmp_path, noise, targets=None):
+    return fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 4, "seed": 3, "noise": noise,
+                               "targets": targets or [{"type": "point", "position_m": [6.0, 0.0, 1.0]}]},
+                              base_dir=tmp_path)
+
+
+def test_power_sum_closed_form():
+    # equal powers add 3.0103 dB (10 log10 2); a 30 dB weaker one adds 10 log10(1.001) = 0.00434 dB
+    got = fs.add_map_noise(np.array([-100.0, -100.0, -300.0]), np.array([-100.0, -130.0, -120.0]))
+    np.testing.assert_allclose(got, [-100 + 10 * np.log10(2), -100 + 10 * np.log10(1.001), -120.0], atol=1e-4)
+    assert np.isfinite(fs.add_map_noise(np.array([1e4, -1e4]), np.array([-1e4, 1e4]))).all()
+
+
+def test_empty_maps_are_the_noise_of_a_render(tmp_path):
+    empty = write_empty(tmp_path / "empty.h5")
+    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "empty.h5"})
+    out = fs.read_dataset(fs.render_to_file(scene, tmp_path / "o.h5"))
+    clean, noisy = out.rd_clean_db[0].astype(np.float64), out.rd_db[0].astype(np.float64)
+    for f in range(4):
+        # the noisy map is the clean one plus exactly one of the empty maps, in power
+        sums = [np.abs(fs.add_map_noise(clean[f], e) - noisy[f]).max() for e in empty]
+        assert min(sums) < 1e-3
+        # far from the target the noisy map is the empty map itself
+        k = int(np.argmin(sums))
+        assert noisy[f, 0, k] == pytest.approx(-90.0, abs=1e-3) and noisy[f, 60, 100] == pytest.approx(-120.0, abs=1e-3)
+    again = fs.read_dataset(fs.render_to_file(scene, tmp_path / "p.h5"))
+    assert np.array_equal(again.rd_db, out.rd_db)  # drawn from the frame's own stream
+    other = fs.read_dataset(fs.render_to_file(scene.with_overrides(seed=4), tmp_path / "q.h5"))
+    assert np.array_equal(other.rd_clean_db, out.rd_clean_db)
+
+
+def test_adc_code_maps_need_a_calibration(tmp_path):
+    write_empty(tmp_path / "codes.h5", unit="dB re 1 ADC code^2", level=40.0)
+    with pytest.raises(fs.ConfigError, match="noise.empty_maps_offset_db: codes.h5 is in 'dB re 1 ADC code"):
+        scene_with(tmp_path, {"thermal": False, "empty_maps": "codes.h5"})
+    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "codes.h5", "empty_maps_offset_db": -160.0})
+    frame = fs.render_frame(scene, 0)
+    assert frame.rd_db[60, 100] == pytest.approx(-120.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("noise, field", [
+    ({"thermal": True, "empty_maps": "empty.h5"}, "noise.thermal"),
+    ({"thermal": False, "empty_maps": "missing.h5"}, "noise.empty_maps"),
+    ({"thermal": False, "empty_maps": "small.h5"}, "noise.empty_maps"),
+    ({"thermal": False, "empty_maps_offset_db": 3.0}, "noise.empty_maps_offset_db"),
+    ({"thermal": False, "empty_maps": "empty.h5", "empty_maps_offset_db": 1e9}, "noise.empty_maps_offset_db"),
+])
+def test_bad_empty_map_settings_name_the_field(tmp_path, noise, field):
+    write_empty(tmp_path / "empty.h5")
+    write_empty(tmp_path / "small.h5", shape=(16, 32))
+    with pytest.raises(fs.ConfigError) as info:
+        scene_with(tmp_path, noise)
+    assert info.value.field == field
+
+
+def test_no_adc_with_map_noise(tmp_path):
+    write_empty(tmp_path / "empty.h5")
+    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "empty.h5"})
+    with pytest.raises(fs.ConfigError, match="noise.empty_maps: adds noise to maps, not to IF cubes"):
+        fs.render_frame(scene, 0, with_adc=True)
+
+
+def test_randomised_datasets_take_empty_map_noise(tmp_path):
+    write_empty(tmp_path / "empty.h5")
+    (tmp_path / "d.yaml").write_text("radar: {preset: tef810x-paper}\nframes: 2\nn_sequences: 2\nseed: 1\n"
+                                     "objects: {min: 1, max: 1}\nnoise: {thermal: false, empty_maps: empty.h5}\n")
+    cfg = fs.load_dataset_config(tmp_path / "d.yaml")
+    ds = fs.read_dataset(fs.render_dataset_to_file(cfg, tmp_path / "o.h5"))
+    assert ds.rd_db[1, 1, 60, 100] == pytest.approx(-120.0, abs=1e-3)
