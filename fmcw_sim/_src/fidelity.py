@@ -35,8 +35,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import constants
 
 from .backend import AnalyticBackend, Backend, PathSet
+from .core.impairments import full_scale_amplitude, iq_imbalance, quantize
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
 from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
@@ -194,9 +196,33 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
         return FrameSignals(clean, noisy, None, visible)
     cube, noise, visible = frame_cubes(scene, frame, level, sequence=sequence, backend=backend)
     spec_clean = range_doppler_spectrum(cube, **kw)
+    if scene.impairments is not None and scene.impairments.any:  # nonlinear: the noisy cube's own spectrum
+        noisy = impair(scene, cube if noise is None else cube + noise)
+        return FrameSignals(spec_clean, range_doppler_spectrum(noisy, **kw), noisy, visible)
     if noise is None:
         return FrameSignals(spec_clean, spec_clean, cube, visible)
     return FrameSignals(spec_clean, spec_clean + range_doppler_spectrum(noise, **kw), cube + noise, visible)
+
+
+def impair(scene: Scene, x: np.ndarray) -> np.ndarray:
+    """The scene's front-end impairments on noisy IF samples, in signal order: TX-to-RX
+    leakage and DC offset add at the mixer, IQ imbalance in the analogue I/Q paths, the
+    ADC quantises and clips last."""
+    imp, radar = scene.impairments, scene.radar
+    if imp.leakage is not None:
+        n_ch, n_s = radar.n_channels, radar.samples_per_chirp
+        tau = 2.0 * imp.leakage.range_m / constants.c
+        amp = np.full((n_ch, 1, 1), np.sqrt(10.0 ** ((imp.leakage.power_dbm - 30.0) / 10.0)))
+        x = x + synthesize_if(amp, np.full_like(amp, tau), np.zeros_like(amp), n_samples=n_s,
+                              **_radar_kw(radar)).astype(x.dtype)
+    if imp.dc_offset_dbm is not None:
+        p = 10.0 ** ((imp.dc_offset_dbm - 30.0) / 10.0)
+        x = x + (np.sqrt(p) if radar.sampling == "real" else np.sqrt(p / 2.0) * (1 + 1j)).astype(x.dtype)
+    if imp.iq_imbalance is not None:
+        x = iq_imbalance(x, gain_db=imp.iq_imbalance.gain_db, phase_deg=imp.iq_imbalance.phase_deg)
+    if imp.adc is not None:
+        x = quantize(x, bits=imp.adc.bits, full_scale=full_scale_amplitude(imp.adc.full_scale_dbm))
+    return x
 
 
 @dataclass(frozen=True)
@@ -265,7 +291,11 @@ def resolve(scene: Scene) -> Resolution:
         k, k_why, _ = retrace_choice(scene)
     if scene.fidelity != "auto":
         return Resolution(backend, scene.fidelity, k, backend_why, "set in the scene", k_why)
-    level, why = predict_errors(scene).pick(scene.tolerance_db)
+    pred = predict_errors(scene)
+    level, why = pred.pick(scene.tolerance_db)
+    if level == "rd-direct" and scene.impairments is not None and scene.impairments.any:
+        level, why = pred.pick(scene.tolerance_db, levels=LEVELS[1:])
+        why += " (rd-direct makes no IF samples for the impairments)"
     return Resolution(backend, level, k, backend_why, why, k_why)
 
 

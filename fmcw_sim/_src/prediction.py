@@ -46,11 +46,11 @@ class Prediction:
     drift_bins: float
     chirp_phase_cycles: float
 
-    def pick(self, tolerance_db: float) -> tuple[str, str]:
-        """The cheapest level within tolerance, and why."""
-        for level in LEVELS:
+    def pick(self, tolerance_db: float, levels: tuple[str, ...] = LEVELS) -> tuple[str, str]:
+        """The cheapest of ``levels`` within tolerance, and why."""
+        for level in levels:
             if self.errors_db[level] <= tolerance_db:
-                cheaper = [f"{lv} {self.errors_db[lv]:.2f} dB" for lv in LEVELS[:LEVELS.index(level)]]
+                cheaper = [f"{lv} {self.errors_db[lv]:.2f} dB" for lv in levels[:levels.index(level)]]
                 why = (f"predicted error {self.errors_db[level]:.3f} dB <= tolerance {tolerance_db:.3g} dB "
                        f"(range migration {self.migration_bins:.2f} bins, Doppler drift {self.drift_bins:.2f} "
                        f"bins per frame)")

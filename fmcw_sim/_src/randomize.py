@@ -47,7 +47,7 @@ from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
 from .errors import FieldValueError, from_pydantic
 from .radar import RadarConfig
 from .environment import Environment
-from .scene import (BackendChoice, Fidelity, NoiseConfig, RaytraceConfig, Scene, environment_keys,
+from .scene import (BackendChoice, Fidelity, ImpairmentsConfig, NoiseConfig, RaytraceConfig, Scene, environment_keys,
                     migrate_fidelity, scene_from_dict, split_radar)
 from .types import Number
 
@@ -205,6 +205,7 @@ class DatasetConfig(BaseModel):
     pedestrian: PedestrianDist = PedestrianDist()
     cyclist: CyclistDist = CyclistDist()
     noise: NoiseConfig = NoiseConfig()
+    impairments: ImpairmentsConfig | None = None
     fidelity: Fidelity = "chirp"
     backend: BackendChoice = "auto"
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
@@ -295,6 +296,8 @@ class DatasetConfig(BaseModel):
                "raytrace": self.raytrace.model_dump(mode="json"), "base_dir": self.base_dir}
         if self.environment is not None:
             doc["environment"] = self.environment.model_dump(mode="json")
+        if self.impairments is not None:
+            doc["impairments"] = self.impairments.model_dump(mode="json")
         return scene_from_dict(doc)
 
 

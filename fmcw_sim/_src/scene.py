@@ -87,6 +87,48 @@ class RaytraceConfig(BaseModel):
     device: Literal["auto", "cpu", "cuda"] = "auto"
 
 
+class AdcConfig(BaseModel):
+    """ADC quantisation and clipping: ``bits`` per real channel, ``full_scale_dbm`` the
+    power of a full-scale real sine at the ADC input (the same reference as the maps)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    bits: StrictInt = Field(ge=1, le=32)
+    full_scale_dbm: Number = Field(ge=-200.0, le=60.0)
+
+
+class IqImbalanceConfig(BaseModel):
+    """Q branch against I: gain error (dB) and phase error (degrees); complex sampling only."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    gain_db: Number = Field(default=0.0, ge=-20.0, le=20.0)
+    phase_deg: Number = Field(default=0.0, ge=-45.0, le=45.0)
+
+
+class LeakageConfig(BaseModel):
+    """TX-to-RX leakage: a static return of ``power_dbm`` at the delay of ``range_m``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    power_dbm: Number = Field(ge=-300.0, le=60.0)
+    range_m: Number = Field(default=0.05, ge=0.0, le=100.0)
+
+
+class ImpairmentsConfig(BaseModel):
+    """Receiver front-end impairments, each off unless given; applied to the noisy IF
+    samples (the clean maps stay the targets' own), so they need a cube level
+    (``frame``, ``chirp``, ``sample``). ``dc_offset_dbm``: power of a constant added to
+    every sample (for complex sampling split equally between I and Q)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    adc: AdcConfig | None = None
+    iq_imbalance: IqImbalanceConfig | None = None
+    dc_offset_dbm: Number | None = Field(default=None, ge=-300.0, le=60.0)
+    leakage: LeakageConfig | None = None
+
+    @property
+    def any(self) -> bool:
+        return any(v is not None for v in (self.adc, self.iq_imbalance, self.dc_offset_dbm, self.leakage))
+
+
 class NoiseConfig(BaseModel):
     """Noise of the maps. ``thermal``: k T0 F B_n receiver noise added to the IF samples.
     ``empty_maps``: a dataset of empty maps (measured or simulated, the project's
@@ -116,6 +158,7 @@ class Scene(BaseModel):
     precision: Literal["float64", "float32"] = "float64"
     targets: tuple[Target, ...] = ()
     noise: NoiseConfig = NoiseConfig()
+    impairments: ImpairmentsConfig | None = None
     environment: Environment | None = None
     raytrace: RaytraceConfig = RaytraceConfig()
     #: folder that relative mesh paths are resolved against (the scene file's)
@@ -126,6 +169,8 @@ class Scene(BaseModel):
         d = self.model_dump(mode="json")
         if d.get("environment") is None:
             d.pop("environment", None)
+        if d.get("impairments") is None:
+            d.pop("impairments", None)
         return d
 
     def to_yaml(self) -> str:
@@ -342,7 +387,23 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
     _check_targets_against_radar(scene)
     scene = _check_environment(scene)
     _check_noise(scene)
+    _check_impairments(scene)
     return scene
+
+
+def _check_impairments(scene: Scene) -> None:
+    imp = scene.impairments
+    if imp is None or not imp.any:
+        return
+    if imp.iq_imbalance is not None and scene.radar.sampling != "complex":
+        raise ConfigError("impairments.iq_imbalance", "needs complex (I/Q) sampling; the radar samples "
+                          f"{scene.radar.sampling!r}")
+    if scene.fidelity == "rd-direct":
+        raise ConfigError("fidelity", "rd-direct makes no IF samples for impairments to act on; use frame, chirp, "
+                          "sample or auto (which then picks among those)")
+    if scene.noise.empty_maps is not None:
+        raise ConfigError("impairments", "act on IF samples; noise.empty_maps adds measured maps, which hold the "
+                          "receiver's own impairments already")
 
 
 def _check_noise(scene: Scene) -> None:

@@ -1,0 +1,54 @@
+r"""Receiver front-end impairments on IF samples. Pure numpy.
+
+Each acts on a cube of IF samples in sqrt(W) (``|x|^2`` is power, as the synthesis makes it).
+
+* ADC quantisation and clipping, :func:`quantize`: a mid-rise quantiser of ``bits``
+  bits over [-A_fs, A_fs) per real channel (I and Q for complex sampling). Its noise is
+  uniform, power :math:`\Delta^2 / 12` per real channel with :math:`\Delta = 2 A_fs /
+  2^{bits}` (Bennett 1948), so a full-scale sine has SQNR 6.02 bits + 1.76 dB.
+* IQ imbalance, :func:`iq_imbalance`: the Q branch has gain ``g`` and phase error
+  ``phi`` against I: :math:`y = K_1 x + K_2 x^*` with :math:`K_1 = (1 + g e^{-j\phi})/2`,
+  :math:`K_2 = (1 - g e^{j\phi})/2`; a tone at +f gets an image at -f weaker by the
+  image-rejection ratio :math:`|K_1|^2/|K_2|^2` (Razavi, RF Microelectronics, 2nd ed.,
+  sec. 4.2.3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def full_scale_amplitude(full_scale_dbm: float) -> float:
+    """Peak amplitude (sqrt(W)) of a full-scale real sine of power ``full_scale_dbm``."""
+    return float(np.sqrt(2.0 * 10.0 ** ((full_scale_dbm - 30.0) / 10.0)))
+
+
+def quantize(x: np.ndarray, *, bits: int, full_scale: float) -> np.ndarray:
+    """Quantise and clip each real channel to ``bits`` bits over [-full_scale, full_scale)."""
+    step = 2.0 * full_scale / 2**bits
+    lo, hi = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+
+    def q(v):
+        return (np.clip(np.floor(v / step), lo, hi) + 0.5) * step  # mid-rise: levels at (k + 1/2) step
+
+    if np.iscomplexobj(x):
+        return (q(x.real) + 1j * q(x.imag)).astype(x.dtype)
+    return q(x).astype(x.dtype)
+
+
+def iq_imbalance(x: np.ndarray, *, gain_db: float, phase_deg: float) -> np.ndarray:
+    """Complex samples with the Q branch's gain and phase error (see the module docstring)."""
+    g = 10.0 ** (gain_db / 20.0)
+    phi = np.deg2rad(phase_deg)
+    k1 = (1.0 + g * np.exp(-1j * phi)) / 2.0
+    k2 = (1.0 - g * np.exp(1j * phi)) / 2.0
+    return (k1 * x + k2 * np.conj(x)).astype(x.dtype)
+
+
+def image_rejection_db(gain_db: float, phase_deg: float) -> float:
+    """The image-rejection ratio |K1|^2 / |K2|^2 of :func:`iq_imbalance`, in dB."""
+    g = 10.0 ** (gain_db / 20.0)
+    phi = np.deg2rad(phase_deg)
+    k1 = (1.0 + g * np.exp(-1j * phi)) / 2.0
+    k2 = (1.0 - g * np.exp(1j * phi)) / 2.0
+    return float(10.0 * np.log10(abs(k1) ** 2 / abs(k2) ** 2)) if abs(k2) > 0 else float("inf")

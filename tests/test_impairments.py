@@ -1,0 +1,100 @@
+"""Front-end impairments, each against its closed form; all off unless a scene asks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fmcw_sim as fs
+from fmcw_sim._src.core.impairments import full_scale_amplitude, image_rejection_db, iq_imbalance, quantize
+
+
+def scene(preset="tef810x-paper", targets=(), thermal=False, **imp):
+    return fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1, "fidelity": "chirp",
+                               "noise": {"thermal": thermal}, "targets": list(targets), "impairments": imp})
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_dc_offset_reads_its_power_at_zero_range_and_zero_doppler(preset):
+    """A constant d at every sample: range bin 0, zero Doppler. A real ADC's one-sided
+    spectrum counts a tone once at +f (scaled by sqrt 2 for its -f half); DC has no
+    other half, so it reads 2 d^2: +3.01 dB. Complex sampling reads |d|^2."""
+    f = fs.render_frame(scene(preset, dc_offset_dbm=-60.0), 0)
+    radar = fs.load_preset(preset)
+    expected = -60.0 + (10 * np.log10(2) if radar.sampling == "real" else 0.0)
+    assert f.rd_db[radar.n_doppler // 2, 0] == pytest.approx(expected, abs=1e-6)
+    assert (f.rd_clean_db <= fs.db.MAP_FLOOR_DB).all()  # clean maps stay the targets' own
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_leakage_is_a_static_return_of_its_power_at_its_range(preset):
+    """TX-to-RX leakage at exactly one range bin (delay 1/B: beat f_s/N) reads its power there."""
+    radar = fs.load_preset(preset)
+    f = fs.render_frame(scene(preset, leakage={"power_dbm": -50.0, "range_m": radar.range_resolution_m}), 0)
+    assert f.rd_db[radar.n_doppler // 2, 1] == pytest.approx(-50.0, abs=1e-3)
+    assert np.unravel_index(np.argmax(f.rd_db), f.rd_db.shape) == (radar.n_doppler // 2, 1)
+
+
+def test_quantisation_noise_is_delta_squared_over_twelve():
+    """Bennett 1948: uniform error of variance Delta^2/12 when the signal spans many steps."""
+    rng = np.random.default_rng(1)
+    a_fs = 1.0
+    x = rng.normal(0.0, 0.1, 400_000)
+    for bits in (8, 10, 12):
+        step = 2 * a_fs / 2**bits
+        err = quantize(x, bits=bits, full_scale=a_fs) - x
+        assert np.var(err) == pytest.approx(step**2 / 12, rel=0.02)
+
+
+def test_full_scale_sine_sqnr_and_clipping():
+    """SQNR of a full-scale sine: 6.02 N + 1.76 dB; past full scale the output clips."""
+    n = np.arange(1 << 16)
+    for bits in (8, 12):
+        x = np.sin(2 * np.pi * 0.1234567 * n + 0.3)
+        e = quantize(x, bits=bits, full_scale=1.0) - x
+        sqnr = 10 * np.log10(np.mean(x**2) / np.mean(e**2))
+        assert sqnr == pytest.approx(6.02 * bits + 1.76, abs=0.3)
+    big = quantize(3.0 * np.sin(2 * np.pi * 0.01 * n), bits=8, full_scale=1.0)
+    assert big.max() == pytest.approx(1.0 - 2.0 / 2**8 / 2) and big.min() == pytest.approx(-1.0 + 2.0 / 2**8 / 2)
+    assert full_scale_amplitude(0.0) == pytest.approx(np.sqrt(2e-3))  # 0 dBm sine: peak sqrt(2 P)
+
+
+@pytest.mark.parametrize("gain_db, phase_deg", [(0.5, 0.0), (0.0, 3.0), (1.0, 5.0)])
+def test_iq_imbalance_image_at_the_rejection_ratio(gain_db, phase_deg):
+    """A tone at +f gets an image at -f; IRR = (1 + 2 g cos phi + g^2) / (1 - 2 g cos phi + g^2)
+    (Razavi, RF Microelectronics, eq. 4.47)."""
+    g, phi = 10 ** (gain_db / 20), np.deg2rad(phase_deg)
+    irr = 10 * np.log10((1 + 2 * g * np.cos(phi) + g * g) / (1 - 2 * g * np.cos(phi) + g * g))
+    assert image_rejection_db(gain_db, phase_deg) == pytest.approx(irr, abs=1e-9)
+    n = 256
+    x = np.exp(2j * np.pi * 20 * np.arange(n) / n)
+    spec = np.abs(np.fft.fft(iq_imbalance(x, gain_db=gain_db, phase_deg=phase_deg))) ** 2
+    assert 10 * np.log10(spec[20] / spec[n - 20]) == pytest.approx(irr, abs=1e-6)
+
+
+def test_impairments_are_off_unless_asked_and_auto_skips_rd_direct():
+    plain = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 1})
+    assert plain.impairments is None and "impairments" not in plain.to_dict()
+    still = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 1, "fidelity": "auto",
+                                "targets": [{"type": "point", "position_m": [6.0, 0.0, 1.0]}],
+                                "impairments": {"dc_offset_dbm": -80.0}})
+    assert fs.predict_errors(still).pick(0.5)[0] == "rd-direct"
+    res = fs.resolve(still)
+    assert res.level == "frame" and "rd-direct makes no IF samples" in res.level_reason
+
+
+@pytest.mark.parametrize("imp, extra, field", [
+    ({"adc": {"bits": 0, "full_scale_dbm": 0.0}}, {}, "impairments.adc.bits"),
+    ({"adc": {"bits": 12}}, {}, "impairments.adc.full_scale_dbm"),
+    ({"iq_imbalance": {"gain_db": 1.0}}, {}, "impairments.iq_imbalance"),  # tef810x-paper samples real
+    ({"iq_imbalance": {"phase_deg": 90.0}}, {"radar": {"preset": "openradar-xwr"}}, "impairments.iq_imbalance.phase_deg"),
+    ({"leakage": {"power_dbm": -40.0, "range_m": -1.0}}, {}, "impairments.leakage.range_m"),
+    ({"dc_offset_dbm": float("nan")}, {}, "impairments.dc_offset_dbm"),
+    ({"dc_offset_dbm": -60.0}, {"fidelity": "rd-direct"}, "fidelity"),
+    ({"phase_noise": {}}, {}, "impairments.phase_noise"),
+])
+def test_bad_impairments_name_the_field(imp, extra, field):
+    doc = {"radar": {"preset": "tef810x-paper"}, "frames": 1, "impairments": imp, **extra}
+    with pytest.raises(fs.ConfigError) as info:
+        fs.scene_from_dict(doc)
+    assert info.value.field == field
