@@ -248,3 +248,30 @@ def test_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
     assert err == ["fmcw-sim: error: out of memory; frames written so far are kept: rerun the same command with "
                    "more memory free (or a smaller job) to resume"]
     assert partial_path(tmp_path / "a.h5").exists() and not (tmp_path / "a.h5.lock").exists()
+
+
+def test_kill_9_mid_render_dataset_then_resume_gives_the_uninterrupted_file(tmp_path):
+    """kill -9 while per-sequence metadata and frames are being written, then the same
+    command: the file equals an uninterrupted run's (maps, labels, sequence tables)."""
+    cfg = tmp_path / "d.yaml"
+    cfg.write_text((ROOT / "scenes" / "paper_dataset.yaml").read_text())
+    argv = [sys.executable, "-m", "fmcw_sim.cli", "render-dataset", str(cfg), "--n-sequences", "150", "--frames",
+            "2", "--fidelity", "rd-direct", "--no-progress"]
+    out = tmp_path / "a.h5"
+    for _ in range(2):  # killed twice, at different points
+        p = subprocess.Popen(argv + ["-o", str(out)], cwd=ROOT)
+        deadline = time.time() + 60
+        while not partial_path(out).exists():
+            assert time.time() < deadline
+            time.sleep(0.01)
+        time.sleep(0.4)
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        if out.exists():
+            pytest.skip("the run finished before it could be killed")
+    assert subprocess.run(argv + ["-o", str(out)], cwd=ROOT, capture_output=True).returncode == 0
+    assert subprocess.run(argv + ["-o", str(tmp_path / "b.h5")], cwd=ROOT, capture_output=True).returncode == 0
+    a, b = fs.read_dataset(out), fs.read_dataset(tmp_path / "b.h5")
+    assert np.array_equal(a.rd_db, b.rd_db) and np.array_equal(a.rd_clean_db, b.rd_clean_db)
+    assert np.array_equal(a.boxes, b.boxes) and np.array_equal(a.targets, b.targets)
+    assert a.sequences == b.sequences and len(a.sequences["scene"]) == 150

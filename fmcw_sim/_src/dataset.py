@@ -81,6 +81,10 @@ HDF5_ABANDONED = False
 _FRAME_ARRAYS = ("rd_db", "rd_clean_db", "adc")
 
 
+def _pending(name: str) -> str:
+    return f"pending_sequence_{name}"
+
+
 def sequence_table(name: str) -> str:
     """HDF5 name of the per-sequence field ``name`` (``scene`` -> ``sequence_scenes``)."""
     return _SEQUENCE_TABLES.get(name, f"sequence_{name}")
@@ -384,7 +388,12 @@ class DatasetWriter:
         if self.adc_shape is not None:
             f.create_dataset("adc", shape=self.shape[:2] + self.adc_shape, dtype="c8", chunks=(1, 1) + self.adc_shape)
         for name in self.sequence_fields:
-            f.create_dataset(sequence_table(name), shape=(self.shape[0],), dtype=h5py.string_dtype())
+            # bytes in a resizable uint8 table while the job runs (HDF5's variable-length strings
+            # live in a global heap that a kill -9 between flushes leaves unwritable), turned into
+            # the string table at commit
+            f.create_dataset(_pending(name), shape=(self.shape[0], 256), maxshape=(self.shape[0], None), dtype="u1",
+                             chunks=(min(self.shape[0], 64), 256))
+            f.create_dataset(_pending(name) + "_len", shape=(self.shape[0],), dtype="i8")
         f.create_dataset("done", shape=self.shape[:2], dtype=bool)
         f.create_dataset("frame_crc", shape=self.shape[:2] + (len(_FRAME_ARRAYS),), dtype="u4",
                          chunks=(min(self.shape[0], 4096), self.shape[1], len(_FRAME_ARRAYS)))
@@ -442,7 +451,14 @@ class DatasetWriter:
         for name, value in values.items():
             if name not in self.sequence_fields:
                 raise ValueError(f"{name!r} is not a sequence field of this writer ({', '.join(self.sequence_fields)})")
-            self._f[sequence_table(name)][sequence] = str(value)
+            data = np.frombuffer(str(value).encode(), dtype=np.uint8)
+            table = self._f[_pending(name)]
+            if data.size > table.shape[1]:
+                table.resize((table.shape[0], max(data.size, 2 * table.shape[1])))
+            row = np.zeros(table.shape[1], np.uint8)
+            row[:data.size] = data
+            table[sequence] = row
+            self._f[_pending(name) + "_len"][sequence] = data.size
 
     def write_frame(self, sequence: int, frame: int, rd_db, rd_clean_db=None, adc=None,
                     boxes=None, targets=None) -> None:
@@ -541,6 +557,16 @@ class DatasetWriter:
                 order = np.lexsort((rows[:, 2], rows[:, 1], rows[:, 0]))
                 f[name][...] = rows[order]
         f.attrs["seconds_per_frame"] = float(f.attrs["render_seconds"]) / done.size
+        for name in self.sequence_fields:  # the job's byte tables become the string tables of the format
+            if _pending(name) not in f:  # converted by a commit that was cut short after it
+                continue
+            rows, lens = f[_pending(name)][...], f[_pending(name) + "_len"][...]
+            if sequence_table(name) in f:  # a commit cut short before
+                del f[sequence_table(name)]
+            f.create_dataset(sequence_table(name), data=[bytes(r[:n]).decode() for r, n in zip(rows, lens)],
+                             dtype=h5py.string_dtype())
+            del f[_pending(name)]
+            del f[_pending(name) + "_len"]
         f.attrs["checksums"] = json.dumps({name: table_crc32(f[name][...]) for name in _checked_tables(f)},
                                           sort_keys=True)
         del f["done"]
