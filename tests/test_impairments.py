@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import fmcw_sim as fs
-from fmcw_sim._src.core.impairments import full_scale_amplitude, image_rejection_db, iq_imbalance, quantize
+from fmcw_sim._src.core.impairments import (full_scale_amplitude, image_rejection_db, iq_imbalance,
+                                            phase_noise_psd, phase_noise_spectrum, quantize, residual_phase)
 
 
 def scene(preset="tef810x-paper", targets=(), thermal=False, **imp):
@@ -91,10 +92,48 @@ def test_impairments_are_off_unless_asked_and_auto_skips_rd_direct():
     ({"leakage": {"power_dbm": -40.0, "range_m": -1.0}}, {}, "impairments.leakage.range_m"),
     ({"dc_offset_dbm": float("nan")}, {}, "impairments.dc_offset_dbm"),
     ({"dc_offset_dbm": -60.0}, {"fidelity": "rd-direct"}, "fidelity"),
-    ({"phase_noise": {}}, {}, "impairments.phase_noise"),
+    ({"phase_noise": {"slope_db_per_decade": 10.0}}, {}, "impairments.phase_noise.slope_db_per_decade"),
+    ({"phase_noise": {"dbc_hz_at_100khz": -90.0, "floor_dbc_hz": -80.0}}, {}, "impairments.phase_noise.floor_dbc_hz"),
+    ({"phase_noise": {"dbc_hz_at_100khz": 0.0}}, {}, "impairments.phase_noise.dbc_hz_at_100khz"),
 ])
 def test_bad_impairments_name_the_field(imp, extra, field):
     doc = {"radar": {"preset": "tef810x-paper"}, "frames": 1, "impairments": imp, **extra}
     with pytest.raises(fs.ConfigError) as info:
         fs.scene_from_dict(doc)
     assert info.value.field == field
+
+
+PN = dict(dbc_hz_at_100khz=-80.0, slope_db_per_decade=-20.0, floor_dbc_hz=-130.0)
+
+
+def test_phase_noise_process_has_its_psd_and_range_correlation():
+    """Var(phi) = integral of S_phi = 2 L(f); the dechirped residual phi(t) - phi(t - tau)
+    has PSD S_phi(f) 4 sin^2(pi f tau) (the range-correlation effect: Budge & Burt, IEEE
+    Trans. AES 29(2), 1993). Checked over 300 realisations to 5 %."""
+    n, fs = 1 << 14, 5.12e6
+    rng = np.random.default_rng(3)
+    f = np.fft.rfftfreq(n, 1 / fs)[1:n // 2]
+    s_phi = 2 * 10 ** (phase_noise_psd(f, **PN) / 10)
+    df = fs / n
+    for tau in (20e-9, 80e-9):
+        phis, res = [], []
+        for _ in range(300):
+            x, fk = phase_noise_spectrum(n, fs, rng, **PN)
+            phis.append(np.var(np.fft.irfft(x, n=n)))
+            res.append(np.var(residual_phase(x, fk, n, np.array([tau]))[0]))
+        assert np.mean(phis) == pytest.approx(np.sum(s_phi) * df, rel=0.05)
+        assert np.mean(res) == pytest.approx(np.sum(s_phi * 4 * np.sin(np.pi * f * tau) ** 2) * df, rel=0.05)
+
+
+def test_phase_noise_keeps_power_and_grows_with_range():
+    """A unit-modulus phase keeps a return's power; what it spreads out of the target's
+    box grows with the delay as 4 sin^2(pi f tau) ~ tau^2 (+12 dB from 2 m to 8 m)."""
+    def spread(r):
+        sc = scene(targets=[{"type": "point", "position_m": [r, 0.0, 1.0], "rcs_dbsm": 10.0}],
+                   phase_noise={"dbc_hz_at_100khz": -70.0, "floor_dbc_hz": -200.0, "slope_db_per_decade": -20.0})
+        f = fs.render_frame(sc, 0)
+        clean, noisy = 10 ** (f.rd_clean_db / 10.0), 10 ** (f.rd_db / 10.0)
+        assert noisy.sum() == pytest.approx(clean.sum(), rel=2e-3)
+        mask = fs.boxes.box_mask(f.boxes, f.rd_db.shape, dilate=2)
+        return 10 * np.log10(np.clip(noisy - clean, 0, None)[~mask].sum() / noisy[mask].sum())
+    assert spread(8.0) - spread(2.0) == pytest.approx(20 * np.log10(4.0), abs=3.0)

@@ -38,7 +38,8 @@ import numpy as np
 from scipy import constants
 
 from .backend import AnalyticBackend, Backend, PathSet
-from .core.impairments import full_scale_amplitude, iq_imbalance, quantize
+from .core.impairments import (full_scale_amplitude, iq_imbalance, phase_noise_spectrum, quantize,
+                               residual_phase)
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
 from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
@@ -46,7 +47,7 @@ from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesi
 from .prediction import LEVELS, Prediction, predict_errors  # noqa: F401  (re-exported)
 from .raytrace.backend import RaytraceBackend, retrace_choice
 from .scene import Scene
-from .timing import chirp_offsets_s, frame_rng, label_mid_index, mid_chirp_offsets_s
+from .timing import chirp_offsets_s, frame_rng, label_mid_index, mid_chirp_offsets_s, phase_noise_rng
 
 CUBE_LEVELS = ("frame", "chirp", "sample")
 
@@ -159,11 +160,55 @@ def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, back
     the targets the paths reached (None: all)."""
     radar = scene.radar
     cube, visible = frame_cube(scene, frame, level, backend)
-    if not scene.noise.thermal:
-        return cube, None, visible
-    noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
-                          rng=frame_rng(scene.seed, sequence, frame))
-    return cube, noise.astype(cube.dtype), visible
+    noise = None
+    if scene.noise.thermal:
+        noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
+                              rng=frame_rng(scene.seed, sequence, frame)).astype(cube.dtype)
+    imp = scene.impairments
+    if imp is not None and imp.phase_noise is not None:  # noise too: it is added to the noisy cube only
+        paths = backend.paths(scene, frame * radar.frame_period_s).paths  # every path, static ones included
+        pn = phase_noise_delta(scene, paths, phase_noise_rng(scene.seed, sequence, frame)).astype(cube.dtype)
+        noise = pn if noise is None else noise + pn
+    return cube, noise, visible
+
+
+#: paths per block of the phase-noise evaluation (bounds memory at ~16 x the frame's samples)
+_PN_BLOCK = 16
+
+
+def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarray:
+    r"""What LO phase noise adds to a frame's IF cube: :math:`\sum_p x_p(t)(e^{j\Delta\phi_p(t)} - 1)`
+    with :math:`\Delta\phi_p = \phi(t) - \phi(t - 	au_p)`, one phase process over the
+    whole frame (chirps share it: slow-time decorrelation spreads Doppler too) and
+    each path's delay at the middle chirp (range correlation: a near return keeps
+    almost none of it). Exact in the phase; each path's IF is evaluated directly.
+
+    Returns (n_channels, n_chirps, n_samples), real for real sampling.
+    """
+    radar, cfg = scene.radar, scene.impairments.phase_noise
+    fs, n_s, n_c = radar.sample_rate_hz, radar.samples_per_chirp, radar.chirps_per_frame
+    n_rx = radar.n_rx
+    dt = chirp_offsets_s(radar)  # (n_tx, n_chirps)
+    idx = np.rint(dt * fs).astype(np.int64)[..., None] + np.arange(n_s)  # grid index of every sample
+    n = 1 << int(np.ceil(np.log2(idx.max() + 1)))
+    spectrum, f = phase_noise_spectrum(n, fs, rng, dbc_hz_at_100khz=cfg.dbc_hz_at_100khz,
+                                       slope_db_per_decade=cfg.slope_db_per_decade, floor_dbc_hz=cfg.floor_dbc_hz)
+    f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, n_s, fs)
+    a = if_lowpass(paths.amplitude, paths.delay_s, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=fs,
+                   sampling=radar.sampling)
+    tau, fd = paths.delay_s, paths.doppler_hz  # (n_ch, n_chirps, n_paths)
+    nu = (radar.slope_hz_per_s * tau - fd * (f0 / radar.carrier_frequency_hz)) / fs
+    phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau
+    m = np.arange(n_s)
+    out = np.zeros(tau.shape[:2] + (n_s,), np.complex128)
+    tx_of_channel = np.arange(tau.shape[0]) // n_rx
+    for lo in range(0, tau.shape[-1], _PN_BLOCK):
+        sl = slice(lo, lo + _PN_BLOCK)
+        dphi = residual_phase(spectrum, f, n, tau[0, n_c // 2, sl])  # (block, n)
+        mod = np.exp(1j * dphi[:, idx]) - 1.0  # (block, n_tx, n_chirps, n_samples)
+        x = a[..., sl, None] * np.exp(2j * np.pi * np.mod(phase0[..., sl, None] + nu[..., sl, None] * m, 1.0))
+        out += np.einsum("cnps,pcns->cns", x, mod[:, tx_of_channel])
+    return np.sqrt(2.0) * out.real if radar.sampling == "real" else out
 
 
 @dataclass(frozen=True)

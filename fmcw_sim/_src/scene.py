@@ -31,11 +31,11 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, ValidationError, model_validator
 
 from .types import Number
 
-from .errors import ConfigError, from_pydantic
+from .errors import ConfigError, FieldValueError, from_pydantic
 from .radar import RadarConfig, radar_from_dict
 from .environment import Environment, mesh_world
 from .materials import material_properties
@@ -112,6 +112,23 @@ class LeakageConfig(BaseModel):
     range_m: Number = Field(default=0.05, ge=0.0, le=100.0)
 
 
+class PhaseNoiseConfig(BaseModel):
+    """LO phase noise L(f) = max(dbc_hz_at_100khz + slope_db_per_decade log10(f / 100 kHz),
+    floor_dbc_hz), single-sideband dBc/Hz. A PSD falls with offset (slope <= 0) to its floor."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    dbc_hz_at_100khz: Number = Field(default=-90.0, ge=-200.0, le=-40.0)
+    slope_db_per_decade: Number = Field(default=-20.0, ge=-60.0, le=0.0)
+    floor_dbc_hz: Number = Field(default=-150.0, ge=-200.0, le=-40.0)
+
+    @model_validator(mode="after")
+    def _floor(self):
+        if self.floor_dbc_hz > self.dbc_hz_at_100khz:
+            raise FieldValueError("floor_dbc_hz", f"{self.floor_dbc_hz:g} dBc/Hz is above the level at 100 kHz "
+                                  f"({self.dbc_hz_at_100khz:g}): a floor lies below the close-in noise")
+        return self
+
+
 class ImpairmentsConfig(BaseModel):
     """Receiver front-end impairments, each off unless given; applied to the noisy IF
     samples (the clean maps stay the targets' own), so they need a cube level
@@ -123,10 +140,12 @@ class ImpairmentsConfig(BaseModel):
     iq_imbalance: IqImbalanceConfig | None = None
     dc_offset_dbm: Number | None = Field(default=None, ge=-300.0, le=60.0)
     leakage: LeakageConfig | None = None
+    phase_noise: PhaseNoiseConfig | None = None
 
     @property
     def any(self) -> bool:
-        return any(v is not None for v in (self.adc, self.iq_imbalance, self.dc_offset_dbm, self.leakage))
+        return any(v is not None for v in (self.adc, self.iq_imbalance, self.dc_offset_dbm, self.leakage,
+                                           self.phase_noise))
 
 
 class NoiseConfig(BaseModel):

@@ -73,3 +73,8 @@ def frame_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
 def noise_map_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
     """The stream that picks a frame's empty map (independent of the thermal stream)."""
     return np.random.Generator(np.random.SFC64(np.random.SeedSequence([seed, sequence, frame, 1])))
+
+
+def phase_noise_rng(seed: int, sequence: int, frame: int) -> np.random.Generator:
+    """The stream of a frame's LO phase-noise process (independent of the others)."""
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence([seed, sequence, frame, 2])))

@@ -52,3 +52,38 @@ def image_rejection_db(gain_db: float, phase_deg: float) -> float:
     k1 = (1.0 + g * np.exp(-1j * phi)) / 2.0
     k2 = (1.0 - g * np.exp(1j * phi)) / 2.0
     return float(10.0 * np.log10(abs(k1) ** 2 / abs(k2) ** 2)) if abs(k2) > 0 else float("inf")
+
+
+# ------------------------------------------------------------------ phase noise
+def phase_noise_psd(f_hz: np.ndarray, *, dbc_hz_at_100khz: float, slope_db_per_decade: float,
+                    floor_dbc_hz: float) -> np.ndarray:
+    """Single-sideband phase noise L(f) in dBc/Hz: a power law through L(100 kHz) with the
+    given slope, down to a white floor: max(L100k + slope log10(f / 100 kHz), floor)."""
+    f = np.maximum(np.asarray(f_hz, dtype=np.float64), 1e-12)
+    return np.maximum(dbc_hz_at_100khz + slope_db_per_decade * np.log10(f / 1e5), floor_dbc_hz)
+
+
+def phase_noise_spectrum(n: int, fs_hz: float, rng: np.random.Generator, **psd) -> tuple[np.ndarray, np.ndarray]:
+    r"""Random one-sided spectrum (rfft bins) of an LO phase process of ``n`` samples at ``fs_hz``.
+
+    For small angles the phase's one-sided PSD is :math:`S_\phi(f) = 2 \cdot 10^{L(f)/10}`
+    rad^2/Hz. Bin k carries a complex Gaussian of variance :math:`S_\phi(f_k) \Delta f N^2 / 2`
+    so that :math:`\phi = \mathrm{irfft}(X)` has :math:`\mathrm{Var}\,\phi = \sum_k S_\phi(f_k)\Delta f`
+    (bins 1 .. N/2 - 1; the constant phase is irrelevant). Returns (X, f_k).
+    """
+    f = np.fft.rfftfreq(n, 1.0 / fs_hz)
+    s_phi = 2.0 * 10.0 ** (phase_noise_psd(f, **psd) / 10.0)
+    sigma = n * np.sqrt(s_phi * fs_hz / n) / 2.0
+    x = (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) * sigma
+    x[0] = 0.0
+    if n % 2 == 0:
+        x[-1] = 0.0
+    return x, f
+
+
+def residual_phase(spectrum: np.ndarray, f_hz: np.ndarray, n: int, delay_s: np.ndarray) -> np.ndarray:
+    r"""The dechirped signal's phase noise :math:`\phi(t) - \phi(t - \tau)` for each delay:
+    the LO's phase, filtered by :math:`1 - e^{-j 2\pi f \tau}` (the range-correlation effect:
+    its PSD is :math:`S_\phi(f)\, 4 \sin^2(\pi f \tau)`). Shape (len(delay_s), n)."""
+    tau = np.asarray(delay_s, dtype=np.float64).reshape(-1, 1)
+    return np.fft.irfft(spectrum[None, :] * (1.0 - np.exp(-2j * np.pi * f_hz[None, :] * tau)), n=n, axis=-1)
