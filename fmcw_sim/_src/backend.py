@@ -150,11 +150,15 @@ class AnalyticBackend:
                                                   state_index=state_index)
         items: list[Paths] = []
         for sc in groups:
-            items.append(point_scatterer_paths(
+            p = point_scatterer_paths(
                 sc.positions_m, sc.velocities_mps, sc.rcs_m2, tx, rx,
                 wavelength_m=radar.wavelength_m, tx_power_w=radar.tx_power_w,
                 antenna_gain=radar.antenna_gain_linear,
-            ))
+            )
+            g = radar.pattern_gain(sc.positions_m - np.asarray(radar.position_m))  # (n_tx, n_times, n) or None
+            if g is not None:  # two-way: sqrt(g_tx g_rx) = g in amplitude, the same direction both ways
+                p = Paths(p.amplitude * np.repeat(g, radar.n_rx, axis=0), p.delay_s, p.doppler_hz)
+            items.append(p)
         return PathSet(Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners, None, states)
 
     def static_cube(self, scene: Scene) -> None:

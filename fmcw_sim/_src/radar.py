@@ -98,6 +98,35 @@ class RadarConfig(BaseModel):
     range_bins: StrictInt = Field(ge=1)
     window: Literal["hann", "hamming", "blackman", "rect"] = "hann"
     position_m: Position = (0.0, 0.0, 1.0)
+    #: ``isotropic`` (the peak gain in every direction) or ``gaussian`` (a main lobe of the
+    #: given full -3 dB beamwidths about boresight +x; fmcw_sim._src.core.antenna)
+    antenna_pattern: Literal["isotropic", "gaussian"] = "isotropic"
+    azimuth_beamwidth_deg: Number | None = Field(default=None, gt=0.0, le=360.0)
+    elevation_beamwidth_deg: Number | None = Field(default=None, gt=0.0, le=360.0)
+
+    @model_validator(mode="after")
+    def _pattern(self) -> "RadarConfig":
+        widths = {"azimuth_beamwidth_deg": self.azimuth_beamwidth_deg,
+                  "elevation_beamwidth_deg": self.elevation_beamwidth_deg}
+        if self.antenna_pattern == "gaussian":
+            for name, v in widths.items():
+                if v is None:
+                    raise FieldValueError(name, "required with antenna_pattern: gaussian (full -3 dB width, deg)")
+        else:
+            for name, v in widths.items():
+                if v is not None:
+                    raise FieldValueError(name, "applies to antenna_pattern: gaussian only")
+        return self
+
+    def pattern_gain(self, directions: np.ndarray) -> np.ndarray | None:
+        """One-way power gain relative to the peak toward ``directions`` (..., 3) from the
+        radar; None for an isotropic pattern (every direction has the peak gain)."""
+        if self.antenna_pattern == "isotropic":
+            return None
+        from .core.antenna import gaussian_pattern
+
+        return gaussian_pattern(directions, azimuth_beamwidth_deg=self.azimuth_beamwidth_deg,
+                                elevation_beamwidth_deg=self.elevation_beamwidth_deg)
 
     @model_validator(mode="after")
     def _consistent(self) -> "RadarConfig":

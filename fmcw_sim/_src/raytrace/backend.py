@@ -567,6 +567,9 @@ class RaytraceBackend:
             tau = (legs.length_m + dL) / c  # (n_tx, nb, n)
             r = rcs[:, :, k] if whole else rcs[:, cols][:, :, k]
             amp = scale * legs.coef * np.sqrt(np.maximum(r, 0.0))
+            g_dep, g_arr = radar.pattern_gain(legs.dep), radar.pattern_gain(legs.arr)
+            if g_dep is not None:  # transmit along the departure, receive along the arrival direction
+                amp = amp * np.sqrt(g_dep * g_arr)
             # channel k*n_rx + m: plane-wave offsets of each antenna along the path's end directions
             off_tx = -(d_tx @ legs.dep.T) / c  # (n_tx, n)
             off_rx = -(d_rx @ legs.arr.T) / c  # (n_rx, n)
@@ -637,5 +640,6 @@ class RaytraceBackend:
         c = constants.c
         tau = length / c - (d_tx @ dep.T)[:, None, :] / c - (d_rx @ arr.T)[None, :, :] / c  # (n_tx, n_rx, n)
         tau = np.broadcast_to(tau.reshape(n_tx * n_rx, 1, -1), (n_tx * n_rx, n_t, coef.size))
-        amp = np.broadcast_to(scale * coef, tau.shape)
+        g_dep, g_arr = radar.pattern_gain(dep), radar.pattern_gain(arr)
+        amp = np.broadcast_to(scale * coef * (1.0 if g_dep is None else np.sqrt(g_dep * g_arr)), tau.shape)
         return Paths(np.ascontiguousarray(amp), np.ascontiguousarray(tau), np.zeros(tau.shape))
