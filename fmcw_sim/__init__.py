@@ -45,6 +45,7 @@ from ._src.dataset import Dataset, DatasetAttrs, DatasetReader, DatasetWriter, o
 from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
 # --- analysis
+from ._src.calibration import aspect_averaged_rcs_dbsm, rendered_rcs_dbsm
 from ._src.metrics import map_errors, target_region
 from ._src.noise import EmptyMaps, add_map_noise
 from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
@@ -67,6 +68,6 @@ __all__ = [
     "import_adc_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
     "render_to_file", "write_preview",
     # analysis
-    "EmptyMaps", "Spectrogram", "add_map_noise", "clean_map_db", "compute_spectrogram", "map_errors", "noise_gain",
-    "save_spectrogram", "target_region", "window",
+    "EmptyMaps", "Spectrogram", "add_map_noise", "aspect_averaged_rcs_dbsm", "clean_map_db", "compute_spectrogram",
+    "map_errors", "noise_gain", "rendered_rcs_dbsm", "save_spectrogram", "target_region", "window",
 ]

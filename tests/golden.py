@@ -27,6 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = Path(__file__).resolve().parent / "data" / "golden_checksums.json"
 
+#: an override key that sets every pedestrian's and cyclist's rcs_model
+RCS = "targets.rcs_model"
 #: (name, scene file, overrides); every case renders to a dataset file through the public API
 SCENE_CASES = [
     ("points_rd_direct", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "rd-direct"}),
@@ -34,15 +36,22 @@ SCENE_CASES = [
     ("points_chirp", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "chirp"}),
     ("points_sample", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "sample"}),
     ("points_chirp_f32", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "chirp", "precision": "float32"}),
-    ("pedestrian_chirp", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp"}),
-    ("pedestrian_rd_direct", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "rd-direct"}),
-    ("cyclist_chirp", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp"}),
-    ("cyclist_frame", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "frame"}),
+    # the parts' own RCS (rcs_model: chen-ellipsoid), as recorded before the refactor
+    ("pedestrian_chirp", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
+    ("pedestrian_rd_direct", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "rd-direct",
+                                                                RCS: "chen-ellipsoid"}),
+    ("cyclist_chirp", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
+    ("cyclist_frame", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "frame", RCS: "chen-ellipsoid"}),
+    # the calibrated default (issue 11), recorded when it became the default
+    ("pedestrian_chirp_calibrated", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp"}),
+    ("cyclist_chirp_calibrated", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp"}),
 ]
 #: ray traced at every chirp, re-traced every 32 chirps (set explicitly: defaults may change)
 RAYTRACE_CASE = ("pedestrian_over_ground_raytrace", "scenes/pedestrian_over_ground.yaml",
-                 {"frames": 1, "fidelity": "chirp", "raytrace": {"retrace_every_chirps": 32}})
-DATASET_CASE = ("paper_dataset_3x2", "scenes/paper_dataset.yaml", {"n_sequences": 3, "frames": 2})
+                 {"frames": 1, "fidelity": "chirp", "raytrace": {"retrace_every_chirps": 32}, RCS: "chen-ellipsoid"})
+DATASET_CASE = ("paper_dataset_3x2", "scenes/paper_dataset.yaml",
+                {"n_sequences": 3, "frames": 2, "pedestrian": {"rcs_model": "chen-ellipsoid"},
+                 "cyclist": {"rcs_model": "chen-ellipsoid"}})
 ARRAYS = ("rd_db", "rd_clean_db", "boxes", "targets")
 #: Sionna RT on the CPU is not bit-reproducible (float32 traces, thread order): two runs of
 #: the same ray-traced frame differ by up to 1e-4 dB. Its maps are stored whole and
@@ -78,13 +87,19 @@ def render_case(case, tmp: Path, *, write_maps: bool = False) -> dict:
 
     name, path, overrides = case
     if case is DATASET_CASE:
-        cfg = fs.load_dataset_config(ROOT / path).with_overrides(**overrides)
+        base = fs.load_dataset_config(ROOT / path).model_dump(mode="json")
+        for k, v in overrides.items():
+            base[k] = {**base[k], **v} if isinstance(v, dict) else v
+        cfg = fs.dataset_config_from_dict(base)
         out = fs.render_dataset_to_file(cfg, tmp / f"{name}.h5")
     else:
         scene = fs.load_scene(ROOT / path)
         d = scene.to_dict()
         for k, v in overrides.items():
-            d[k] = {**d.get(k, {}), **v} if isinstance(v, dict) else v
+            if k == RCS:
+                d["targets"] = [{**t, "rcs_model": v} if t["type"] != "point" else t for t in d["targets"]]
+            else:
+                d[k] = {**d.get(k, {}), **v} if isinstance(v, dict) else v
         scene = fs.scene_from_dict(d)
         out = fs.render_to_file(scene, tmp / f"{name}.h5")
     ds = fs.read_dataset(out)

@@ -177,6 +177,7 @@ class PedestrianDist(BaseModel):
     speed_mps: Dist = Uniform(uniform=(0.7, 1.8))
     arms_still: Number = Field(default=0.1, ge=0.0, le=1.0)
     points_per_segment: StrictInt = Field(default=1, ge=1, le=64)
+    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
 
 
 class CyclistDist(BaseModel):
@@ -187,6 +188,7 @@ class CyclistDist(BaseModel):
     n_spokes: StrictInt = Field(default=32, ge=1, le=72)
     gear_ratio: Dist = Uniform(uniform=(1.8, 3.2))
     coasting: Number = Field(default=0.2, ge=0.0, le=1.0)
+    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
 
 
 class DatasetConfig(BaseModel):
@@ -280,7 +282,7 @@ class DatasetConfig(BaseModel):
                 targets.append({"type": "pedestrian", "position_m": pos, "heading_deg": float(heading % 360),
                                 "speed_mps": v, "height_m": h, "gait_phase": float(rng.random()),
                                 "arms": "still" if rng.random() < d.arms_still else "swing",
-                                "points_per_segment": d.points_per_segment})
+                                "points_per_segment": d.points_per_segment, "rcs_model": d.rcs_model})
             else:
                 d = self.cyclist
                 targets.append({"type": "cyclist", "position_m": pos, "heading_deg": float(heading % 360),
@@ -289,7 +291,7 @@ class DatasetConfig(BaseModel):
                                 "wheel_radius_m": draw(d.wheel_radius_m, rng), "n_spokes": d.n_spokes,
                                 "gear_ratio": draw(d.gear_ratio, rng), "coasting": bool(rng.random() < d.coasting),
                                 "crank_phase_deg": float(rng.uniform(0, 360)),
-                                "wheel_phase_deg": float(rng.uniform(0, 360))})
+                                "wheel_phase_deg": float(rng.uniform(0, 360)), "rcs_model": d.rcs_model})
         doc = {"radar": radar.model_dump(mode="json"), "frames": self.frames, "seed": self.seed,
                "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity, "backend": self.backend,
                "tolerance_db": self.tolerance_db, "precision": self.precision,

@@ -13,7 +13,7 @@ along +x, 0 walks away from it along boresight and 180 towards it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, model_validator
@@ -129,7 +129,13 @@ def _rotate_z(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 
 class _MovingTarget(BaseModel):
-    """Shared ground motion: start point, heading or waypoints, speed."""
+    """Shared ground motion: start point, heading or waypoints, speed; and the RCS model.
+
+    ``rcs_model``: ``calibrated`` (default) scales the parts' RCS so that the target's
+    total, as a radar sees it, matches published 77 GHz measurements (see
+    ``CALIBRATION_DB``), keeping every part's aspect dependence and micro-Doppler;
+    ``chen-ellipsoid`` keeps the parts' own model unscaled.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
@@ -137,6 +143,10 @@ class _MovingTarget(BaseModel):
     heading_deg: Number | None = Field(default=None, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
     speed_mps: Number = Field(default=1.4, ge=0.0)
     waypoints_m: tuple[XY, ...] | None = None
+    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
+
+    #: (aspect deg, dB added to every part) of ``rcs_model: calibrated``; set per class
+    CALIBRATION_DB: ClassVar[tuple[tuple[float, float], ...]] = ((0.0, 0.0), (180.0, 0.0))
 
     @model_validator(mode="after")
     def _path(self):
@@ -211,7 +221,23 @@ class _MovingTarget(BaseModel):
             full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
             full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
             rcs = full
+        if self.rcs_model == "calibrated":
+            rcs = rcs * self.calibration_factor(t[mid], radar_position_m)[..., None]
         return Scatterers(pos, vel, rcs)
+
+    def aspect_deg(self, t_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Angle (deg, 0..180) between the heading and the line of sight to the radar:
+        0 coming straight at it (front), 90 crossing (side), 180 going away (rear)."""
+        ground, heading = self.ground_track(t_s)
+        to_radar = np.asarray(radar_position_m, dtype=np.float64)[:2] - ground[..., :2]
+        norm = np.maximum(np.linalg.norm(to_radar, axis=-1), 1e-12)
+        cos = (np.cos(heading) * to_radar[..., 0] + np.sin(heading) * to_radar[..., 1]) / norm
+        return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    def calibration_factor(self, t_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Power factor of ``rcs_model: calibrated`` at times ``t_s`` (interpolated in aspect)."""
+        angles, db = (np.array(c) for c in zip(*self.CALIBRATION_DB))
+        return 10.0 ** (np.interp(self.aspect_deg(t_s, radar_position_m), angles, db) / 10.0)
 
     def reference_from(self, scatterers: Scatterers, k: int, per: int, index: int):
         """Reference state from scatterers evaluated at times ``[..., index]``, or None to recompute."""
@@ -224,6 +250,22 @@ class _MovingTarget(BaseModel):
         return p[1], (p[2] - p[0]) / (2 * _FD_STEP_S)
 
 
+#: Published aspect-averaged RCS of an adult pedestrian at 77 GHz: -8.1 dBsm, the value
+#: MATLAB's backscatterPedestrian scales its model to (after Fortuny-Guasch & Chareau,
+#: JRC EUR 25762, 2013, and Yamada, R&D Review of Toyota CRDL 39(4), 2004).
+PEDESTRIAN_RCS_DBSM = -8.1
+#: Published bicyclist RCS at 77 GHz by sector (Belgiovane & Chen, "Bicycles and human
+#: riders backscattering at 77 GHz", EuCAP 2016, as MATLAB's backscatterBicyclist uses
+#: them for the bicycle with its rider): front and rear -11.6, oblique -13.2, side
+#: -8.1 dBsm. Interpreted as the values at the sector centres 0, 45, 90, 135, 180 deg.
+BICYCLIST_RCS_DBSM = ((0.0, -11.6), (45.0, -13.2), (90.0, -8.1), (135.0, -13.2), (180.0, -11.6))
+#: What the unscaled parts give (``rcs_model: chen-ellipsoid``), measured with
+#: fmcw_sim._src.calibration (rendered power of a 1.75 m walker at 1.4 m/s and of a
+#: 32-spoke cyclist at 4 m/s, 8 m away, 8 phases): the calibration is the difference.
+_CHEN_PEDESTRIAN_AVERAGE_DBSM = -0.54
+_CHEN_CYCLIST_DBSM = ((0.0, 4.39), (45.0, 5.74), (90.0, 5.34), (135.0, 2.81), (180.0, 6.30))
+
+
 class PedestrianTarget(_MovingTarget):
     """A walking person: Boulic-Thalmann gait, 16 ellipsoid segments.
 
@@ -233,6 +275,9 @@ class PedestrianTarget(_MovingTarget):
     ``points_per_segment`` (scatterers along each segment, RCS shared equally: an
     extended target's range spread). Labels refer to the torso centre.
     """
+
+    CALIBRATION_DB: ClassVar = ((0.0, PEDESTRIAN_RCS_DBSM - _CHEN_PEDESTRIAN_AVERAGE_DBSM),
+                                (180.0, PEDESTRIAN_RCS_DBSM - _CHEN_PEDESTRIAN_AVERAGE_DBSM))
 
     type: Literal["pedestrian"] = "pedestrian"
     height_m: Number = Field(default=1.75, ge=0.5, le=2.5)
@@ -320,6 +365,9 @@ class CyclistTarget(_MovingTarget):
     ``rider_height_m``, ``crank_phase_deg`` and ``wheel_phase_deg`` (start angles).
     Labels refer to the bike's centre at axle height.
     """
+
+    CALIBRATION_DB: ClassVar = tuple((a, pub - chen) for (a, pub), (_, chen) in zip(BICYCLIST_RCS_DBSM,
+                                                                                       _CHEN_CYCLIST_DBSM))
 
     type: Literal["cyclist"] = "cyclist"
     speed_mps: Number = Field(default=4.0, ge=0.0, le=30.0)
