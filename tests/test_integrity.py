@@ -70,19 +70,24 @@ def test_concurrent_cli_runs_on_one_output(tmp_path):
     assert np.array_equal(a.rd_db, b.rd_db) and np.array_equal(a.boxes, b.boxes)
 
 
+def kill_9_once_started(argv: list[str], out: Path, after_s: float) -> None:
+    """Start ``argv``, wait for its .partial, let it run ``after_s`` more, kill -9 it."""
+    p = subprocess.Popen(argv, cwd=ROOT)
+    deadline = time.time() + 60
+    while not partial_path(out).exists():
+        assert time.time() < deadline
+        time.sleep(0.01)
+    time.sleep(after_s)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+
+
 def test_kill_9_leaves_no_stale_lock(tmp_path):
     """flock locks die with their process: after kill -9 the same command resumes."""
     out = tmp_path / "k.h5"
     code = ("import sys, fmcw_sim as fs\n"
             "fs.render_to_file(fs.load_scene('scenes/point_targets.yaml').with_overrides(frames=2000), sys.argv[1])\n")
-    p = subprocess.Popen([sys.executable, "-c", code, str(out)], cwd=ROOT)
-    deadline = time.time() + 60
-    while not partial_path(out).exists():
-        assert time.time() < deadline
-        time.sleep(0.02)
-    time.sleep(0.5)
-    p.send_signal(signal.SIGKILL)
-    p.wait()
+    kill_9_once_started([sys.executable, "-c", code, str(out)], out, 0.5)
     assert (tmp_path / "k.h5.lock").exists() and not out.exists()
     with DatasetWriter(out, attrs(), SHAPE):  # the lock is free
         pass
@@ -259,14 +264,7 @@ def test_kill_9_mid_render_dataset_then_resume_gives_the_uninterrupted_file(tmp_
             "2", "--fidelity", "rd-direct", "--no-progress"]
     out = tmp_path / "a.h5"
     for _ in range(2):  # killed twice, at different points
-        p = subprocess.Popen(argv + ["-o", str(out)], cwd=ROOT)
-        deadline = time.time() + 60
-        while not partial_path(out).exists():
-            assert time.time() < deadline
-            time.sleep(0.01)
-        time.sleep(0.4)
-        p.send_signal(signal.SIGKILL)
-        p.wait()
+        kill_9_once_started(argv + ["-o", str(out)], out, 0.4)
         if out.exists():
             pytest.skip("the run finished before it could be killed")
     assert subprocess.run(argv + ["-o", str(out)], cwd=ROOT, capture_output=True).returncode == 0
