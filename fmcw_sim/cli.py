@@ -241,8 +241,11 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def _quiet_hdf5_cleanup(unraisable) -> None:
-    """HDF5's own failed clean-up after an I/O error the CLI has already reported."""
-    if "h5py" not in repr(getattr(unraisable, "object", "")) and "ObjectID" not in str(unraisable.err_msg or ""):
+    """HDF5's own failed clean-up after an I/O error the CLI has already reported (only then)."""
+    from ._src import dataset
+
+    hdf5 = "h5py" in repr(getattr(unraisable, "object", "")) or "ObjectID" in str(unraisable.err_msg or "")
+    if not (dataset.HDF5_ABANDONED and hdf5):
         sys.__unraisablehook__(unraisable)
 
 

@@ -239,8 +239,7 @@ class DatasetAttrs:
         kw["format_version"] = fmt
         if fmt == 1:
             kw = _upgrade_format_1(kw, raw)
-        extra_keys = json.loads(raw["extra_keys"]) if "extra_keys" in raw else sorted(
-            set(raw) - names - {"radar_json", "job_key", "extra_keys"})
+        extra_keys = json.loads(raw["extra_keys"]) if "extra_keys" in raw else sorted(set(raw) - _ATTR_NAMES)
         kw["extra"] = {k: raw[k] for k in extra_keys if k in raw}
         kw.setdefault("generator", "unknown")
         kw.setdefault("backend", {"simulated": "analytic"}.get(raw["source"], raw["source"]))
@@ -326,6 +325,7 @@ class DatasetWriter:
                               "sequence": self.sequence_fields, "format": FORMAT_VERSION}, sort_keys=True, default=str)
         self.job_key = hashlib.sha256(key_src.encode()).hexdigest()
         self._f: h5py.File | None = None
+        self._lock: OutputLock | None = None
         self._lock = OutputLock(self.path)  # before anything of the output is touched
         try:
             self._open(resume, range_m, velocity_mps)
@@ -613,7 +613,7 @@ class DatasetWriter:
             except (OSError, RuntimeError):  # a full disk may refuse the last flush: the .partial stays
                 pass
             self._f = None
-        if getattr(self, "_lock", None) is not None:
+        if self._lock is not None:
             self._lock.release()
             self._lock = None
 
@@ -741,27 +741,29 @@ class DatasetReader:
         raw_attrs = dict(f.attrs)
         checksums = raw_attrs.pop("checksums", None)
         self.attrs = DatasetAttrs.from_hdf5(raw_attrs, p)
+        tables = {}  # read once: checked against their CRC, then used
+        for name in _checked_tables(f):
+            try:
+                tables[name] = f[name][...]
+            except (OSError, RuntimeError, ValueError, TypeError) as exc:
+                raise DatasetError(f"{p}: corrupt data in '{name}' ({exc})") from None
         if checksums is not None:
             try:
                 want = json.loads(checksums)
             except (TypeError, ValueError):
                 raise DatasetError(f"{p}: attribute 'checksums' is not valid JSON") from None
-            for name in _checked_tables(f):
-                try:
-                    got = table_crc32(f[name][...])
-                except (OSError, RuntimeError, ValueError) as exc:
-                    raise DatasetError(f"{p}: corrupt data in '{name}' ({exc})") from None
-                if name not in want or got != want[name]:
+            for name, values in tables.items():
+                if name not in want or table_crc32(values) != want[name]:
                     raise DatasetError(f"{p}: table '{name}' fails its checksum: the file is damaged there")
         elif self.attrs.format_version >= 2:
             raise DatasetError(f"{p}: attribute 'checksums' is missing (format 2 files have one)")
         self._has_crc = "frame_crc" in f
         try:
             rd = f["rd_db"]
-            self.range_m = np.asarray(f["range_m"][...], dtype=np.float64)
-            self.velocity_mps = np.asarray(f["velocity_mps"][...], dtype=np.float64)
-            boxes = np.asarray(f["boxes"][...])
-            self.targets = np.asarray(f["targets"][...], dtype=np.float64) if "targets" in f else empty_targets()
+            self.range_m = np.asarray(tables["range_m"], dtype=np.float64)
+            self.velocity_mps = np.asarray(tables["velocity_mps"], dtype=np.float64)
+            boxes = np.asarray(tables["boxes"])
+            self.targets = np.asarray(tables["targets"], dtype=np.float64) if "targets" in tables else empty_targets()
             self.classes = tuple(json.loads(f["boxes"].attrs.get("classes", "[]"))) or CLASSES
             shape = tuple(rd.shape)
             clean = tuple(f["rd_clean_db"].shape) if "rd_clean_db" in f else None
@@ -874,7 +876,8 @@ class DatasetReader:
         return Dataset(rd_db=self.rd_db[...], rd_clean_db=None if self.rd_clean_db is None else self.rd_clean_db[...],
                        range_m=self.range_m, velocity_mps=self.velocity_mps, boxes=self.boxes, targets=self.targets,
                        classes=self.classes, adc=self.adc[...] if load_adc and self.adc is not None else None,
-                       attrs=self.attrs, sequences={n: [self.sequence_info(s)[n] for s in range(self.n_sequences)]
+                       attrs=self.attrs, sequences={n: [v.decode() if isinstance(v, bytes) else str(v)
+                                                        for v in self._read(sequence_table(n), slice(None))]
                                                     for n in self.sequence_fields()})
 
 

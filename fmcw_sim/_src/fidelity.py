@@ -331,12 +331,13 @@ def resolve(scene: Scene) -> Resolution:
     projected on the path's directions at it, at most twice the direct path's rate),
     so the levels' error is predicted from the direct paths' kinematics."""
     backend, backend_why = resolve_backend(scene)
+    # only what is asked needs the prediction (render_frame resolves every frame it is not given a level)
+    pred = predict_errors(scene) if backend == "raytrace" or scene.fidelity == "auto" else None
     k, k_why = None, ""
     if backend == "raytrace":
-        k, k_why, _ = retrace_choice(scene)
+        k, k_why, _ = retrace_choice(scene, pred)
     if scene.fidelity != "auto":
         return Resolution(backend, scene.fidelity, k, backend_why, "set in the scene", k_why)
-    pred = predict_errors(scene)
     level, why = pred.pick(scene.tolerance_db)
     if level == "rd-direct" and scene.impairments is not None and scene.impairments.any:
         level, why = pred.pick(scene.tolerance_db, levels=LEVELS[1:])

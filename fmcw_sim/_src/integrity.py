@@ -138,7 +138,8 @@ def table_crc32(values) -> int:
 
 
 # ------------------------------------------------------------------ room
-def _available_memory_bytes() -> int | None:
+def available_memory_bytes() -> int | None:
+    """Memory the system can give without swapping (MemAvailable), or None if unknown."""
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
@@ -173,6 +174,14 @@ def room_left_bytes(path: str | Path) -> int | None:
     return room
 
 
+def existing_folder(path: str | Path) -> Path:
+    """The nearest folder above ``path`` that exists (where its file will be created)."""
+    folder = Path(path).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
 def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
 
@@ -185,9 +194,7 @@ def check_room(path: str | Path, *, disk_bytes: int, memory_bytes: int, what: st
     shrinks it); the environment variable ``FMCW_SIM_SKIP_SPACE_CHECK=1`` turns the
     disk check off (e.g. on a filesystem that reports no free space).
     """
-    folder = Path(path).parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
+    folder = existing_folder(path)
     if os.environ.get("FMCW_SIM_SKIP_SPACE_CHECK") != "1":
         try:
             free = shutil.disk_usage(folder).free
@@ -197,7 +204,7 @@ def check_room(path: str | Path, *, disk_bytes: int, memory_bytes: int, what: st
             raise DatasetError(f"{path}: {what} needs up to {_gib(disk_bytes)} (uncompressed) but {folder} has "
                                f"{_gib(free)} free; free space, write elsewhere, or make a smaller job "
                                "(FMCW_SIM_SKIP_SPACE_CHECK=1 skips this check)")
-    avail = _available_memory_bytes()
+    avail = available_memory_bytes()
     if avail is not None and memory_bytes > avail:
         raise DatasetError(f"{path}: {what} needs about {_gib(memory_bytes)} of memory to track its frames but "
                            f"{_gib(avail)} is available; make a smaller job (fewer sequences or frames)")

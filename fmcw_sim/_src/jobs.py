@@ -26,6 +26,7 @@ def check_writable(*paths) -> None:
     import os
 
     from .errors import DatasetError
+    from .integrity import existing_folder
 
     for p in paths:
         if p is None:
@@ -33,9 +34,7 @@ def check_writable(*paths) -> None:
         p = Path(p)
         if p.is_dir():
             raise DatasetError(f"{p}: is a directory; give a file name")
-        folder = p.parent
-        while not folder.exists() and folder != folder.parent:
-            folder = folder.parent
+        folder = existing_folder(p)
         if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
             raise DatasetError(f"{p}: cannot be written (no writable folder {folder})")
 

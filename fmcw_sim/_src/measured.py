@@ -48,12 +48,6 @@ def _codes(a: np.ndarray, codes: str) -> np.ndarray:
 _MEMORY_SHARE = 0.5
 
 
-def _memory_available() -> int | None:
-    from .integrity import _available_memory_bytes
-
-    return _available_memory_bytes()
-
-
 def load_adc(path: str | Path, radar: RadarConfig, *, codes: str = "auto", iq_order: str = "iq",
              nonfinite: str = "error") -> np.ndarray:
     """Read a raw capture as a cube (see :func:`load_adc_counted`)."""
@@ -92,7 +86,9 @@ def load_adc_counted(path: str | Path, radar: RadarConfig, *, codes: str = "auto
     n_s, n_c, n_ch = radar.samples_per_chirp, radar.chirps_per_frame, radar.n_channels
     complex_data = radar.sampling == "complex"
     suffix = path.suffix.lower()
-    avail = _memory_available()
+    from .integrity import available_memory_bytes
+
+    avail = available_memory_bytes()
     if suffix == ".npy":
         try:  # the header first: shape and size before any sample is read
             a = np.load(path, allow_pickle=False, mmap_mode="r")

@@ -23,7 +23,7 @@ import numpy as np
 
 from .dataset import DatasetReader, open_dataset
 from .db import POWER_UNITS, convert_db
-from .errors import ConfigError
+from .errors import ConfigError, DatasetError
 
 
 def add_map_noise(clean_db: np.ndarray, noise_db: np.ndarray) -> np.ndarray:
@@ -62,7 +62,7 @@ class EmptyMaps:
         self.path = Path(path)
         try:
             self.reader: DatasetReader = open_dataset(self.path)
-        except Exception as exc:  # DatasetError: say which field pointed there
+        except DatasetError as exc:  # say which field pointed there
             raise ConfigError(field, str(exc)) from None
         if self.reader.map_shape != tuple(map_shape):
             raise ConfigError(field, f"{self.path.name} holds {self.reader.map_shape[0]} x "

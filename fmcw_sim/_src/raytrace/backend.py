@@ -204,7 +204,7 @@ def extrapolation_error_db(scene, every: int, *, relevance_db: float = 20.0) -> 
     return worst
 
 
-def retrace_choice(scene) -> tuple[int, str, float]:
+def retrace_choice(scene, prediction=None) -> tuple[int, str, float]:
     """Chirps per trace, why, and the predicted error (dB) of that choice.
 
     ``raytrace.retrace_every_chirps`` when set; else, when ``retrace_wavelengths`` is
@@ -232,7 +232,7 @@ def retrace_choice(scene) -> tuple[int, str, float]:
             rt.retrace_wavelengths * radar.wavelength_m / (vmax * radar.chirp_interval_s)))))
         return k, f"no part moves more than {rt.retrace_wavelengths:g} wavelengths between traces", \
             extrapolation_error_db(scene, k)
-    pred = predict_errors(scene)
+    pred = prediction if prediction is not None else predict_errors(scene)
     level = pred.pick(scene.tolerance_db)[0] if scene.fidelity == "auto" else scene.fidelity
     left = scene.tolerance_db - pred.errors_db[level]
     budget = max(left, RETRACE_BUDGET_SHARE * scene.tolerance_db)
