@@ -23,11 +23,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 READER = r"""
-import json, resource, sys, time
+import json, sys, time
 import numpy as np
 import fmcw_sim as fs
+
+
+def peak_rss_kib():  # this process's own peak (getrusage would include the parent's, through exec)
+    with open("/proc/self/status") as fh:
+        return next(int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM:"))
+
+
 path, reads = sys.argv[1], int(sys.argv[2])
-rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+rss0 = peak_rss_kib()
 t0 = time.perf_counter()
 with fs.open_dataset(path) as ds:
     t_open = time.perf_counter() - t0
@@ -41,7 +48,7 @@ with fs.open_dataset(path) as ds:
     dt = time.perf_counter() - t0
     shape = ds.shape
 print(json.dumps({"shape": shape, "open_s": t_open, "fps": reads / dt, "ms_per_frame": 1e3 * dt / reads,
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "peak_rss_mb": peak_rss_kib() / 1024,
                   "rss_after_import_mb": rss0 / 1024}))
 """
 
@@ -59,12 +66,15 @@ def main() -> None:
     config = fs.load_dataset_config(ROOT / "scenes" / "paper_dataset.yaml")
     config = config.model_copy(update={"n_sequences": args.sequences, "frames": args.frames,
                                        "fidelity": "rd-direct"})
+    fresh = True
     if out.exists():
-        with fs.open_dataset(out) as ds:
-            fresh = ds.shape[:2] != (args.sequences, args.frames)
-    else:
-        fresh = True
+        try:
+            with fs.open_dataset(out) as ds:
+                fresh = ds.shape[:2] != (args.sequences, args.frames)
+        except fs.DatasetError as exc:  # an older format or a damaged file: render it again
+            print(f"re-rendering: {exc}")
     if fresh:
+        out.unlink(missing_ok=True)
         t = time.perf_counter()
         fs.render_dataset_to_file(config, out, progress=True, resume=True)
         print(f"rendered {args.sequences} x {args.frames} frames in {time.perf_counter() - t:.0f} s")

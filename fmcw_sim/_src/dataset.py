@@ -680,32 +680,38 @@ class DatasetReader:
         except (OSError, RuntimeError, KeyError) as exc:
             raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
 
+    #: frame_crc tables up to this many entries are held in memory after the first read
+    #: (an HDF5 read per map would halve the reading rate); larger ones are read per request
+    _CRC_IN_MEMORY = 1 << 22
+
+    def _frame_crc(self):
+        if getattr(self, "_crc_pid", None) != os.getpid():
+            table = self._file()["frame_crc"]
+            self._crc_table = table[...] if table.size <= self._CRC_IN_MEMORY else table
+            self._crc_pid = os.getpid()
+        return self._crc_table
+
     def _read_frames(self, name: str, index) -> np.ndarray:
         """Whole frames are read and checked against their CRC, then indexed within."""
         idx = index if isinstance(index, tuple) else (index,)
-        ndim = len(self._file()[name].shape)
+        ds = self._file()[name]
         if any(i is Ellipsis for i in idx):
             k = next(j for j, i in enumerate(idx) if i is Ellipsis)
-            idx = idx[:k] + (slice(None),) * (ndim - len(idx) + 1) + idx[k + 1:]
+            idx = idx[:k] + (slice(None),) * (ds.ndim - len(idx) + 1) + idx[k + 1:]
         lead = tuple(idx[:2]) + (slice(None),) * max(0, 2 - len(idx))
         rest = tuple(idx[2:])
-        col = _FRAME_ARRAYS.index(name)
         try:
-            data = self._file()[name][lead]
-            crc = self._file()["frame_crc"][lead + (col,)]
+            data = ds[lead]
+            crc = self._frame_crc()[lead + (_FRAME_ARRAYS.index(name),)]
         except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
-        frame_shape = self._file()[name].shape[2:]
-        flat = np.asarray(data).reshape((-1,) + frame_shape)
-        sums = np.asarray(crc).reshape(-1)
-        seqs = np.arange(self.shape[0])[lead[0]]
-        frames = np.arange(self.shape[1])[lead[1]]
-        for k, (frame_data, want) in enumerate(zip(flat, sums)):
+        flat = np.asarray(data).reshape((-1,) + ds.shape[2:])
+        for k, (frame_data, want) in enumerate(zip(flat, np.asarray(crc).reshape(-1))):
             if crc32(frame_data) != int(want):
-                s = np.atleast_1d(seqs)[k // np.atleast_1d(frames).size]
-                f = np.atleast_1d(frames)[k % np.atleast_1d(frames).size]
-                raise DatasetError(f"{self.path}: {name} of sequence {s}, frame {f} fails its checksum: the file "
-                                   "is damaged there")
+                seqs = np.atleast_1d(np.arange(self.shape[0])[lead[0]])
+                frames = np.atleast_1d(np.arange(self.shape[1])[lead[1]])
+                raise DatasetError(f"{self.path}: {name} of sequence {seqs[k // frames.size]}, frame "
+                                   f"{frames[k % frames.size]} fails its checksum: the file is damaged there")
         n_lead = sum(not isinstance(i, (int, np.integer)) for i in lead)
         return data[(slice(None),) * n_lead + rest] if rest else data
 
@@ -723,6 +729,8 @@ class DatasetReader:
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state["_f"], state["_pid"] = None, -1
+        state.pop("_crc_table", None)
+        state.pop("_crc_pid", None)
         return state
 
     def __setstate__(self, state: dict) -> None:
