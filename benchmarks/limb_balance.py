@@ -1,6 +1,6 @@
 """Limb/torso balance and micro-Doppler envelope of the walking and riding models.
 
-    python benchmarks/limb_balance.py [--phases 8]
+    python benchmarks/limb_balance.py [--phases 8] [--figure docs/img/cyclist_part_models.png]
 
 The numbers issue 11 (part 2) asks for, before and after a thickness-dependent part
 RCS. For a walker (1.75 m, 1.4 m/s) and a cyclist (32 spokes, 4 m/s) 8 m away,
@@ -14,9 +14,16 @@ a radial velocity), one noise-free frame at ``chirp`` per gait or crank phase:
   summed over the target's range bins) is within X dB of its peak, over the body's
   |velocity|, for X = 10 ... 35 dB.
 
-Averaged over the phases (the envelope: median). The part RCS model is Chen's
-ellipsoid per body segment (a segment seen side-on scores pi c^2 whatever its
-radius), rim and spoke points of equal RCS: the "before" of part 2.
+Averaged over the phases (the envelope: median). For both part models: Chen's
+(``rcs_model: chen-ellipsoid``: a spheroid per body segment, which seen side-on
+scores pi c^2 whatever its radius, and rim, spoke and tube points of fixed RCS), the
+"before" of part 2, and physical optics (``physical-optics``; ``calibrated``, the
+default, is it scaled per aspect, so its balance is the same): barrels whose return
+scales with radius x length, and cylinder elements whose glints follow their
+orientation to the line of sight (fmcw_sim/_src/core/rcs.py).
+
+``--figure PNG``: the cyclist of scenes/cyclist_towards.yaml under both models, a
+noise-free RD frame and a 2 s spectrogram each (the README's before/after figure).
 """
 
 from __future__ import annotations
@@ -54,20 +61,68 @@ def frame_metrics(target: dict, aspect_deg: float, phase: float) -> tuple[float,
     return ratio_db, env
 
 
+def figure(png: str) -> None:
+    """RD frame and spectrogram of scenes/cyclist_towards.yaml, Chen's parts vs physical optics."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fmcw_sim._src.spectrogram import compute_spectrogram
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5), constrained_layout=True)
+    for col, model in enumerate(("chen-ellipsoid", "calibrated")):
+        d = {**_yaml("scenes/cyclist_towards.yaml"), "noise": {"thermal": False}}
+        d["targets"] = [{**t, "rcs_model": model} for t in d["targets"]]
+        scene = fs.scene_from_dict(d)
+        radar = scene.radar
+        f = fs.render_frame(scene, 0)
+        rd = f.rd_clean_db.astype(np.float64)
+        top = rd.max()
+        ax = axes[0, col]
+        ax.imshow(rd, origin="lower", aspect="auto", cmap="viridis", vmin=top - 50, vmax=top,
+                  extent=[radar.range_axis_m[0], radar.range_axis_m[-1], radar.velocity_axis_mps[0],
+                          radar.velocity_axis_mps[-1]])
+        ax.set(xlim=(9.5, 13.5), xlabel="range (m)", ylabel="radial velocity (m/s)",
+               title=f"rcs_model: {model}: RD frame 0 (50 dB shown)")
+        spec = compute_spectrogram(scene, duration_s=2.0, clean=True, level="chirp", range_m=(9.0, 14.0))
+        p = spec.power_db
+        ax = axes[1, col]
+        ax.imshow(p.T, origin="lower", aspect="auto", cmap="magma", vmin=p.max() - 50, vmax=p.max(),
+                  extent=[spec.times_s[0], spec.times_s[-1], spec.velocity_mps[0], spec.velocity_mps[-1]])
+        ax.set(xlabel="time (s)", ylabel="radial velocity (m/s)", title=f"rcs_model: {model}: spectrogram")
+    fig.suptitle("Cyclist riding at the radar (scenes/cyclist_towards.yaml, noise off): Chen's fixed-RCS rim and "
+                 "spoke points (left) vs physical-optics glints (right)")
+    fig.savefig(png, dpi=80)
+    print(f"wrote {png}")
+
+
+def _yaml(path: str) -> dict:
+    import yaml
+
+    with open(path) as fh:
+        return yaml.safe_load(fh)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--phases", type=int, default=8)
+    ap.add_argument("--figure", help="also write the before/after cyclist figure to this PNG")
     args = ap.parse_args()
+    if args.figure:
+        figure(args.figure)
     targets = [("walker 1.75 m, 1.4 m/s", {"type": "pedestrian", "height_m": 1.75, "speed_mps": 1.4}),
                ("cyclist 32 spokes, 4 m/s", {"type": "cyclist", "n_spokes": 32, "speed_mps": 4.0})]
-    print("| target | aspect | parts vs body line (dB) | " + " | ".join(f"envelope {x} dB" for x in LEVELS_DB) + " |")
-    print("|---|---|---|" + "---|" * len(LEVELS_DB))
+    print("| target | rcs_model | aspect | parts vs body line (dB) | " + " | ".join(f"envelope {x} dB" for x in LEVELS_DB) + " |")
+    print("|---|---|---|---|" + "---|" * len(LEVELS_DB))
     for label, t in targets:
-        for aspect in (0.0, 60.0):
-            rows = [frame_metrics(t, aspect, k / args.phases) for k in range(args.phases)]
-            ratio = 10 * np.log10(np.mean([10 ** (r / 10) for r, _ in rows]))
-            env = np.median(np.array([e for _, e in rows]), axis=0)
-            print(f"| {label} | {aspect:g} | {ratio:.2f} | " + " | ".join(f"{e:.2f}" for e in env) + " |", flush=True)
+        for model in ("chen-ellipsoid", "physical-optics"):
+            for aspect in (0.0, 60.0):
+                rows = [frame_metrics({**t, "rcs_model": model}, aspect, k / args.phases) for k in range(args.phases)]
+                ratio = 10 * np.log10(np.mean([10 ** (r / 10) for r, _ in rows]))
+                env = np.median(np.array([e for _, e in rows]), axis=0)
+                print(f"| {label} | {model} | {aspect:g} | {ratio:.2f} | " + " | ".join(f"{e:.2f}" for e in env)
+                      + " |", flush=True)
 
 
 if __name__ == "__main__":

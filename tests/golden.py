@@ -10,7 +10,7 @@ each array against stored summary statistics to 1e-6 relative instead.
 
 Regenerate (only when a change of numbers is intended, and say so in the commit)::
 
-    python tests/golden.py --write
+    python tests/golden.py --write [CASE ...]
 """
 
 from __future__ import annotations
@@ -117,11 +117,21 @@ def all_cases():
 
 
 if __name__ == "__main__":
+    # python tests/golden.py --write [CASE ...]: all cases, or only the named ones (the
+    # others keep their recorded values)
     if "--write" not in sys.argv:
-        sys.exit("usage: python tests/golden.py --write")
+        sys.exit("usage: python tests/golden.py --write [CASE ...]")
+    names = [a for a in sys.argv[1:] if a != "--write"]
+    known = {c[0] for c in all_cases()}
+    if set(names) - known:
+        sys.exit(f"unknown case(s) {sorted(set(names) - known)}; known: {sorted(known)}")
+    chosen = [c for c in all_cases() if not names or c[0] in names]
+    data = json.loads(GOLDEN.read_text()) if names else {"cases": {}}
+    if names and data["platform"] != platform_key():
+        sys.exit("the recorded checksums come from another platform: rewrite them all (--write alone)")
     with tempfile.TemporaryDirectory() as tmp:
-        cases = {c[0]: render_case(c, Path(tmp), write_maps=True) for c in all_cases()}
-    cases[RAYTRACE_CASE[0]].pop("maps")
-    data = {"platform": platform_key(), "cases": cases}
+        cases = {c[0]: render_case(c, Path(tmp), write_maps=c is RAYTRACE_CASE) for c in chosen}
+    cases.get(RAYTRACE_CASE[0], {}).pop("maps", None)
+    data = {"platform": platform_key(), "cases": {**data["cases"], **cases}}
     GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {GOLDEN}")
+    print(f"wrote {GOLDEN}: {', '.join(cases)}")

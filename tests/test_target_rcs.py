@@ -19,6 +19,8 @@ def test_pedestrian_aspect_average_meets_the_published_figure():
     MATLAB's backscatterPedestrian uses it): within 1 dB (the issue), 0.05 dB measured."""
     assert PEDESTRIAN_RCS_DBSM == -8.1
     assert aspect_averaged_rcs_dbsm(PED) == pytest.approx(-8.1, abs=1.0)
+    # the unscaled models, as measured when the calibration was set (targets.py)
+    assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "physical-optics"}) == pytest.approx(0.32, abs=0.05)
     assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "chen-ellipsoid"}) == pytest.approx(-0.54, abs=0.05)
 
 
@@ -37,10 +39,10 @@ def test_calibration_keeps_the_parts_and_their_micro_doppler():
                                  "noise": {"thermal": False}, "targets": [{**PED, "position_m": [8.0, 0.0, 0.0],
                                                                            "heading_deg": 180.0, "rcs_model": model}]})
         return fs.render_frame(sc, 0).rd_clean_db.astype(np.float64)
-    cal, chen = frame("calibrated"), frame("chen-ellipsoid")
-    shown = chen > chen.max() - 60.0
-    diff = (cal - chen)[shown]
-    assert np.ptp(diff) < 0.01 and np.mean(diff) == pytest.approx(-8.1 - (-0.54), abs=0.01)
+    cal, po = frame("calibrated"), frame("physical-optics")
+    shown = po > po.max() - 60.0
+    diff = (cal - po)[shown]
+    assert np.ptp(diff) < 0.01 and np.mean(diff) == pytest.approx(-8.1 - 0.32, abs=0.01)
 
 
 def test_unknown_rcs_model_names_the_field():

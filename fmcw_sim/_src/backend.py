@@ -61,11 +61,12 @@ class Backend(Protocol):
     name: str
 
     def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
-              state_index: int | None = None, include_static: bool = True) -> PathSet:
+              state_index: int | None = None, include_static: bool = True, rcs_hold: int = 1) -> PathSet:
         """Paths of the scene at absolute times ``t0_s + dt_s`` (dt_s: (n_tx, n_times);
         default the frame's chirp starts). ``include_static``: also the paths that do
         not change with time (the environment's own returns), which a cube level adds
-        once through :meth:`static_cube` instead."""
+        once through :meth:`static_cube` instead. ``rcs_hold``: the targets' RCS may be
+        held over that many consecutive times (see :func:`scene_scatterers`)."""
         ...
 
     def static_cube(self, scene: Scene) -> np.ndarray | None:
@@ -75,8 +76,9 @@ class Backend(Protocol):
 
 
 def scene_scatterers(scene: Scene, t0_s: float, dt_s: np.ndarray, *, with_velocity: bool = True,
-                     state_index: int | None = None) -> tuple[list[Scatterers], list[slice], dict]:
-    """Scatterers of every target at ``t0_s + dt_s`` (dt_s: (n_tx, n_times)).
+                     state_index: int | None = None, rcs_hold: int = 1) -> tuple[list[Scatterers], list[slice], dict]:
+    """Scatterers of every target at ``t0_s + dt_s`` (dt_s: (n_tx, n_times)); ``rcs_hold``
+    as in :meth:`fmcw_sim.PedestrianTarget.scatterers`.
 
     Point targets are evaluated together (one group), every other model per target.
 
@@ -97,7 +99,8 @@ def scene_scatterers(scene: Scene, t0_s: float, dt_s: np.ndarray, *, with_veloci
         groups.append((points, point_batch_scatterers([scene.targets[i] for i in points], t0_s, dt_s)))
     for i, t in enumerate(scene.targets):
         if not isinstance(t, PointTarget):
-            groups.append(([i], t.scatterers(t0_s, dt_s, radar.position_m, with_velocity=with_velocity)))
+            groups.append(([i], t.scatterers(t0_s, dt_s, radar.position_m, with_velocity=with_velocity,
+                                                 wavelength_m=radar.wavelength_m, rcs_hold=rcs_hold)))
     owners: list[slice] = [slice(0, 0)] * len(scene.targets)
     states: dict = {}
     start = 0
@@ -121,7 +124,7 @@ class AnalyticBackend:
     name = "analytic"
 
     def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
-              state_index: int | None = None, include_static: bool = True) -> PathSet:
+              state_index: int | None = None, include_static: bool = True, rcs_hold: int = 1) -> PathSet:
         """Paths of all targets at times ``t0_s + dt_s``.
 
         Parameters
@@ -137,6 +140,8 @@ class AnalyticBackend:
             Also return each target's label reference state at ``dt_s[0, state_index]``.
         include_static : bool
             Free space has no static paths; accepted for the contract.
+        rcs_hold : int
+            Evaluate the targets' RCS at every ``rcs_hold``-th time and hold it between.
 
         Returns
         -------
@@ -147,7 +152,7 @@ class AnalyticBackend:
         dt = chirp_offsets_s(radar) if dt_s is None else dt_s
         tx, rx = radar.antenna_positions_m()
         groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=with_velocity,
-                                                  state_index=state_index)
+                                                  state_index=state_index, rcs_hold=rcs_hold)
         items: list[Paths] = []
         for sc in groups:
             p = point_scatterer_paths(

@@ -94,7 +94,8 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
         while c0 < n_c:
             sl = slice(c0, min(c0 + block, n_c))
             offs = (dt[:, sl, None] + ts).reshape(n_tx, -1)  # (n_tx, chirps_in_block * n_samples)
-            ps = backend.paths(scene, t0, offs, with_velocity=False, include_static=False)
+            # positions per sample, the targets' RCS per chirp (see PedestrianTarget.scatterers)
+            ps = backend.paths(scene, t0, offs, with_velocity=False, include_static=False, rcs_hold=n_s)
             p = ps.paths
             if ps.visible is not None:
                 visible = ps.visible if visible is None else visible | ps.visible

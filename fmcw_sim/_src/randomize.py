@@ -177,7 +177,7 @@ class PedestrianDist(BaseModel):
     speed_mps: Dist = Uniform(uniform=(0.7, 1.8))
     arms_still: Number = Field(default=0.1, ge=0.0, le=1.0)
     points_per_segment: StrictInt = Field(default=1, ge=1, le=64)
-    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
+    rcs_model: Literal["calibrated", "physical-optics", "chen-ellipsoid"] = "calibrated"
 
 
 class CyclistDist(BaseModel):
@@ -188,7 +188,7 @@ class CyclistDist(BaseModel):
     n_spokes: StrictInt = Field(default=32, ge=1, le=72)
     gear_ratio: Dist = Uniform(uniform=(1.8, 3.2))
     coasting: Number = Field(default=0.2, ge=0.0, le=1.0)
-    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
+    rcs_model: Literal["calibrated", "physical-optics", "chen-ellipsoid"] = "calibrated"
 
 
 class DatasetConfig(BaseModel):

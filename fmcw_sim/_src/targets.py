@@ -16,9 +16,11 @@ from dataclasses import dataclass
 from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
+import scipy.constants
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, model_validator
 
 from .core import cyclist as _cyc
+from .core import rcs as _rcs
 from .core import walker as _walk
 from .errors import FieldValueError
 from .types import ANGLE_LIMIT_DEG, Acceleration, Number, Position, Velocity
@@ -81,8 +83,8 @@ class PointTarget(BaseModel):
         """Reference state from already evaluated scatterers: None (cheap to recompute)."""
         return None
 
-    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None, *, with_velocity: bool = True
-                   ) -> Scatterers:
+    def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=None, *, with_velocity: bool = True,
+                   wavelength_m: float | None = None, rcs_hold: int = 1) -> Scatterers:
         """One scatterer at times t0_s + dt_s; shapes (*dt_s.shape, 1, 3)."""
         return point_batch_scatterers([self], t0_s, dt_s)
 
@@ -107,6 +109,8 @@ def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.nda
 
 
 # ------------------------------------------------------------ articulated targets
+#: the wavelength the part models assume when the caller gives none (77 GHz)
+WAVELENGTH_77GHZ_M = scipy.constants.c / 77e9
 def _xy(value):
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ValueError(f"must be a ground point [x, y], got {value!r}")
@@ -131,10 +135,14 @@ def _rotate_z(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
 class _MovingTarget(BaseModel):
     """Shared ground motion: start point, heading or waypoints, speed; and the RCS model.
 
-    ``rcs_model``: ``calibrated`` (default) scales the parts' RCS so that the target's
+    ``rcs_model``: ``physical-optics`` gives each part the RCS of its shape
+    (:mod:`.core.rcs`: body segments are curved barrels whose return scales with
+    radius x length, metal tubes, rims and spokes conducting cylinder elements with
+    specular glints); ``calibrated`` (default) scales those so that the target's
     total, as a radar sees it, matches published 77 GHz measurements (see
     ``CALIBRATION_DB``), keeping every part's aspect dependence and micro-Doppler;
-    ``chen-ellipsoid`` keeps the parts' own model unscaled.
+    ``chen-ellipsoid`` is the earlier model, unscaled: Chen's spheroid per body
+    segment and fixed RCS for the bike's points.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -143,7 +151,7 @@ class _MovingTarget(BaseModel):
     heading_deg: Number | None = Field(default=None, ge=-ANGLE_LIMIT_DEG, le=ANGLE_LIMIT_DEG)
     speed_mps: Number = Field(default=1.4, ge=0.0)
     waypoints_m: tuple[XY, ...] | None = None
-    rcs_model: Literal["calibrated", "chen-ellipsoid"] = "calibrated"
+    rcs_model: Literal["calibrated", "physical-optics", "chen-ellipsoid"] = "calibrated"
 
     #: (aspect deg, dB added to every part) of ``rcs_model: calibrated``; set per class
     CALIBRATION_DB: ClassVar[tuple[tuple[float, float], ...]] = ((0.0, 0.0), (180.0, 0.0))
@@ -201,9 +209,15 @@ class _MovingTarget(BaseModel):
         raise NotImplementedError
 
     def scatterers(self, t0_s: float, dt_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0), *,
-                   with_velocity: bool = True) -> Scatterers:
+                   with_velocity: bool = True, wavelength_m: float = WAVELENGTH_77GHZ_M,
+                   rcs_hold: int = 1) -> Scatterers:
         """Scatterers at t0_s + dt_s; velocities by central differences (step 50 us),
-        or zero when ``with_velocity`` is false (a third of the cost)."""
+        or zero when ``with_velocity`` is false (a third of the cost). ``wavelength_m``:
+        the radar's, for the physical-optics part models (77 GHz unless given).
+        ``rcs_hold``: evaluate the aspect-dependent RCS at every ``rcs_hold``-th time of
+        the last axis of ``dt_s`` and hold it in between (the ``sample`` level passes the
+        samples per chirp: within a 100 us chirp a part turns by well under its lobe
+        width, e.g. a spoke at 12 rad/s by 1.2 mrad of its 7 mrad); positions stay exact."""
         dt = np.asarray(dt_s, dtype=np.float64)
         steps = np.array([-_FD_STEP_S, 0.0, _FD_STEP_S] if with_velocity else [0.0])
         t = t0_s + (dt[None] + steps.reshape((-1,) + (1,) * dt.ndim))  # (3 or 1, *time)
@@ -212,18 +226,40 @@ class _MovingTarget(BaseModel):
         mid = 1 if with_velocity else 0  # index of the evaluation time itself
         pos = world[mid]
         vel = (world[2] - world[0]) / (2 * _FD_STEP_S) if with_velocity else np.zeros_like(pos)
+        rcs = self._rcs(body, body["axes"][mid], pos, t[mid], radar_position_m, wavelength_m, rcs_hold)
+        return Scatterers(pos, vel, rcs)
+
+    def _rcs(self, body: dict, axes_body: np.ndarray, pos: np.ndarray, t: np.ndarray, radar_position_m,
+             wavelength_m: float, hold: int) -> np.ndarray:
+        """RCS (*t, n) of the points at ``pos`` (*t, n, 3), body-frame axes ``axes_body``
+        (*t, n, 3), times ``t``; with ``hold`` > 1, computed at every hold-th time along
+        the last time axis and held in between (see :meth:`scatterers`)."""
+        if hold > 1 and t.ndim and t.shape[-1] % hold == 0:
+            coarse = self._rcs(body, axes_body[..., ::hold, :, :], pos[..., ::hold, :, :], t[..., ::hold],
+                               radar_position_m, wavelength_m, 1)
+            return np.repeat(np.broadcast_to(coarse, pos[..., ::hold, :, 0].shape), hold, axis=-2)
         rcs = body["rcs_m2"]
-        ell = np.isnan(rcs)  # ellipsoid segments: RCS from the aspect, per chirp
-        if ell.any():
-            los = pos[..., ell, :] - np.asarray(radar_position_m, dtype=np.float64)
+        if self.rcs_model == "chen-ellipsoid":
+            ell = np.isnan(rcs)  # ellipsoid segments: RCS from the aspect, per chirp
+            if ell.any():
+                los = pos[..., ell, :] - np.asarray(radar_position_m, dtype=np.float64)
+                los /= np.maximum(np.linalg.norm(los, axis=-1, keepdims=True), 1e-12)
+                axes = self._rotate(axes_body[..., ell, :], t)
+                full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
+                full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
+                rcs = full
+        else:  # physical optics: each point by its shape (core.rcs)
+            shaped = body["shape"] != _rcs.FIXED
+            los = pos[..., shaped, :] - np.asarray(radar_position_m, dtype=np.float64)
             los /= np.maximum(np.linalg.norm(los, axis=-1, keepdims=True), 1e-12)
-            axes = self._rotate(body["axes"][mid][..., ell, :], t[mid])
-            full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
-            full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
+            axes = self._rotate(axes_body[..., shaped, :], t)
+            full = np.broadcast_to(np.where(shaped, 0.0, rcs), pos.shape[:-1]).copy()
+            full[..., shaped] = _rcs.part_rcs_m2(body["shape"][shaped], axes, los, body["radius"][shaped],
+                                                 body["length"][shaped], rcs[shaped], wavelength_m)
             rcs = full
         if self.rcs_model == "calibrated":
-            rcs = rcs * self.calibration_factor(t[mid], radar_position_m)[..., None]
-        return Scatterers(pos, vel, rcs)
+            rcs = rcs * self.calibration_factor(t, radar_position_m)[..., None]
+        return rcs
 
     def aspect_deg(self, t_s: np.ndarray, radar_position_m=(0.0, 0.0, 0.0)) -> np.ndarray:
         """Angle (deg, 0..180) between the heading and the line of sight to the radar:
@@ -259,11 +295,15 @@ PEDESTRIAN_RCS_DBSM = -8.1
 #: them for the bicycle with its rider): front and rear -11.6, oblique -13.2, side
 #: -8.1 dBsm. Interpreted as the values at the sector centres 0, 45, 90, 135, 180 deg.
 BICYCLIST_RCS_DBSM = ((0.0, -11.6), (45.0, -13.2), (90.0, -8.1), (135.0, -13.2), (180.0, -11.6))
-#: What the unscaled parts give (``rcs_model: chen-ellipsoid``), measured with
-#: fmcw_sim._src.calibration (rendered power of a 1.75 m walker at 1.4 m/s and of a
-#: 32-spoke cyclist at 4 m/s, 8 m away, 8 phases): the calibration is the difference.
-_CHEN_PEDESTRIAN_AVERAGE_DBSM = -0.54
-_CHEN_CYCLIST_DBSM = ((0.0, 4.39), (45.0, 5.74), (90.0, 5.34), (135.0, 2.81), (180.0, 6.30))
+#: What the unscaled physical-optics parts give (``rcs_model: physical-optics``),
+#: measured with fmcw_sim._src.calibration (rendered power of a 1.75 m walker at
+#: 1.4 m/s and of a 32-spoke cyclist at 4 m/s, 8 m away, 8 phases): the calibration is
+#: the difference. (Chen's parts, ``chen-ellipsoid``: -0.54 dBsm for the walker; 4.39,
+#: 5.74, 5.34, 2.81, 6.30 dBsm for the cyclist at these aspects, brighter obliquely
+#: than from the front, unlike the measurements; physical optics has the measured
+#: order, side > front/rear > oblique, before any scaling.)
+_PO_PEDESTRIAN_AVERAGE_DBSM = 0.32
+_PO_CYCLIST_DBSM = ((0.0, -0.09), (45.0, -3.36), (90.0, 6.35), (135.0, -3.12), (180.0, -0.21))
 
 
 class PedestrianTarget(_MovingTarget):
@@ -276,8 +316,8 @@ class PedestrianTarget(_MovingTarget):
     extended target's range spread). Labels refer to the torso centre.
     """
 
-    CALIBRATION_DB: ClassVar = ((0.0, PEDESTRIAN_RCS_DBSM - _CHEN_PEDESTRIAN_AVERAGE_DBSM),
-                                (180.0, PEDESTRIAN_RCS_DBSM - _CHEN_PEDESTRIAN_AVERAGE_DBSM))
+    CALIBRATION_DB: ClassVar = ((0.0, PEDESTRIAN_RCS_DBSM - _PO_PEDESTRIAN_AVERAGE_DBSM),
+                                (180.0, PEDESTRIAN_RCS_DBSM - _PO_PEDESTRIAN_AVERAGE_DBSM))
 
     type: Literal["pedestrian"] = "pedestrian"
     height_m: Number = Field(default=1.75, ge=0.5, le=2.5)
@@ -324,12 +364,15 @@ class PedestrianTarget(_MovingTarget):
             centres = centres.reshape(centres.shape[:-3] + (-1, 3))
             axes = np.repeat(axes, n, axis=-2)
             half, radius = np.repeat(half, n), np.repeat(radius, n)
+        kinds = np.repeat(np.array([seg[1] for seg in _walk.SEGMENTS]), n)
+        shape = np.where(kinds == "head", _rcs.SPHEROID, _rcs.BARREL)
         return {"positions": centres, "axes": axes, "radius": radius, "half_length": half,
-                "rcs_m2": np.full(centres.shape[-2], np.nan)}
+                "rcs_m2": np.full(centres.shape[-2], np.nan), "shape": shape, "length": 2.0 * half}
 
-    def scatterers(self, t0_s, dt_s, radar_position_m=(0.0, 0.0, 0.0), *, with_velocity: bool = True
-                   ) -> Scatterers:
-        sc = super().scatterers(t0_s, dt_s, radar_position_m, with_velocity=with_velocity)
+    def scatterers(self, t0_s, dt_s, radar_position_m=(0.0, 0.0, 0.0), *, with_velocity: bool = True,
+                   wavelength_m: float = WAVELENGTH_77GHZ_M, rcs_hold: int = 1) -> Scatterers:
+        sc = super().scatterers(t0_s, dt_s, radar_position_m, with_velocity=with_velocity,
+                                wavelength_m=wavelength_m, rcs_hold=rcs_hold)
         n = self.points_per_segment
         return Scatterers(sc.positions_m, sc.velocities_mps, sc.rcs_m2 / n) if n > 1 else sc
 
@@ -366,8 +409,8 @@ class CyclistTarget(_MovingTarget):
     Labels refer to the bike's centre at axle height.
     """
 
-    CALIBRATION_DB: ClassVar = tuple((a, pub - chen) for (a, pub), (_, chen) in zip(BICYCLIST_RCS_DBSM,
-                                                                                       _CHEN_CYCLIST_DBSM))
+    CALIBRATION_DB: ClassVar = tuple((a, pub - po) for (a, pub), (_, po) in zip(BICYCLIST_RCS_DBSM,
+                                                                                   _PO_CYCLIST_DBSM))
 
     type: Literal["cyclist"] = "cyclist"
     speed_mps: Number = Field(default=4.0, ge=0.0, le=30.0)

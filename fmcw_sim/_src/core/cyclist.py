@@ -15,10 +15,23 @@ between the wheel contact points. Frame dimensions scale with the wheel radius
 (Boulic's segment fractions, as for the pedestrian). The saddle height puts the knee
 at about 25 deg of flexion at the bottom of the stroke.
 
-RCS per point (dBsm; assumed values, not measured: one element of about 5 cm of
-each part): frame tube -20, rim -20, spoke -30, hub -15, crank and pedal -20. The
-rider's 12 body segments are ellipsoids with aspect-dependent RCS (see
-:mod:`.walker`).
+RCS per point, two models (chosen by the target's ``rcs_model``):
+
+* Chen's (``chen-ellipsoid``): fixed values (dBsm; assumed, not measured: one element
+  of about 5 cm of each part): frame tube -20, rim -20, spoke -30, hub -15, crank
+  and pedal -20, whatever the aspect; the rider's 12 body segments are spheroids.
+* physical optics (``physical-optics``, and ``calibrated`` scaled): rim, spoke and
+  frame-tube points are contiguous elements of conducting cylinders
+  (:func:`.rcs.cylinder_rcs_m2`): a rim element's axis is the rim's tangent, a
+  spoke's its radius, a tube's the tube. Their returns are specular glints: a wheel
+  seen end-on shines at the front and back of its rim, where the rim's normal meets
+  the line of sight, and a spoke flashes as it passes normal to it; seen side-on the
+  whole rim and every spoke shine. The rider's segments are barrels
+  (:func:`.rcs.barrel_rcs_m2`), the head a spheroid; hub, cranks and pedals keep
+  their fixed values (no simple shape).
+
+Radii: rim 12 mm (half a 24 mm road rim's depth), spoke 1 mm (2 mm gauge), frame
+tubes 15 mm (28-35 mm tubes, thinner stays): typical dimensions, not measurements.
 """
 
 from __future__ import annotations
@@ -27,9 +40,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from .rcs import BARREL, CYLINDER, FIXED, SPHEROID
 from .walker import ANKLE_HEIGHT_FRACTION, LENGTH_FRACTION, SEGMENT_RADIUS_M
 
 RCS_DBSM = {"frame": -20.0, "rim": -20.0, "spoke": -30.0, "hub": -15.0, "crank": -20.0}
+#: cylinder radii (m) of the metal parts in the physical-optics model
+CYLINDER_RADIUS_M = {"frame": 0.015, "rim": 0.012, "spoke": 0.001}
 RIM_POINTS = 48
 SPOKE_POINTS = (0.3, 0.55, 0.8)  # fractions of the radius along each spoke
 TUBE_SPACING_M = 0.05
@@ -101,21 +117,26 @@ def _static_geometry(wheel_radius_m: float, rider_height_m: float):
     elbows = _two_link(shoulders, hands, ua, la, np.array([[0, 0.5, -1.0], [0, -0.5, -1.0]]))
 
     def tube(a, b):
+        """Points along a tube, each standing for an element of the spacing's length."""
         n = max(2, int(np.ceil(np.linalg.norm(b - a) / TUBE_SPACING_M)) + 1)
-        return a + (b - a) * np.linspace(0, 1, n)[:, None]
+        length = np.linalg.norm(b - a)
+        return (a + (b - a) * np.linspace(0, 1, n)[:, None], np.broadcast_to((b - a) / length, (n, 3)),
+                np.full(n, length / (n - 1)))
 
     y = np.array([0.0, 0.05, 0.0])
-    frame = np.concatenate([
+    tubes = [
         tube(seat_top, head_top), tube(bb, crown), tube(bb, seat_top),
         tube(bb + y, rear + y), tube(bb - y, rear - y),
         tube(seat_top + y, rear + y), tube(seat_top - y, rear - y),
         tube(crown + y, front + y), tube(crown - y, front - y),
         tube(bar + np.array([0, 0.21, 0]), bar - np.array([0, 0.21, 0])),
         tube(seat_top + np.array([-0.1, 0, 0.08]), seat_top + np.array([0.12, 0, 0.08])),
-    ])
+    ]
+    frame, frame_axes, frame_len = (np.concatenate(parts) for parts in zip(*tubes))
     return {
         "rear": rear, "front": front, "bb": bb, "crank": crank, "hip": hip, "neck": neck, "head_top": rider_head_top,
-        "shoulders": shoulders, "elbows": elbows, "hands": hands, "frame": frame, "ankle_off": ankle_off,
+        "shoulders": shoulders, "elbows": elbows, "hands": hands, "frame": frame, "frame_axes": frame_axes, "frame_length": frame_len,
+        "ankle_off": ankle_off,
         "thigh": thigh, "shank": shank, "foot": foot,
     }
 
@@ -136,10 +157,13 @@ def cyclist_points(t_s: np.ndarray, *, speed_mps: float, wheel_radius_m: float, 
     -------
     dict with
         ``positions`` (*t, n, 3) in the bike frame (the bike itself at rest: the
-        forward motion v t is added by the caller), ``axes`` (*t, n, 3) ellipsoid
-        axes, ``radius`` (n,), ``half_length`` (n,), ``rcs_m2`` (n,) fixed RCS (NaN
-        for the ellipsoid body segments), ``part`` (n,) part names (frame, crank,
-        rim, spoke, hub, body), ``omega_wheel`` and ``omega_crank`` (rad/s).
+        forward motion v t is added by the caller), ``axes`` (*t, n, 3) the parts'
+        axes (body segments, tubes, rim tangents, spokes; vertical for the rest),
+        ``radius`` (n,), ``half_length`` (n,) of the body segments, ``rcs_m2`` (n,)
+        Chen's fixed RCS (NaN for the spheroid body segments), ``shape`` (n,) and
+        ``length`` (n,) of the physical-optics model (:mod:`.rcs`; ``radius`` holds
+        the metal parts' radii too), ``part`` (n,) part names (frame, crank, rim,
+        spoke, hub, body), ``omega_wheel`` and ``omega_crank`` (rad/s).
     """
     t = np.asarray(t_s, dtype=np.float64)
     g = _static_geometry(float(wheel_radius_m), float(rider_height_m))
@@ -208,5 +232,23 @@ def cyclist_points(t_s: np.ndarray, *, speed_mps: float, wheel_radius_m: float, 
     axes = np.zeros(shape + (len(part), 3))
     axes[..., 2] = 1.0
     axes[..., -n_body:, :] = seg_axes
+    # physical-optics shapes: tubes, rim tangents and spokes are cylinder elements
+    length = 2.0 * half
+    code = np.full(len(part), FIXED)
+    code[-n_body:] = [SPHEROID if k == "head" else BARREL for k in seg_kind]
+    axes[..., :n_frame, :] = g["frame_axes"]
+    length[:n_frame] = g["frame_length"]
+    radial = np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], -1)  # (*t, n_wheel, 3)
+    tangent = np.stack([-np.sin(phi), np.zeros_like(phi), np.cos(phi)], -1)
+    wheel_axes = np.where(np.array([k == "rim" for k in kinds])[:, None], tangent, radial)
+    wheel_len = np.array([2 * np.pi * r / RIM_POINTS if k == "rim" else
+                          (np.diff(SPOKE_POINTS).mean() * r if k == "spoke" else 0.0) for k in kinds])
+    for w0 in (n_frame + n_crank, n_frame + n_crank + n_wheel):
+        axes[..., w0:w0 + n_wheel, :] = wheel_axes
+        length[w0:w0 + n_wheel] = wheel_len
+    metal = np.isin(part, list(CYLINDER_RADIUS_M))
+    code[metal] = CYLINDER
+    radius[metal] = [CYLINDER_RADIUS_M[p] for p in part[metal]]
     return {"positions": positions, "axes": axes, "radius": radius, "half_length": half, "rcs_m2": rcs, "part": part,
+            "shape": code, "length": length,
             "n_wheel_points": n_wheel, "omega_wheel": omega_w, "omega_crank": omega_c}

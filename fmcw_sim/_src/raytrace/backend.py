@@ -522,17 +522,18 @@ class RaytraceBackend:
         return self._world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
-              state_index: int | None = None, include_static: bool = True) -> PathSet:
+              state_index: int | None = None, include_static: bool = True, rcs_hold: int = 1) -> PathSet:
         """Ray-traced paths at the instants ``t0_s + dt_s`` (default: every chirp of the
         frame starting at ``t0_s``); see the module docstring. ``include_static``:
         append the environment's static paths (the same at every instant; the cube
         levels synthesise them once with :meth:`static_cube` instead). Paths are not
         split by target (``owners`` are empty slices); ``visible`` names the targets
-        that at least one path reaches."""
+        that at least one path reaches. ``rcs_hold``: as the analytic backend's."""
         radar = scene.radar
         dt = chirp_offsets_s(radar) if dt_s is None else np.asarray(dt_s, dtype=np.float64)
         n_tx, n_t = dt.shape
-        groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=True, state_index=state_index)
+        groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=True, state_index=state_index,
+                                                  rcs_hold=rcs_hold)
         pos = np.concatenate([g.positions_m for g in groups], axis=-2) if groups else np.zeros((n_tx, n_t, 0, 3))
         vel = np.concatenate([g.velocities_mps for g in groups], axis=-2) if groups else np.zeros_like(pos)
         rcs = (np.concatenate([np.broadcast_to(g.rcs_m2, g.positions_m.shape[:-1]) for g in groups], axis=-1)
