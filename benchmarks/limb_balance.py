@@ -83,16 +83,16 @@ def figure(png: str) -> None:
         ax.imshow(rd, origin="lower", aspect="auto", cmap="viridis", vmin=top - 50, vmax=top,
                   extent=[radar.range_axis_m[0], radar.range_axis_m[-1], radar.velocity_axis_mps[0],
                           radar.velocity_axis_mps[-1]])
-        ax.set(xlim=(9.5, 13.5), xlabel="range (m)", ylabel="radial velocity (m/s)",
+        ax.set(xlim=(9.5, 12.7), xlabel="range (m)", ylabel="radial velocity (m/s)",
                title=f"rcs_model: {model}: RD frame 0 (50 dB shown)")
-        spec = compute_spectrogram(scene, duration_s=2.0, clean=True, level="chirp", range_m=(9.0, 14.0))
+        spec = compute_spectrogram(scene, duration_s=2.0, clean=True, level="chirp")
         p = spec.power_db
         ax = axes[1, col]
         ax.imshow(p.T, origin="lower", aspect="auto", cmap="magma", vmin=p.max() - 50, vmax=p.max(),
                   extent=[spec.times_s[0], spec.times_s[-1], spec.velocity_mps[0], spec.velocity_mps[-1]])
         ax.set(xlabel="time (s)", ylabel="radial velocity (m/s)", title=f"rcs_model: {model}: spectrogram")
-    fig.suptitle("Cyclist riding at the radar (scenes/cyclist_towards.yaml, noise off): Chen's fixed-RCS rim and "
-                 "spoke points (left) vs physical-optics glints (right)")
+    fig.suptitle("scenes/cyclist_towards.yaml, noise off: fixed-RCS rim and spoke points (left), "
+                 "physical-optics glints (right)")
     fig.savefig(png, dpi=80)
     print(f"wrote {png}")
 

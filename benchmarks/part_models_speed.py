@@ -1,6 +1,6 @@
 """Cost of the part RCS models: ms per frame, Chen's parts vs physical optics.
 
-    python benchmarks/part_models_speed.py [--repeats 7]
+    python benchmarks/part_models_speed.py [--repeats 21]
 
 Issue 11 asks that the default pedestrian and cyclist frames cost at most 20 % more
 than before at every fidelity level. "Before" is ``rcs_model: chen-ellipsoid`` (the
@@ -35,7 +35,7 @@ def scene(path: str, level: str, model: str) -> fs.Scene:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=21)
     args = ap.parse_args()
     print("| scene | level | chen-ellipsoid (ms) | calibrated (ms) | ratio |")
     print("|---|---|---|---|---|")

@@ -2,7 +2,7 @@
 
     python benchmarks/target_rcs.py
 
-For both ``rcs_model``s: the RCS each target shows in a rendered, noise-free map (total
+For every ``rcs_model``: the RCS each target shows in a rendered, noise-free map (total
 map power against a 0 dBsm point at the same range, 8 m, averaged over 8 gait or
 crank phases; ``fmcw_sim.rendered_rcs_dbsm``) at aspects 0 (coming at the radar),
 45, 90 (crossing), 135 and 180 degrees (going away), and the average over azimuth.
@@ -36,7 +36,7 @@ def main() -> None:
     print("| published bicyclist | | " + " | ".join(f"{pub[a]}" for a in ASPECTS) + " | |")
     for kind, rows in (("pedestrian", WALKERS), ("cyclist", CYCLISTS)):
         for label, params in rows:
-            for model in ("calibrated", "chen-ellipsoid"):
+            for model in ("calibrated", "physical-optics", "chen-ellipsoid"):
                 t = {"type": kind, **params, "rcs_model": model}
                 vals = [fs.rendered_rcs_dbsm(t, aspect_deg=a) for a in ASPECTS]
                 avg = fs.aspect_averaged_rcs_dbsm(t)

@@ -20,8 +20,8 @@ def test_pedestrian_aspect_average_meets_the_published_figure():
     assert PEDESTRIAN_RCS_DBSM == -8.1
     assert aspect_averaged_rcs_dbsm(PED) == pytest.approx(-8.1, abs=1.0)
     # the unscaled models, as measured when the calibration was set (targets.py)
-    assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "physical-optics"}) == pytest.approx(0.32, abs=0.05)
-    assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "chen-ellipsoid"}) == pytest.approx(-0.54, abs=0.05)
+    assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "physical-optics"}) == pytest.approx(0.67, abs=0.05)
+    assert aspect_averaged_rcs_dbsm({**PED, "rcs_model": "chen-ellipsoid"}) == pytest.approx(-0.36, abs=0.05)
 
 
 @pytest.mark.parametrize("aspect, published", BICYCLIST_RCS_DBSM)
@@ -42,7 +42,7 @@ def test_calibration_keeps_the_parts_and_their_micro_doppler():
     cal, po = frame("calibrated"), frame("physical-optics")
     shown = po > po.max() - 60.0
     diff = (cal - po)[shown]
-    assert np.ptp(diff) < 0.01 and np.mean(diff) == pytest.approx(-8.1 - 0.32, abs=0.01)
+    assert np.ptp(diff) < 0.01 and np.mean(diff) == pytest.approx(-8.1 - 0.67, abs=0.01)
 
 
 def test_unknown_rcs_model_names_the_field():

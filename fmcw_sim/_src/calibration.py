@@ -4,7 +4,8 @@ Method (as measured in issue 11): render one noise-free frame of the target alon
 at ``range_m`` in front of the radar (at ``chirp``), sum the map's power over every
 bin, and divide by the same sum for a 0 dBsm point at the same range: the ratio is
 the target's RCS as the radar sees it, micro-Doppler spread included. Averaged (in
-power) over ``phases`` evenly spaced gait or crank/wheel phases.
+power) over ``phases`` evenly spaced gait or crank/wheel phases, and over aspects
+spread by 10 degrees around the one asked for.
 
 ``aspect_deg``: the angle between the target's heading and its line of sight to the
 radar: 0 walks or rides straight at the radar (front), 90 crosses it (side), 180
@@ -28,13 +29,21 @@ def _total_power(target: dict) -> float:
     return float(np.sum(10.0 ** (clean_map_db(scene, 0, "chirp") / 10.0)))
 
 
-def rendered_rcs_dbsm(target: dict, *, aspect_deg: float, range_m: float = 8.0, phases: int = 8) -> float:
+def rendered_rcs_dbsm(target: dict, *, aspect_deg: float, range_m: float = 8.0, phases: int = 8,
+                      aspect_spread_deg: float = 10.0) -> float:
     """RCS (dBsm) of a pedestrian or cyclist (a target dict without position and heading)
-    seen at ``aspect_deg`` from ``range_m``, from rendered power (see the module docstring)."""
-    heading = 180.0 + aspect_deg  # the radar sits at -x from a target on +x
+    seen at ``aspect_deg`` from ``range_m``, from rendered power (see the module docstring).
+
+    The ``phases`` renders also spread the aspect evenly over ``aspect_spread_deg``
+    around ``aspect_deg``, as a measurement averages over the aspects of a sector: the
+    coherent glints of rims and tubes (whose sum at 8 m, well inside their far field,
+    changes by several dB with a degree of aspect) are averaged like the gait.
+    """
     ref = _total_power({"type": "point", "position_m": [range_m, 0.0, 1.0], "rcs_dbsm": 0.0})
     total = 0.0
     for k in range(phases):
+        aspect = aspect_deg + aspect_spread_deg * ((k + 0.5) / phases - 0.5)
+        heading = 180.0 + aspect  # the radar sits at -x from a target on +x
         t = {**target, "position_m": [range_m, 0.0, 0.0], "heading_deg": heading}
         if t["type"] == "pedestrian":
             t["gait_phase"] = k / phases

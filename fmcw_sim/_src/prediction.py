@@ -33,6 +33,8 @@ MIGRATION_DB = (0.60, 0.25)
 DRIFT_FRAME_DB = (0.07, 0.8)
 DRIFT_RD_DB = (0.12, 0.09)
 CHIRP_DB = (15.0, 0.005)
+#: instants per frame at which the paths' power is looked at (their weights)
+_WEIGHT_INSTANTS = 5
 #: floor for float32 (rounding of complex64 products and FFTs)
 FLOAT32_DB = 0.002
 
@@ -89,7 +91,10 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
     worst = dict.fromkeys(LEVELS, 0.0)
     mig_all = drift_all = q_all = 0.0
     for f in frames if scene.targets else []:
-        ps = backend.paths(scene, f * radar.frame_period_s, np.tile([0.0, last], (radar.n_tx, 1)))
+        # first and last chirp for the motion; the weights from the strongest of five
+        # instants, so that parts that glint inside the frame (spokes) count
+        ps = backend.paths(scene, f * radar.frame_period_s,
+                           np.tile(np.linspace(0.0, last, _WEIGHT_INSTANTS), (radar.n_tx, 1)))
         p, owners = ps.paths, ps.owners
         per_target, weights = [], []
         for sl in owners:
@@ -97,8 +102,8 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
             if pw.size == 0 or pw.max() == 0:
                 continue
             w = np.where(pw >= pw.max() * 10 ** (-relevance_db / 10), pw, 0.0)
-            r = p.delay_s[0, :, sl] * constants.c / 2.0  # (2, n_paths)
-            v = -p.doppler_hz[0, :, sl] * radar.wavelength_m / 2.0
+            r = p.delay_s[0, ::_WEIGHT_INSTANTS - 1, sl] * constants.c / 2.0  # (2, n_paths): first, last
+            v = -p.doppler_hz[0, ::_WEIGHT_INSTANTS - 1, sl] * radar.wavelength_m / 2.0
             m = np.abs(r[1] - r[0]) / radar.range_resolution_m
             d = np.abs(v[1] - v[0]) / radar.velocity_resolution_mps
             mig = float(np.sqrt(np.sum(w * m * m) / w.sum()))

@@ -248,15 +248,11 @@ class _MovingTarget(BaseModel):
                 full = np.broadcast_to(rcs, pos.shape[:-1]).copy()
                 full[..., ell] = _walk.ellipsoid_rcs_m2(axes, los, body["radius"][ell], body["half_length"][ell])
                 rcs = full
-        else:  # physical optics: each point by its shape (core.rcs)
-            shaped = body["shape"] != _rcs.FIXED
-            los = pos[..., shaped, :] - np.asarray(radar_position_m, dtype=np.float64)
-            los /= np.maximum(np.linalg.norm(los, axis=-1, keepdims=True), 1e-12)
-            axes = self._rotate(axes_body[..., shaped, :], t)
-            full = np.broadcast_to(np.where(shaped, 0.0, rcs), pos.shape[:-1]).copy()
-            full[..., shaped] = _rcs.part_rcs_m2(body["shape"][shaped], axes, los, body["radius"][shaped],
-                                                 body["length"][shaped], rcs[shaped], wavelength_m)
-            rcs = full
+        else:  # physical optics: each point by its shape (core.rcs); FIXED points keep rcs_m2
+            los = pos - np.asarray(radar_position_m, dtype=np.float64)
+            los /= np.maximum(np.sqrt(np.einsum("...i,...i->...", los, los)), 1e-12)[..., None]
+            rcs = _rcs.part_rcs_m2(body["shape"], self._rotate(axes_body, t), los, body["radius"], body["length"],
+                                   np.where(body["shape"] == _rcs.FIXED, rcs, 0.0), wavelength_m)
         if self.rcs_model == "calibrated":
             rcs = rcs * self.calibration_factor(t, radar_position_m)[..., None]
         return rcs
@@ -297,13 +293,11 @@ PEDESTRIAN_RCS_DBSM = -8.1
 BICYCLIST_RCS_DBSM = ((0.0, -11.6), (45.0, -13.2), (90.0, -8.1), (135.0, -13.2), (180.0, -11.6))
 #: What the unscaled physical-optics parts give (``rcs_model: physical-optics``),
 #: measured with fmcw_sim._src.calibration (rendered power of a 1.75 m walker at
-#: 1.4 m/s and of a 32-spoke cyclist at 4 m/s, 8 m away, 8 phases): the calibration is
-#: the difference. (Chen's parts, ``chen-ellipsoid``: -0.54 dBsm for the walker; 4.39,
-#: 5.74, 5.34, 2.81, 6.30 dBsm for the cyclist at these aspects, brighter obliquely
-#: than from the front, unlike the measurements; physical optics has the measured
-#: order, side > front/rear > oblique, before any scaling.)
-_PO_PEDESTRIAN_AVERAGE_DBSM = 0.32
-_PO_CYCLIST_DBSM = ((0.0, -0.09), (45.0, -3.36), (90.0, 6.35), (135.0, -3.12), (180.0, -0.21))
+#: 1.4 m/s and of a 32-spoke cyclist at 4 m/s, 8 m away, 8 phases over +-5 deg of
+#: aspect): the calibration is the difference. (Chen's parts, ``chen-ellipsoid``,
+#: measured the same way: -0.36 dBsm for the walker.)
+_PO_PEDESTRIAN_AVERAGE_DBSM = 0.67
+_PO_CYCLIST_DBSM = ((0.0, -2.81), (45.0, -2.21), (90.0, 3.78), (135.0, -2.75), (180.0, -3.53))
 
 
 class PedestrianTarget(_MovingTarget):

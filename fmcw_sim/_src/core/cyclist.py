@@ -180,9 +180,9 @@ def cyclist_points(t_s: np.ndarray, *, speed_mps: float, wheel_radius_m: float, 
     sp_a = np.arange(n_spokes) * 2 * np.pi / n_spokes
     ang = np.concatenate([rim_a, np.repeat(sp_a, len(SPOKE_POINTS)), [0.0]])
     rad = np.concatenate([np.full(RIM_POINTS, r), np.tile(np.asarray(SPOKE_POINTS) * r, n_spokes), [0.0]])
-    kinds = ["rim"] * RIM_POINTS + ["spoke"] * (n_spokes * len(SPOKE_POINTS)) + ["hub"]
     phi = wheel_phase_rad + ang - omega_w * t[..., None]  # (*t, n_wheel)
-    wheel_off = np.stack([rad * np.cos(phi), np.zeros_like(phi), rad * np.sin(phi)], -1)
+    cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+    wheel_off = np.stack([rad * cos_phi, np.zeros_like(phi), rad * sin_phi], -1)
     wheels = [g["rear"] + wheel_off, g["front"] + wheel_off]
 
     # cranks and pedals
@@ -213,42 +213,59 @@ def cyclist_points(t_s: np.ndarray, *, speed_mps: float, wheel_radius_m: float, 
     b = np.stack([e[1] for e in seg_ends], -2)
     centres = (a + b) / 2
     seg_axes = _unit(b - a)
+    frame = const(g["frame"])
+    crank_pts = np.stack(cranks, -2)
+    positions = np.concatenate([frame, crank_pts, wheels[0], wheels[1], centres], axis=-2)
+    tab = _part_table(float(wheel_radius_m), float(rider_height_m), int(n_spokes))
+    n_frame, n_crank, n_wheel, n_body = tab["n_frame"], tab["n_crank"], tab["n_wheel"], len(BODY_SEGMENTS)
+    axes = np.empty(shape + (len(tab["part"]), 3))
+    axes[..., :n_frame + n_crank, :] = (0.0, 0.0, 1.0)
+    axes[..., :n_frame, :] = g["frame_axes"]
+    axes[..., -n_body:, :] = seg_axes
+    # rim elements along the rim's tangent, spoke elements along their radius (the hub: any)
+    rim = tab["wheel_is_rim"]
+    wheel_axes = np.stack([np.where(rim, -sin_phi, cos_phi), np.zeros_like(phi), np.where(rim, cos_phi, sin_phi)],
+                          -1)
+    for w0 in (n_frame + n_crank, n_frame + n_crank + n_wheel):
+        axes[..., w0:w0 + n_wheel, :] = wheel_axes
+    return {"positions": positions, "axes": axes, "radius": tab["radius"], "half_length": tab["half"],
+            "rcs_m2": tab["rcs"], "part": tab["part"], "shape": tab["code"], "length": tab["length"],
+            "n_wheel_points": n_wheel, "omega_wheel": omega_w, "omega_crank": omega_c}
+
+
+@lru_cache(maxsize=64)
+def _part_table(wheel_radius_m: float, rider_height_m: float, n_spokes: int) -> dict:
+    """Per-point constants of a cyclist (names, Chen's RCS, the physical-optics shapes,
+    radii and lengths), the same at every time: computed once per geometry."""
+    g = _static_geometry(wheel_radius_m, rider_height_m)
+    r = wheel_radius_m
+    kinds = ["rim"] * RIM_POINTS + ["spoke"] * (n_spokes * len(SPOKE_POINTS)) + ["hub"]
+    n_frame, n_crank, n_wheel, n_body = len(g["frame"]), 4, len(kinds), len(BODY_SEGMENTS)
+    part = np.array(["frame"] * n_frame + ["crank"] * n_crank + kinds + kinds + ["body"] * n_body)
+    rcs = np.array([10 ** (RCS_DBSM[p] / 10) if p != "body" else np.nan for p in part])
     seg_kind = [n.split("_", 1)[-1] if "_" in n else n for n in BODY_SEGMENTS]
     seg_len = {"torso": LENGTH_FRACTION["torso"] * rider_height_m, "head": LENGTH_FRACTION["head"] * rider_height_m,
                "upper_arm": LENGTH_FRACTION["upper_arm"] * rider_height_m,
                "lower_arm": LENGTH_FRACTION["lower_arm"] * rider_height_m,
                "thigh": g["thigh"], "shank": g["shank"], "foot": g["foot"]}
-
-    frame = const(g["frame"])
-    crank_pts = np.stack(cranks, -2)
-    positions = np.concatenate([frame, crank_pts, wheels[0], wheels[1], centres], axis=-2)
-    n_frame, n_crank, n_wheel, n_body = frame.shape[-2], crank_pts.shape[-2], wheel_off.shape[-2], len(BODY_SEGMENTS)
-    part = np.array(["frame"] * n_frame + ["crank"] * n_crank + kinds + kinds + ["body"] * n_body)
-    rcs = np.array([10 ** (RCS_DBSM[p] / 10) if p != "body" else np.nan for p in part])
     radius = np.zeros(len(part))
     half = np.zeros(len(part))
     radius[-n_body:] = [SEGMENT_RADIUS_M[k] for k in seg_kind]
     half[-n_body:] = [seg_len[k] / 2 for k in seg_kind]
-    axes = np.zeros(shape + (len(part), 3))
-    axes[..., 2] = 1.0
-    axes[..., -n_body:, :] = seg_axes
     # physical-optics shapes: tubes, rim tangents and spokes are cylinder elements
     length = 2.0 * half
     code = np.full(len(part), FIXED)
     code[-n_body:] = [SPHEROID if k == "head" else BARREL for k in seg_kind]
-    axes[..., :n_frame, :] = g["frame_axes"]
     length[:n_frame] = g["frame_length"]
-    radial = np.stack([np.cos(phi), np.zeros_like(phi), np.sin(phi)], -1)  # (*t, n_wheel, 3)
-    tangent = np.stack([-np.sin(phi), np.zeros_like(phi), np.cos(phi)], -1)
-    wheel_axes = np.where(np.array([k == "rim" for k in kinds])[:, None], tangent, radial)
     wheel_len = np.array([2 * np.pi * r / RIM_POINTS if k == "rim" else
                           (np.diff(SPOKE_POINTS).mean() * r if k == "spoke" else 0.0) for k in kinds])
     for w0 in (n_frame + n_crank, n_frame + n_crank + n_wheel):
-        axes[..., w0:w0 + n_wheel, :] = wheel_axes
         length[w0:w0 + n_wheel] = wheel_len
     metal = np.isin(part, list(CYLINDER_RADIUS_M))
     code[metal] = CYLINDER
     radius[metal] = [CYLINDER_RADIUS_M[p] for p in part[metal]]
-    return {"positions": positions, "axes": axes, "radius": radius, "half_length": half, "rcs_m2": rcs, "part": part,
-            "shape": code, "length": length,
-            "n_wheel_points": n_wheel, "omega_wheel": omega_w, "omega_crank": omega_c}
+    for arr in (part, rcs, radius, half, length, code):
+        arr.flags.writeable = False
+    return {"part": part, "rcs": rcs, "radius": radius, "half": half, "length": length, "code": code,
+            "n_frame": n_frame, "n_crank": n_crank, "n_wheel": n_wheel,
+            "wheel_is_rim": np.array([k == "rim" for k in kinds])}
