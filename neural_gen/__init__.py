@@ -1,5 +1,16 @@
 """neural_gen: the Generator-Predictor of de Oliveira & Bekooij (RadarConf 2020).
 
-Not implemented yet: no issue has been taken for it. It will read and write the
-dataset layout of :mod:`fmcw_sim` (``source: neural``).
+A box-conditioned GAN generator makes one clean range-Doppler frame, a convolutional
+autoencoder predicts it and the next four, then noise drawn from empty maps is added.
+Trained on the simulator's datasets (``fmcw_sim.dataset``), it writes datasets in the
+same format (``source: neural``). Uses only ``fmcw_sim``'s public API.
+
+Modules: :mod:`.networks` (Tables I and II), :mod:`.conditioning` (box maps),
+:mod:`.data` (PyTorch datasets), :mod:`.checkpoint` (safetensors + JSON),
+:mod:`.train` (recipes, trainer), :mod:`.sample` (the generation pipeline),
+:mod:`.cli` (``neural-gen``).
 """
+
+from fmcw_sim import __version__
+
+__all__ = ["__version__"]

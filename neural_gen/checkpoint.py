@@ -1,0 +1,135 @@
+"""Checkpoints that are data, never code.
+
+A checkpoint is a directory::
+
+    config.json              what the networks are and what they were trained on
+    generator.safetensors    weights (and batch-norm buffers) of each network
+    discriminator.safetensors
+    predictor.safetensors
+    training.pt              optimiser states and the losses so far (optional: only
+                             to resume), read with ``torch.load(weights_only=True)``
+
+Weights go through safetensors (a JSON header and raw tensors: nothing executes on
+load); ``config.json`` is plain JSON. The optimiser file is a torch archive, loaded
+with ``weights_only=True``, which refuses any pickled object that is not a tensor or
+a plain container. A weights file that is not safetensors (a pickle renamed, say) is
+refused with a clear error, as is a checkpoint of another format version or map size.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+FORMAT = "neural_gen.checkpoint"
+FORMAT_VERSION = 1
+NETWORKS = ("generator", "discriminator", "predictor")
+#: config keys every checkpoint has
+REQUIRED = ("format", "format_version", "package_version", "map_shape", "width", "conditioning", "recipe",
+            "frames_out", "dynamic_range", "power_unit", "radar", "data_seed", "iteration")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, corrupt, unsafe or does not fit."""
+
+
+def _pickle_magic(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        head = fh.read(2)
+    return head[:1] == b"\x80" or head == b"PK"  # pickle protocol 2+ or a zip (torch.save) archive
+
+
+def save_checkpoint(directory: str | Path, config: dict, networks: dict[str, torch.nn.Module],
+                    training: dict | None = None) -> Path:
+    """Write a checkpoint atomically: into a temporary sibling, then renamed over
+    ``directory`` (an older checkpoint there is replaced only once the new one is whole)."""
+    directory = Path(directory)
+    missing = [k for k in REQUIRED if k not in config]
+    if missing:
+        raise ValueError(f"checkpoint config lacks {missing}")
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+    try:
+        (tmp / "config.json").write_text(json.dumps(config, indent=1, sort_keys=True) + "\n")
+        for name, net in networks.items():
+            state = {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
+            save_file(state, str(tmp / f"{name}.safetensors"))
+        if training is not None:
+            torch.save(training, tmp / "training.pt")
+        for f in tmp.iterdir():
+            with open(f, "rb") as fh:
+                os.fsync(fh.fileno())
+        old = None
+        if directory.exists():
+            old = directory.with_name(f".{directory.name}.old")
+            if old.exists():
+                shutil.rmtree(old)
+            directory.rename(old)
+        tmp.rename(directory)
+        if old is not None:
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return directory
+
+
+def load_config(directory: str | Path) -> dict:
+    """The checked ``config.json`` of a checkpoint."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise CheckpointError(f"checkpoint {str(directory)!r} does not exist (a directory with config.json and "
+                              "*.safetensors)")
+    path = directory / "config.json"
+    if not path.is_file():
+        raise CheckpointError(f"{directory}: no config.json: not a checkpoint")
+    try:
+        config = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(config, dict) or config.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a {FORMAT} configuration")
+    missing = [k for k in REQUIRED if k not in config]
+    if missing:
+        raise CheckpointError(f"{path}: lacks {', '.join(missing)}")
+    if config["format_version"] != FORMAT_VERSION:
+        raise CheckpointError(f"{path}: format_version {config['format_version']!r}; this neural_gen reads "
+                              f"version {FORMAT_VERSION}")
+    return config
+
+
+def load_weights(directory: str | Path, name: str, net: torch.nn.Module) -> None:
+    """Load ``name``.safetensors into ``net`` (strict: every tensor, the right shapes)."""
+    path = Path(directory) / f"{name}.safetensors"
+    if not path.is_file():
+        raise CheckpointError(f"{path.parent}: {path.name} is missing")
+    if _pickle_magic(path):
+        raise CheckpointError(f"{path}: holds a pickle or torch archive, not safetensors: refused (a pickle "
+                              "can run code when loaded)")
+    try:
+        state = load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"{path}: not a readable safetensors file ({exc})") from None
+    try:
+        net.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        raise CheckpointError(f"{path}: does not fit the configured network ({str(exc).splitlines()[0]})") from None
+
+
+def load_training(directory: str | Path) -> dict | None:
+    """The optimiser states and loss history, or None when the checkpoint has none."""
+    path = Path(directory) / "training.pt"
+    if not path.is_file():
+        return None
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # weights_only refuses pickled objects: UnpicklingError and kin
+        raise CheckpointError(f"{path}: refused ({type(exc).__name__}: {str(exc).splitlines()[0][:200]}); "
+                              "training state holds tensors and plain containers only") from None

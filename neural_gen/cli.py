@@ -1,0 +1,106 @@
+"""``neural-gen``: train the Generator-Predictor, sample datasets from it.
+
+    neural-gen train --data SIM.h5 [--data MORE.h5 ...] --out RUN_DIR [--recipe paper|paired]
+                     [--iterations N] [--batch B] [--resume] [--init CHECKPOINT] [--seed S]
+    neural-gen sample --checkpoint RUN_DIR/checkpoint --n N -o OUT.h5 [--boxes random|BOXES.h5]
+                      [--noise simulated|EMPTY.h5] [--seed S] [--batch B]
+
+Errors (bad input, a missing or unsafe checkpoint, mixed radars) print one line naming
+the option and exit with status 2, having written nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def _train(args) -> int:
+    from .train import Trainer, TrainSettings
+
+    settings = TrainSettings(recipe=args.recipe, conditioning=args.conditioning, width=args.width,
+                             iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
+                             combine=args.combine, checkpoint_every=args.checkpoint_every,
+                             preview_every=args.preview_every, device=args.device)
+    trainer = Trainer(args.data, args.out, settings, resume=args.resume, init=args.init, log=print)
+    every = max(1, settings.iterations // 50)
+
+    def progress(it, total, losses):
+        if it % every == 0 or it == total:
+            d, g, l1, p = losses
+            extra = f" L1 {l1:.4f}" if settings.recipe == "paired" else ""
+            print(f"iteration {it}/{total}: D {d:.4f} G {g:.4f}{extra} predictor {p:.5f}", flush=True)
+
+    ckpt = trainer.run(progress=progress)
+    print(f"checkpoint: {ckpt} ({trainer.iteration} iterations, {trainer.seconds:.0f} s)")
+    return 0
+
+
+def _sample(args) -> int:
+    from .sample import sample
+
+    sample(args.checkpoint, args.n, args.out, boxes=args.boxes, noise=args.noise, seed=args.seed, batch=args.batch,
+           device=args.device, overwrite=args.overwrite)
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="neural-gen", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("train", help="train generator and predictor on datasets with clean maps and boxes")
+    t.add_argument("--data", action="append", required=True, help="a dataset (repeat for more; one radar)")
+    t.add_argument("--out", required=True, help="run directory (checkpoint/, sample grids, losses.png)")
+    t.add_argument("--recipe", default="paper", choices=("paper", "paired"))
+    t.add_argument("--conditioning", default=None, choices=("paper", "class"),
+                   help="box-map input (default: paper for --recipe paper, class for paired)")
+    t.add_argument("--width", type=float, default=1.0, help="channel multiplier of every network (default 1)")
+    t.add_argument("--iterations", type=_positive_int, default=1000)
+    t.add_argument("--batch", type=_positive_int, default=16)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--resume", action="store_true", help="continue the run in --out")
+    t.add_argument("--init", help="start from this checkpoint's weights (fine-tuning)")
+    t.add_argument("--no-mirror", action="store_true", help="no velocity-mirroring augmentation")
+    t.add_argument("--combine", type=float, default=0.25,
+                   help="probability of adding a second frame's objects (default 0.25)")
+    t.add_argument("--checkpoint-every", type=_positive_int, default=500)
+    t.add_argument("--preview-every", type=_positive_int, default=500)
+    t.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
+    t.set_defaults(func=_train)
+    s = sub.add_parser("sample", help="generate a dataset of 5-frame sequences")
+    s.add_argument("--checkpoint", required=True, help="a checkpoint directory (RUN_DIR/checkpoint)")
+    s.add_argument("--n", type=int, required=True, help="sequences to generate (>= 1)")
+    s.add_argument("-o", "--out", required=True, help="output dataset (.h5)")
+    s.add_argument("--boxes", default="random", help="random (default) or a dataset whose first frames' boxes to use")
+    s.add_argument("--noise", default="simulated",
+                   help="simulated (default: 50 empty maps rendered by fmcw-sim) or a dataset of empty maps")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--batch", type=_positive_int, default=64)
+    s.add_argument("--overwrite", action="store_true")
+    s.add_argument("--device", default="auto")
+    s.set_defaults(func=_sample)
+    args = ap.parse_args(argv)
+    from fmcw_sim.dataset import DatasetError
+
+    from .checkpoint import CheckpointError
+    from .data import DataError
+    from .sample import SampleError
+
+    try:
+        return args.func(args)
+    except (CheckpointError, DataError, SampleError, DatasetError, FileExistsError, ValueError) as exc:
+        print(f"neural-gen {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

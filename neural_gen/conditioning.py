@@ -1,0 +1,112 @@
+"""Box maps: the generator's input, drawn from label boxes. Pure numpy.
+
+Two conditionings:
+
+* ``paper`` (the paper's, one channel): a white map (1) with black boxes (0) where the
+  objects should be; class and direction are not given.
+* ``class`` (beyond the paper, two channels: pedestrian, cyclist): 0 outside the
+  boxes, inside each box of that class +1 for an object moving away from the radar
+  (positive radial velocity) and -1 for one coming towards it, so that a user can
+  ask for "a cyclist here, riding towards the radar". Point targets have no channel.
+
+Boxes follow :mod:`fmcw_sim.boxes` (inclusive bins; Doppler bins index the
+fftshifted axis, row 0 is -v_max; maps are (n_doppler, range_bins)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from fmcw_sim.boxes import CLASSES, Box, Truth
+
+CONDITIONINGS = ("paper", "class")
+#: the classes with a channel in the ``class`` conditioning, in channel order
+CLASS_CHANNELS = ("pedestrian", "cyclist")
+
+
+def n_channels(conditioning: str) -> int:
+    """Channels of a box map of ``conditioning``."""
+    if conditioning == "paper":
+        return 1
+    if conditioning == "class":
+        return len(CLASS_CHANNELS)
+    raise ValueError(f"unknown conditioning {conditioning!r}; allowed: {', '.join(CONDITIONINGS)}")
+
+
+def box_map(boxes: np.ndarray, map_shape: tuple[int, int], conditioning: str = "paper", *,
+            directions: np.ndarray | None = None, classes: tuple[str, ...] = CLASSES) -> np.ndarray:
+    """The box map of one frame.
+
+    Parameters
+    ----------
+    boxes : ndarray, shape (n, 8)
+        Box rows of the frame (``fmcw_sim.boxes`` columns).
+    map_shape : (n_doppler, n_range)
+    conditioning : ``paper`` or ``class``
+    directions : ndarray, shape (n,), optional
+        +1 (moving away) or -1 (coming towards) per row; required for ``class``.
+    classes : tuple of str
+        The dataset's class names (its ``class_id`` order).
+
+    Returns
+    -------
+    ndarray, float32, shape (channels, n_doppler, n_range)
+    """
+    c = n_channels(conditioning)
+    boxes = np.asarray(boxes).reshape(-1, 8)
+    if conditioning == "paper":
+        out = np.ones((1,) + tuple(map_shape), np.float32)
+        for b in boxes:
+            out[0, b[Box.DOPPLER_LO]:b[Box.DOPPLER_HI] + 1, b[Box.RANGE_LO]:b[Box.RANGE_HI] + 1] = 0.0
+        return out
+    if directions is None or len(directions) != len(boxes):
+        raise ValueError("the class conditioning needs one direction (+1 away, -1 towards) per box")
+    out = np.zeros((c,) + tuple(map_shape), np.float32)
+    for b, d in zip(boxes, directions):
+        name = classes[int(b[Box.CLASS_ID])]
+        if name not in CLASS_CHANNELS:
+            continue
+        out[CLASS_CHANNELS.index(name), b[Box.DOPPLER_LO]:b[Box.DOPPLER_HI] + 1,
+            b[Box.RANGE_LO]:b[Box.RANGE_HI] + 1] = 1.0 if d > 0 else -1.0
+    return out
+
+
+def box_directions(boxes: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """+1 / -1 per box row from the truth table of the same frame: the sign of the
+    target's radial velocity (its label reference point; 0 counts as away)."""
+    out = np.ones(len(boxes), np.float32)
+    for i, b in enumerate(np.asarray(boxes).reshape(-1, 8)):
+        rows = targets[targets[:, Truth.TARGET] == b[Box.TARGET]]
+        if len(rows) and rows[0, Truth.RADIAL_VELOCITY_MPS] < 0:
+            out[i] = -1.0
+    return out
+
+
+def mirror_doppler(x: np.ndarray, axis: int = -2) -> np.ndarray:
+    """A map mirrored in velocity about the zero-Doppler bin: bin k (velocity k dv) goes
+    to -k. Row 0 (-v_max, which has no mirror on an even axis) stays."""
+    n = x.shape[axis]
+    idx = (-np.arange(n) + n // 2 * 2) % n  # fftshifted: index i is k = i - n/2; -k is index n - i
+    return np.take(x, idx, axis=axis)
+
+
+def mirror_boxes(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
+    """Box rows mirrored as :func:`mirror_doppler` mirrors the map (a box touching row 0
+    becomes two rows: row 0 and its mirrored span)."""
+    rows = []
+    odd = n_doppler % 2
+    for b in np.asarray(boxes).reshape(-1, 8):
+        lo, hi = int(b[Box.DOPPLER_LO]), int(b[Box.DOPPLER_HI])
+        if odd:  # every row has a mirror: i -> n - 1 - i
+            m = b.copy()
+            m[Box.DOPPLER_LO], m[Box.DOPPLER_HI] = n_doppler - 1 - hi, n_doppler - 1 - lo
+            rows.append(m)
+            continue
+        spans = [(0, 0), (1, hi)] if lo == 0 and hi > 0 else [(lo, hi)]
+        for a, z in spans:
+            m = b.copy()
+            if (a, z) == (0, 0):
+                m[Box.DOPPLER_LO] = m[Box.DOPPLER_HI] = 0
+            else:
+                m[Box.DOPPLER_LO], m[Box.DOPPLER_HI] = n_doppler - z, n_doppler - a
+            rows.append(m)
+    return np.array(rows, dtype=np.int32).reshape(-1, 8)

@@ -1,0 +1,186 @@
+"""Training data for the Generator-Predictor: PyTorch datasets over ``fmcw_sim.dataset``.
+
+:class:`MapSource` opens any number of dataset files of one radar (the project's
+format: simulated, measured with boxes, or neural) and normalises their clean maps
+with one :class:`fmcw_sim.db.DynamicRange`, which the checkpoint stores. Two views:
+
+* :class:`GeneratorPairs`: (box map, clean frame in [-1, 1]) per labelled frame, the
+  generator's and discriminator's data;
+* :class:`PredictorSequences`: (clean frame t, clean frames t .. t+4 in [0, 1]), the
+  predictor's.
+
+Augmentation (the paper's, both optional and drawn from the item's own random
+stream, so that a run is reproducible): ``mirror`` flips a frame in velocity (map and
+boxes; an approaching object becomes a receding one); ``combine`` adds the objects of a
+second frame (power sum of the clean maps, union of the boxes).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+from fmcw_sim.boxes import Box
+from fmcw_sim.dataset import DatasetError, open_dataset
+from fmcw_sim.db import DynamicRange
+
+import fmcw_sim as fs
+
+from .conditioning import box_directions, box_map, mirror_boxes, mirror_doppler, n_channels
+
+#: the span of the default dynamic range below the training data's peak (dB)
+DEFAULT_SPAN_DB = 60.0
+#: frames looked at to find the data's peak when no range is given
+_PEAK_SAMPLE = 512
+
+
+class DataError(ValueError):
+    """Training data that cannot be used (mixed radars, no clean maps, no boxes...)."""
+
+
+class MapSource:
+    """Clean maps, boxes and truths of several dataset files of one radar.
+
+    Parameters
+    ----------
+    paths : sequence of paths
+        Files in the project's format, each with clean maps (``rd_clean_db``).
+    dynamic_range : DynamicRange, optional
+        Default: ``DEFAULT_SPAN_DB`` below the peak of up to 512 clean frames spread
+        over the files, the ceiling rounded up to a whole dB.
+    """
+
+    def __init__(self, paths, *, dynamic_range: DynamicRange | None = None):
+        self.paths = [Path(p) for p in paths]
+        if not self.paths:
+            raise DataError("give at least one dataset (--data)")
+        self.readers = []
+        for p in self.paths:
+            try:
+                r = open_dataset(p)
+            except DatasetError as exc:
+                raise DataError(str(exc)) from None
+            if r.rd_clean_db is None:
+                raise DataError(f"{p}: holds no clean maps (rd_clean_db); the generator learns clean maps")
+            self.readers.append(r)
+        first = self.readers[0]
+        for p, r in zip(self.paths[1:], self.readers[1:]):
+            if r.attrs.radar != first.attrs.radar:
+                diff = [k for k, v in first.attrs.radar.model_dump().items() if r.attrs.radar.model_dump().get(k) != v]
+                raise DataError(f"{p}: its radar differs from {self.paths[0].name}'s ({', '.join(diff[:5])}): "
+                                "data files of different radars cannot be mixed in one run")
+            if r.attrs.power_unit != first.attrs.power_unit:
+                raise DataError(f"{p}: maps in {r.attrs.power_unit!r}, {self.paths[0].name}'s in "
+                                f"{first.attrs.power_unit!r}")
+        self.radar = first.attrs.radar
+        self.power_unit = first.attrs.power_unit
+        self.classes = first.classes
+        self.map_shape = first.map_shape
+        self.frames = [(k, s, f) for k, r in enumerate(self.readers)
+                       for s in range(r.n_sequences) for f in range(r.n_frames)]
+        self.dynamic_range = dynamic_range or self._default_range()
+
+    def _default_range(self) -> DynamicRange:
+        idx = np.unique(np.linspace(0, len(self.frames) - 1, min(_PEAK_SAMPLE, len(self.frames))).astype(int))
+        peak = max(float(np.max(self.clean_db(*self.frames[i]))) for i in idx)
+        top = math.ceil(peak)
+        return DynamicRange(top - DEFAULT_SPAN_DB, top)
+
+    def clean_db(self, k: int, s: int, f: int) -> np.ndarray:
+        return np.asarray(self.readers[k].rd_clean_db[s, f], dtype=np.float32)
+
+    def boxes(self, k: int, s: int, f: int) -> np.ndarray:
+        return self.readers[k].frame_boxes(s, f)
+
+    def directions(self, k: int, s: int, f: int, boxes: np.ndarray) -> np.ndarray:
+        return box_directions(boxes, self.readers[k].frame_targets(s, f))
+
+    def box_sizes(self) -> dict[str, list[list[int]]]:
+        """Per class, the (Doppler, range) extents in bins of every box (for sampling)."""
+        out: dict[str, list[list[int]]] = {}
+        for r in self.readers:
+            b = r.boxes
+            for row in b:
+                name = r.classes[int(row[Box.CLASS_ID])]
+                out.setdefault(name, []).append([int(row[Box.DOPPLER_HI] - row[Box.DOPPLER_LO] + 1),
+                                                 int(row[Box.RANGE_HI] - row[Box.RANGE_LO] + 1)])
+        return out
+
+
+class GeneratorPairs(torch.utils.data.Dataset):
+    """(box map, clean frame) pairs: ``(C, D, R)`` float32 and ``(1, D, R)`` in [-1, 1].
+
+    Frames without a box are kept (the paper's data has empty frames too); the
+    augmentations are drawn from ``np.random.default_rng([seed, index, epoch])``.
+    """
+
+    def __init__(self, source: MapSource, *, conditioning: str = "paper", mirror: bool = False,
+                 combine: float = 0.0, seed: int = 0):
+        n_channels(conditioning)
+        if not 0.0 <= combine <= 1.0:
+            raise ValueError(f"combine is a probability in [0, 1], got {combine}")
+        self.source, self.conditioning, self.mirror, self.combine, self.seed = source, conditioning, mirror, combine, seed
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.source.frames)
+
+    def _frame(self, i: int):
+        k, s, f = self.source.frames[i]
+        clean = self.source.clean_db(k, s, f)
+        boxes = self.source.boxes(k, s, f)
+        return clean, boxes, self.source.directions(k, s, f, boxes)
+
+    def item(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """The pair of frame ``i`` with augmentations drawn from ``rng`` (numpy arrays)."""
+        clean, boxes, dirs = self._frame(i)
+        if self.combine and rng.random() < self.combine:
+            c2, b2, d2 = self._frame(int(rng.integers(len(self))))
+            clean = fs.add_map_noise(clean, c2)
+            boxes, dirs = np.concatenate([boxes, b2]), np.concatenate([dirs, d2])
+        if self.mirror and rng.random() < 0.5:
+            clean = mirror_doppler(clean, axis=0)
+            n = clean.shape[0]
+            counts = [2 if (n % 2 == 0 and b[Box.DOPPLER_LO] == 0 and b[Box.DOPPLER_HI] > 0) else 1 for b in boxes]
+            boxes, dirs = mirror_boxes(boxes, n), -np.repeat(dirs, counts)
+        cond = box_map(boxes, clean.shape, self.conditioning, directions=dirs, classes=self.source.classes)
+        unit = self.source.dynamic_range.to_unit(clean)
+        return cond, (2.0 * unit - 1.0)[None].astype(np.float32)
+
+    def __getitem__(self, i: int):
+        rng = np.random.default_rng([self.seed, int(i), self.epoch])
+        cond, target = self.item(int(i), rng)
+        return torch.from_numpy(cond), torch.from_numpy(target)
+
+
+class PredictorSequences(torch.utils.data.Dataset):
+    """(frame t, frames t .. t + frames_out - 1) of clean maps in [0, 1]: ``(1, D, R)``
+    and ``(frames_out, D, R)``, every window inside a sequence."""
+
+    def __init__(self, source: MapSource, *, frames_out: int = 5, mirror: bool = False, seed: int = 0):
+        self.source, self.frames_out, self.mirror, self.seed = source, frames_out, mirror, seed
+        self.windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
+                        for f in range(r.n_frames - frames_out + 1)]
+        if not self.windows:
+            longest = max(r.n_frames for r in source.readers)
+            raise DataError(f"the predictor needs sequences of at least {frames_out} frames; the longest has "
+                            f"{longest}")
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def item(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        k, s, f = self.windows[i]
+        seq = np.stack([self.source.clean_db(k, s, f + j) for j in range(self.frames_out)])
+        if self.mirror and rng.random() < 0.5:
+            seq = mirror_doppler(seq, axis=-2)
+        unit = self.source.dynamic_range.to_unit(seq)
+        return unit[:1].astype(np.float32), unit.astype(np.float32)
+
+    def __getitem__(self, i: int):
+        rng = np.random.default_rng([self.seed, int(i), self.epoch])
+        x, y = self.item(int(i), rng)
+        return torch.from_numpy(x), torch.from_numpy(y)

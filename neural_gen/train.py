@@ -1,0 +1,302 @@
+"""Training the Generator-Predictor: two recipes, exact resume, previews and loss curves.
+
+Recipes:
+
+* ``paper`` (the paper's, Section III): a vanilla GAN with binary cross-entropy,
+  RMSprop at 2.5e-4 for the discriminator and 2e-4 for the generator; the
+  discriminator sees maps only. The predictor learns with MSE and RMSprop (the paper
+  gives no rate: Keras' default 1e-3).
+* ``paired`` (what only a simulator gives: the exact clean map of every box map): the
+  discriminator also sees the box map (a conditional GAN), and the generator's loss
+  adds 100 x the L1 distance to the true clean map (pix2pix's weight: Isola et al.,
+  CVPR 2017).
+
+Each iteration takes one discriminator step, one generator step and one predictor
+step, on batches whose frames and augmentations are drawn from
+``np.random.default_rng([seed, iteration])``: a resumed run draws what an
+uninterrupted one would, and with the optimiser states restored it takes the same
+next step (tested). The networks' initial weights come from ``torch.manual_seed(seed)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from . import __version__
+from .checkpoint import (FORMAT, FORMAT_VERSION, CheckpointError, load_config, load_training, load_weights,
+                         save_checkpoint)
+from .conditioning import n_channels
+from .data import GeneratorPairs, MapSource, PredictorSequences
+from .networks import Discriminator, Generator, Predictor
+
+RECIPES = ("paper", "paired")
+
+
+@dataclass
+class TrainSettings:
+    """What a run does; stored in the checkpoint's config."""
+
+    recipe: str = "paper"
+    conditioning: str | None = None  # default: paper -> "paper", paired -> "class"
+    width: float = 1.0
+    iterations: int = 1000
+    batch: int = 16
+    lr_discriminator: float = 2.5e-4
+    lr_generator: float = 2e-4
+    lr_predictor: float = 1e-3
+    l1_weight: float = 100.0
+    frames_out: int = 5
+    seed: int = 0
+    mirror: bool = True
+    combine: float = 0.25
+    checkpoint_every: int = 500
+    preview_every: int = 500
+    device: str = "auto"
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.recipe not in RECIPES:
+            raise ValueError(f"--recipe: unknown {self.recipe!r}; allowed: {', '.join(RECIPES)}")
+        if self.conditioning is None:
+            self.conditioning = "paper" if self.recipe == "paper" else "class"
+        n_channels(self.conditioning)
+        for name in ("iterations", "batch", "checkpoint_every", "preview_every", "frames_out"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"--{name.replace('_', '-')}: must be an integer >= 1, got {v!r}")
+        if not (isinstance(self.width, (int, float)) and 0 < self.width <= 4):
+            raise ValueError(f"--width: must be in (0, 4], got {self.width!r}")
+
+
+def pick_device(device: str) -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+class Trainer:
+    """Owns the networks, their optimisers, the data and the checkpoints of one run."""
+
+    def __init__(self, data, out_dir: str | Path, settings: TrainSettings, *, resume: bool = False,
+                 init: str | Path | None = None, log=print):
+        self.out = Path(out_dir)
+        self.s = settings
+        self.log = log
+        self.device = pick_device(settings.device)
+        ckpt = self.out / "checkpoint"
+        prior = None
+        if resume:
+            if not ckpt.is_dir():
+                raise CheckpointError(f"--resume: {ckpt} does not exist (nothing to resume)")
+            prior = load_config(ckpt)
+            self._check_same(prior, settings)
+        elif self.out.exists() and any(self.out.iterdir()):
+            raise FileExistsError(f"--out: {self.out} exists and is not empty (use --resume to continue that run, "
+                                  "or another directory)")
+        base = load_config(init) if init is not None else None
+        dr = None
+        from fmcw_sim.db import DynamicRange
+
+        for cfg in (prior, base):
+            if cfg is not None:
+                dr = DynamicRange(**cfg["dynamic_range"])
+                break
+        self.source = MapSource(data, dynamic_range=dr)
+        for cfg, what in ((prior, "--resume"), (base, "--init")):
+            if cfg is not None and tuple(cfg["map_shape"]) != tuple(self.source.map_shape):
+                raise CheckpointError(f"{what}: the checkpoint's maps are {cfg['map_shape']}, the data's "
+                                      f"{list(self.source.map_shape)}")
+        n_d, n_r = self.source.map_shape
+        if n_d != n_r or n_d % 8:
+            raise ValueError(f"maps must be square with a side divisible by 8 for these networks, got {n_d} x {n_r}")
+        c = n_channels(settings.conditioning)
+        self.pairs = GeneratorPairs(self.source, conditioning=settings.conditioning, mirror=settings.mirror,
+                                    combine=settings.combine, seed=settings.seed)
+        self.seqs = PredictorSequences(self.source, frames_out=settings.frames_out, mirror=settings.mirror,
+                                       seed=settings.seed)
+        torch.manual_seed(settings.seed)
+        self.G = Generator(map_size=n_d, width=settings.width, in_channels=c).to(self.device)
+        self.D = Discriminator(map_size=n_d, width=settings.width,
+                               in_channels=1 + (c if settings.recipe == "paired" else 0)).to(self.device)
+        self.P = Predictor(map_size=n_d, width=settings.width, frames_out=settings.frames_out).to(self.device)
+        self.opt = {
+            "discriminator": torch.optim.RMSprop(self.D.parameters(), lr=settings.lr_discriminator),
+            "generator": torch.optim.RMSprop(self.G.parameters(), lr=settings.lr_generator),
+            "predictor": torch.optim.RMSprop(self.P.parameters(), lr=settings.lr_predictor),
+        }
+        self.iteration = 0
+        self.losses: list[list[float]] = []  # per iteration: d, g, (l1), p
+        self.seconds = 0.0
+        if base is not None:
+            for name, net in self.networks.items():
+                load_weights(init, name, net)
+            self.log(f"initialised from {init} (iteration {base['iteration']}, recipe {base['recipe']})")
+        if prior is not None:
+            for name, net in self.networks.items():
+                load_weights(ckpt, name, net)
+            state = load_training(ckpt)
+            if state is None:
+                raise CheckpointError(f"--resume: {ckpt} holds no training state (training.pt)")
+            for name, opt in self.opt.items():
+                opt.load_state_dict(state["optimizers"][name])
+            self.iteration = int(prior["iteration"])
+            self.losses = state["losses"].tolist()
+            self.seconds = float(prior.get("train_seconds", 0.0))
+            self.log(f"resuming {self.out} at iteration {self.iteration}")
+        self.bce = nn.BCEWithLogitsLoss()
+
+    @property
+    def networks(self) -> dict[str, nn.Module]:
+        return {"generator": self.G, "discriminator": self.D, "predictor": self.P}
+
+    @staticmethod
+    def _check_same(prior: dict, s: TrainSettings) -> None:
+        for key in ("recipe", "conditioning", "width", "frames_out"):
+            if prior[key] != getattr(s, key):
+                raise CheckpointError(f"--resume: the run was made with {key} = {prior[key]!r}, not "
+                                      f"{getattr(s, key)!r}")
+        if prior["data_seed"] != s.seed:
+            raise CheckpointError(f"--resume: the run was made with --seed {prior['data_seed']}, not {s.seed}")
+
+    # ------------------------------------------------------------------ batches
+    def _batch(self, dataset, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        idx = rng.integers(len(dataset), size=self.s.batch)
+        xs, ys = zip(*(dataset.item(int(i), rng) for i in idx))
+        return (torch.from_numpy(np.stack(xs)).to(self.device), torch.from_numpy(np.stack(ys)).to(self.device))
+
+    def step(self) -> list[float]:
+        """One iteration: discriminator, generator, predictor. Returns the losses."""
+        rng = np.random.default_rng([self.s.seed, self.iteration])
+        cond, real = self._batch(self.pairs, rng)
+        paired = self.s.recipe == "paired"
+        self.G.train(), self.D.train(), self.P.train()
+
+        def judge(x):
+            return self.D(torch.cat([x, cond], 1) if paired else x)
+
+        fake = self.G(cond)
+        ones = torch.ones(len(real), 1, device=self.device)
+        zeros = torch.zeros_like(ones)
+        self.opt["discriminator"].zero_grad(set_to_none=True)
+        loss_d = self.bce(judge(real), ones) + self.bce(judge(fake.detach()), zeros)
+        loss_d.backward()
+        self.opt["discriminator"].step()
+
+        self.opt["generator"].zero_grad(set_to_none=True)
+        loss_adv = self.bce(judge(fake), ones)
+        loss_l1 = torch.mean(torch.abs(fake - real))
+        loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
+        loss_g.backward()
+        self.opt["generator"].step()
+
+        x0, seq = self._batch(self.seqs, rng)
+        self.opt["predictor"].zero_grad(set_to_none=True)
+        loss_p = torch.mean((self.P(x0) - seq) ** 2)
+        loss_p.backward()
+        self.opt["predictor"].step()
+        self.iteration += 1
+        out = [loss_d.item(), loss_adv.item(), loss_l1.item(), loss_p.item()]
+        self.losses.append(out)
+        return out
+
+    # -------------------------------------------------------------- checkpoints
+    def config(self) -> dict:
+        s = asdict(self.s)
+        return {
+            "format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__,
+            "map_shape": list(self.source.map_shape), "width": self.s.width, "conditioning": self.s.conditioning,
+            "recipe": self.s.recipe, "frames_out": self.s.frames_out,
+            "dynamic_range": self.source.dynamic_range.to_dict(), "power_unit": self.source.power_unit,
+            "radar": json.loads(self.source.radar.to_json()), "classes": list(self.source.classes),
+            "box_sizes": self.source.box_sizes(), "data_seed": self.s.seed, "iteration": self.iteration,
+            "data": [p.name for p in self.source.paths], "settings": s, "train_seconds": self.seconds,
+            "frame_period_s": self.source.radar.frame_period_s,
+        }
+
+    def save(self) -> Path:
+        training = {"optimizers": {k: o.state_dict() for k, o in self.opt.items()},
+                    "losses": torch.tensor(self.losses, dtype=torch.float64).reshape(-1, 4)}
+        return save_checkpoint(self.out / "checkpoint", self.config(), self.networks, training)
+
+    def run(self, progress=None) -> Path:
+        """Train to ``settings.iterations`` (from where a resumed run stands)."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        start = time.perf_counter()
+        done0 = self.iteration
+        while self.iteration < self.s.iterations:
+            losses = self.step()
+            if progress is not None:
+                progress(self.iteration, self.s.iterations, losses)
+            if self.iteration % self.s.preview_every == 0 or self.iteration == self.s.iterations:
+                self.preview(self.out / f"samples_{self.iteration:06d}.png")
+            if self.iteration % self.s.checkpoint_every == 0 or self.iteration == self.s.iterations:
+                self.seconds += time.perf_counter() - start
+                start = time.perf_counter()
+                self.save()
+        if self.iteration == done0 and not (self.out / "checkpoint").exists():
+            self.save()
+        self.loss_plot(self.out / "losses.png")
+        return self.out / "checkpoint"
+
+    # ------------------------------------------------------------------ pictures
+    @torch.no_grad()
+    def preview(self, png: Path, n: int = 4) -> None:
+        """A grid: box maps, generated clean maps, the true ones, and the predictor's 5 frames."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        rng = np.random.default_rng([self.s.seed, 2**31 - 1])  # the same frames every time
+        cond, real = self._batch(self.pairs, rng)
+        cond, real = cond[:n], real[:n]
+        self.G.eval(), self.P.eval()
+        fake = self.G(cond)
+        frames = self.P((fake + 1) / 2)
+        cols = 3 + frames.shape[1]
+        fig, axes = plt.subplots(len(cond), cols, figsize=(1.6 * cols, 1.6 * len(cond)), squeeze=False)
+        for i in range(len(cond)):
+            pics = [cond[i].sum(0), (fake[i, 0] + 1) / 2, (real[i, 0] + 1) / 2] + list(frames[i])
+            for j, p in enumerate(pics):
+                axes[i, j].imshow(p.cpu().numpy(), origin="lower", cmap="viridis", vmin=0 if j else None,
+                                  vmax=1 if j else None)
+                axes[i, j].set_axis_off()
+        for j, t in enumerate(["box map", "generated", "true"] + [f"t+{k}" for k in range(frames.shape[1])]):
+            axes[0, j].set_title(t, fontsize=7)
+        fig.suptitle(f"iteration {self.iteration} ({self.s.recipe})", fontsize=8)
+        fig.savefig(png, dpi=70)
+        plt.close(fig)
+
+    def loss_plot(self, png: Path) -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        if not self.losses:
+            return
+        a = np.asarray(self.losses)
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for k, label in enumerate(("discriminator (BCE)", "generator (BCE)", "generator L1", "predictor (MSE)")):
+            if k == 2 and self.s.recipe != "paired":
+                continue
+            w = max(1, len(a) // 100)
+            smooth = np.convolve(a[:, k], np.ones(w) / w, mode="valid")
+            ax.plot(np.arange(len(smooth)) + w, smooth, label=label)
+        ax.set(xlabel="iteration", ylabel="loss", yscale="log", title=f"{self.out.name}: {self.s.recipe}")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(png, dpi=80)
+        plt.close(fig)
+
+
+def losses_finite(losses) -> bool:
+    return all(math.isfinite(x) for row in losses for x in row)

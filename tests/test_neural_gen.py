@@ -1,0 +1,268 @@
+"""neural_gen (issue 12): the networks of Tables I and II, box maps, data over the
+project's datasets, safe checkpoints, the trainer (losses fall, exact resume) and the
+sampling pipeline writing a dataset that the reader accepts. Tiny 32 x 32 maps."""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import fmcw_sim as fs  # noqa: E402
+from fmcw_sim.boxes import Box  # noqa: E402
+from fmcw_sim.dataset import open_dataset  # noqa: E402
+from neural_gen import cli  # noqa: E402
+from neural_gen.checkpoint import CheckpointError, load_config, load_training, load_weights  # noqa: E402
+from neural_gen.conditioning import box_map, mirror_boxes, mirror_doppler  # noqa: E402
+from neural_gen.data import DataError, GeneratorPairs, MapSource, PredictorSequences  # noqa: E402
+from neural_gen.networks import BN_MOMENTUM, Discriminator, Generator, Predictor  # noqa: E402
+from neural_gen.sample import SampleError, pixel_noise, sample  # noqa: E402
+from neural_gen.train import Trainer, TrainSettings  # noqa: E402
+
+TINY_RADAR = {"preset": "tef810x-paper", "position_m": [0, 0, 1], "samples_per_chirp": 64,
+              "sample_rate_hz": 640000.0, "chirps_per_frame": 32, "range_bins": 32}
+
+
+def tiny_config(seed=5, n=6, radar=TINY_RADAR) -> dict:
+    return {"radar": radar, "frames": 6, "n_sequences": n, "seed": seed, "objects": {"min": 1, "max": 2},
+            "class_mix": {"pedestrian": 0.5, "cyclist": 0.5}, "start_range_m": {"uniform": [1.5, 2.8]},
+            "azimuth_deg": {"uniform": [-10.0, 10.0]}, "heading": {"towards": 0.5, "spread_deg": 10.0},
+            "fidelity": "rd-direct", "noise": {"thermal": True}}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("ng") / "tiny.h5"
+    return fs.render_dataset_to_file(fs.dataset_config_from_dict(tiny_config()), out)
+
+
+SMALL = dict(width=0.25, batch=4, checkpoint_every=1000, preview_every=1000, seed=3, combine=0.5)
+
+
+# ---------------------------------------------------------------------- networks
+def test_layer_shapes_follow_tables_one_and_two():
+    """Table I (a), (b) and Table II of the paper, at 128 x 128 and width 1: every
+    listed output size, layer by layer."""
+    g, d, p = Generator(), Discriminator(), Predictor()
+    x = torch.zeros(1, 1, 128, 128)
+
+    def shapes(seq, x):
+        out = []
+        for layer in seq:
+            x = layer(x)
+            if not isinstance(layer, (torch.nn.ReLU,)):
+                out.append(tuple(x.shape[1:]))
+        return out
+
+    assert shapes(g.net, x) == [(32, 128, 128), (32, 64, 64), (64, 64, 64), (64, 32, 32), (128, 32, 32),
+                                (128, 32, 32), (128, 64, 64), (64, 64, 64), (64, 64, 64), (64, 128, 128),
+                                (32, 128, 128), (32, 128, 128), (1, 128, 128), (1, 128, 128)]
+    assert shapes(d.features, x) == [(32, 128, 128), (32, 64, 64), (64, 64, 64), (64, 32, 32), (128, 32, 32),
+                                     (128, 16, 16), (256, 16, 16), (256, 1, 1), (256,)]
+    assert tuple(d(x).shape) == (1, 1)
+    assert [m.out_features for m in d.head if isinstance(m, torch.nn.Linear)] == [128, 1]
+    assert shapes(p.net, x) == [(32, 128, 128), (32, 64, 64), (64, 64, 64), (64, 32, 32), (128, 32, 32),
+                                (128, 32, 32), (128, 64, 64), (64, 64, 64), (64, 128, 128), (5, 128, 128),
+                                (5, 128, 128), (5, 128, 128)]
+    # Keras' momentum 0.78 is PyTorch's 0.22
+    assert {m.momentum for m in g.modules() if isinstance(m, torch.nn.BatchNorm2d)} == {BN_MOMENTUM} == {0.22}
+    out = g(torch.zeros(2, 1, 128, 128))
+    assert out.min() >= -1 and out.max() <= 1
+    with torch.no_grad():
+        y = p(torch.rand(1, 1, 128, 128))
+    assert 0 <= float(y.min()) and float(y.max()) <= 1
+
+
+def test_width_scales_channels_and_bad_sizes_are_refused():
+    half = Generator(width=0.5, map_size=32)
+    assert half.net[0].out_channels == 16
+    with pytest.raises(ValueError, match="multiple of 8"):
+        Discriminator(map_size=36)
+
+
+# ------------------------------------------------------------------ conditioning
+def test_paper_box_map_is_white_with_black_boxes_and_class_map_codes_direction():
+    b = np.array([[0, 0, 0, 1, 2, 4, 5, 9], [0, 0, 1, 2, 20, 22, 1, 3]], np.int32)
+    m = box_map(b, (32, 32), "paper")
+    assert m.shape == (1, 32, 32) and m[0, 2:5, 5:10].max() == 0 and m.sum() == 32 * 32 - 15 - 9
+    c = box_map(b, (32, 32), "class", directions=np.array([-1.0, 1.0]))
+    assert c.shape == (2, 32, 32)
+    assert np.all(c[0, 2:5, 5:10] == -1) and np.all(c[1, 20:23, 1:4] == 1) and np.abs(c).sum() == 24
+
+
+@pytest.mark.parametrize("n", [8, 7])
+def test_mirroring_maps_and_boxes_agree(n):
+    """Velocity k dv goes to -k dv (fftshifted axis); the boxes follow the map."""
+    for b in ([0, 0, 0, 1, 2, 4, 1, 2], [0, 0, 0, 1, 0, 2, 1, 2], [0, 0, 0, 1, n - 2, n - 1, 0, 3]):
+        b = np.array([b], np.int32)
+        assert np.array_equal(mirror_doppler(box_map(b, (n, 4))[0], 0), box_map(mirror_boxes(b, n), (n, 4))[0])
+    v = np.fft.fftshift(np.fft.fftfreq(n)) * n  # bin k in fftshifted order
+    mirrored = mirror_doppler(v, 0)
+    keep = np.arange(n) != 0 if n % 2 == 0 else slice(None)
+    assert np.array_equal(mirrored[keep], -v[keep])
+
+
+# --------------------------------------------------------------------------- data
+def test_data_pairs_sequences_and_the_stored_dynamic_range(tiny):
+    src = MapSource([tiny])
+    dr = src.dynamic_range
+    assert dr.span_db == 60.0 and dr.ceiling_db == np.ceil(dr.ceiling_db)
+    pairs = GeneratorPairs(src, conditioning="class", mirror=True, combine=0.5)
+    cond, target = pairs[3]
+    assert cond.shape == (2, 32, 32) and target.shape == (1, 32, 32)
+    assert float(target.min()) >= -1 and float(target.max()) <= 1
+    assert len(pairs) == 6 * 6
+    seqs = PredictorSequences(src)
+    x, y = seqs[0]
+    assert x.shape == (1, 32, 32) and y.shape == (5, 32, 32) and torch.equal(x[0], y[0])
+    assert len(seqs) == 6 * 2  # windows of 5 in 6 frames
+    loader = torch.utils.data.DataLoader(pairs, batch_size=4, num_workers=0)
+    assert next(iter(loader))[0].shape == (4, 2, 32, 32)
+
+
+def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
+    other = fs.render_dataset_to_file(fs.dataset_config_from_dict(
+        tiny_config(n=1, radar={**TINY_RADAR, "frame_rate_hz": 10.0})), tmp_path / "other.h5")
+    with pytest.raises(DataError, match="different radars"):
+        MapSource([tiny, other])
+    with pytest.raises(DataError, match="at least one"):
+        MapSource([])
+
+
+# ---------------------------------------------------------------------- training
+def test_a_tiny_run_lowers_the_losses(tiny, tmp_path):
+    """Paired recipe, 40 iterations: the generator's L1 to the true maps and the
+    predictor's MSE fall (means of the first and last 8 iterations)."""
+    tr = Trainer([tiny], tmp_path / "run", TrainSettings(recipe="paired", iterations=40, **SMALL), log=lambda *_: None)
+    tr.run()
+    a = np.asarray(tr.losses)
+    assert np.isfinite(a).all()
+    assert a[-8:, 2].mean() < 0.8 * a[:8, 2].mean()  # L1
+    assert a[-8:, 3].mean() < 0.5 * a[:8, 3].mean()  # predictor MSE
+    assert (tmp_path / "run" / "losses.png").stat().st_size > 0
+    assert list((tmp_path / "run").glob("samples_*.png"))
+
+
+def test_a_resumed_run_takes_the_same_next_steps(tiny, tmp_path):
+    """6 iterations straight against 3, a checkpoint, and 3 more after --resume: the
+    same weights to the last bit (optimiser states and batches restored)."""
+    s = dict(recipe="paper", **{**SMALL, "checkpoint_every": 3})
+    a = Trainer([tiny], tmp_path / "a", TrainSettings(iterations=6, **s), log=lambda *_: None)
+    a.run()
+    b = Trainer([tiny], tmp_path / "b", TrainSettings(iterations=3, **s), log=lambda *_: None)
+    b.run()
+    b2 = Trainer([tiny], tmp_path / "b", TrainSettings(iterations=6, **s), resume=True, log=lambda *_: None)
+    assert b2.iteration == 3
+    b2.run()
+    for name in ("generator", "discriminator", "predictor"):
+        sa, sb = a.networks[name].state_dict(), b2.networks[name].state_dict()
+        assert all(torch.equal(sa[k], sb[k]) for k in sa), name
+    assert a.losses == b2.losses
+
+
+def test_resume_refuses_other_settings_and_out_refuses_a_used_directory(tiny, tmp_path):
+    Trainer([tiny], tmp_path / "r", TrainSettings(iterations=1, **SMALL), log=lambda *_: None).run()
+    with pytest.raises(FileExistsError, match="--out"):
+        Trainer([tiny], tmp_path / "r", TrainSettings(iterations=1, **SMALL))
+    with pytest.raises(CheckpointError, match="recipe"):
+        Trainer([tiny], tmp_path / "r", TrainSettings(recipe="paired", iterations=2, **SMALL), resume=True)
+    with pytest.raises(CheckpointError, match="nothing to resume"):
+        Trainer([tiny], tmp_path / "none", TrainSettings(iterations=1, **SMALL), resume=True)
+
+
+# ------------------------------------------------------------------- checkpoints
+@pytest.fixture(scope="module")
+def checkpoint(tiny, tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("ck") / "run"
+    Trainer([tiny], run, TrainSettings(recipe="paper", iterations=2, **SMALL), log=lambda *_: None).run()
+    return run / "checkpoint"
+
+
+def copy_of(checkpoint, tmp_path) -> Path:
+    import shutil
+
+    return Path(shutil.copytree(checkpoint, tmp_path / "ck"))
+
+
+def test_checkpoint_is_safetensors_and_json(checkpoint):
+    cfg = load_config(checkpoint)
+    assert cfg["format_version"] == 1 and cfg["map_shape"] == [32, 32] and cfg["recipe"] == "paper"
+    assert {"floor_db", "ceiling_db"} == set(cfg["dynamic_range"]) and cfg["data_seed"] == 3
+    for name in ("generator", "discriminator", "predictor"):
+        assert (checkpoint / f"{name}.safetensors").read_bytes()[:1] != b"\x80"
+    assert load_training(checkpoint)["losses"].shape == (2, 4)
+
+
+def test_pickled_corrupt_missing_and_incompatible_checkpoints_are_refused(checkpoint, tmp_path):
+    ck = copy_of(checkpoint, tmp_path)
+    g = Generator(map_size=32, width=0.25)
+    (ck / "generator.safetensors").write_bytes(pickle.dumps({"w": [1, 2, 3]}))
+    with pytest.raises(CheckpointError, match="pickle"):
+        load_weights(ck, "generator", g)
+    (ck / "generator.safetensors").write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}")
+    with pytest.raises(CheckpointError, match="safetensors"):
+        load_weights(ck, "generator", g)
+    with pytest.raises(CheckpointError, match="does not fit"):
+        load_weights(checkpoint, "generator", Generator(map_size=32, width=0.5))
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("pwned",))
+
+    torch.save({"optimizers": Evil()}, ck / "training.pt")
+    with pytest.raises(CheckpointError, match="refused"):
+        load_training(ck)
+    cfg = json.loads((ck / "config.json").read_text())
+    (ck / "config.json").write_text(json.dumps({**cfg, "format_version": 99}))
+    with pytest.raises(CheckpointError, match="format_version"):
+        load_config(ck)
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_config(tmp_path / "nowhere")
+
+
+# ---------------------------------------------------------------------- sampling
+def test_pixel_noise_takes_every_pixel_from_one_of_the_maps():
+    maps = np.stack([np.full((4, 5), float(k)) for k in range(50)])
+    noise = pixel_noise(maps, np.random.default_rng(0))
+    assert noise.shape == (4, 5) and set(np.unique(noise)) <= set(range(50)) and len(np.unique(noise)) > 5
+
+
+def test_sample_writes_a_dataset_the_reader_accepts(checkpoint, tiny, tmp_path):
+    out = sample(checkpoint, 5, tmp_path / "n.h5", seed=2, batch=2, log=lambda *_: None)
+    ds = open_dataset(out)
+    assert ds.attrs.source == "neural" and ds.shape == (5, 5, 32, 32)
+    assert np.isfinite(ds.rd_db[0, 0]).all() and ds.rd_clean_db is not None
+    assert np.all(ds.rd_db[0] >= ds.rd_clean_db[0] - 1e-3)  # noise adds power
+    assert ds.attrs.seconds_per_frame > 0
+    # boxes from a dataset: the first frame's boxes of each sequence
+    out2 = sample(checkpoint, 3, tmp_path / "m.h5", boxes=str(tiny), log=lambda *_: None)
+    ds2, src = open_dataset(out2), open_dataset(tiny)
+    want = src.frame_boxes(1, 0)[:, Box.CLASS_ID:]
+    assert np.array_equal(ds2.frame_boxes(1, 0)[:, Box.CLASS_ID:Box.DOPPLER_HI + 1],
+                          want[:, :Box.DOPPLER_HI + 1 - Box.CLASS_ID])
+
+
+def test_sample_bad_input(checkpoint, tmp_path):
+    with pytest.raises(SampleError, match="--n"):
+        sample(checkpoint, 0, tmp_path / "z.h5")
+    (tmp_path / "exists.h5").write_bytes(b"x")
+    with pytest.raises(FileExistsError, match="exists"):
+        sample(checkpoint, 1, tmp_path / "exists.h5")
+    assert cli.main(["sample", "--checkpoint", str(tmp_path / "nope"), "--n", "1", "-o", str(tmp_path / "q.h5")]) == 2
+    assert not (tmp_path / "q.h5").exists()
+    assert cli.main(["sample", "--checkpoint", str(checkpoint), "--n", "-3", "-o", str(tmp_path / "q.h5")]) == 2
+    assert not (tmp_path / "q.h5").exists()
+
+
+def test_cli_trains_and_samples(tiny, tmp_path):
+    rc = cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "run"), "--iterations", "2", "--batch", "2",
+                   "--width", "0.25", "--seed", "1"])
+    assert rc == 0 and (tmp_path / "run" / "checkpoint" / "config.json").exists()
+    rc = cli.main(["sample", "--checkpoint", str(tmp_path / "run" / "checkpoint"), "--n", "2", "-o",
+                   str(tmp_path / "s.h5")])
+    assert rc == 0 and open_dataset(tmp_path / "s.h5").n_sequences == 2
