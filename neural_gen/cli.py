@@ -4,6 +4,8 @@
                      [--iterations N] [--batch B] [--resume] [--init CHECKPOINT] [--seed S]
     neural-gen sample --checkpoint RUN_DIR/checkpoint --n N -o OUT.h5 [--boxes random|BOXES.h5]
                       [--noise simulated|EMPTY.h5] [--seed S] [--batch B]
+    neural-gen evaluate --checkpoint RUN_DIR/checkpoint [--checkpoint ...] --data HELDOUT.h5 -o DIR
+                        [--train TRAIN.h5]
 
 Errors (bad input, a missing or unsafe checkpoint, mixed radars) print one line naming
 the option and exit with status 2, having written nothing.
@@ -31,7 +33,8 @@ def _train(args) -> int:
     settings = TrainSettings(recipe=args.recipe, conditioning=args.conditioning, width=args.width,
                              iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
-                             preview_every=args.preview_every, device=args.device)
+                             preview_every=args.preview_every, device=args.device,
+                             time_limit_min=args.time_limit_min)
     trainer = Trainer(args.data, args.out, settings, resume=args.resume, init=args.init, log=print)
     every = max(1, settings.iterations // 50)
 
@@ -51,6 +54,15 @@ def _sample(args) -> int:
 
     sample(args.checkpoint, args.n, args.out, boxes=args.boxes, noise=args.noise, seed=args.seed, batch=args.batch,
            device=args.device, overwrite=args.overwrite)
+    return 0
+
+
+def _evaluate(args) -> int:
+    from .evaluate import evaluate
+
+    evaluate(args.checkpoint, args.data, args.out, train=args.train, max_sequences=args.max_sequences,
+             device=args.device)
+    print(f"wrote {args.out}/report.md")
     return 0
 
 
@@ -75,6 +87,8 @@ def main(argv=None) -> int:
     t.add_argument("--checkpoint-every", type=_positive_int, default=500)
     t.add_argument("--preview-every", type=_positive_int, default=500)
     t.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
+    t.add_argument("--time-limit-min", type=float, default=None,
+                   help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)
     s = sub.add_parser("sample", help="generate a dataset of 5-frame sequences")
     s.add_argument("--checkpoint", required=True, help="a checkpoint directory (RUN_DIR/checkpoint)")
@@ -88,16 +102,26 @@ def main(argv=None) -> int:
     s.add_argument("--overwrite", action="store_true")
     s.add_argument("--device", default="auto")
     s.set_defaults(func=_sample)
+    e = sub.add_parser("evaluate", help="compare generated frames with held-out simulated ones")
+    e.add_argument("--checkpoint", action="append", required=True, help="a checkpoint (repeat to compare several)")
+    e.add_argument("--data", required=True, help="held-out simulated dataset (clean maps, boxes)")
+    e.add_argument("-o", "--out", required=True, help="report directory (report.md, metrics.json, PNGs)")
+    e.add_argument("--train", help="the training dataset, for the memorisation check")
+    e.add_argument("--max-sequences", type=_positive_int, default=200)
+    e.add_argument("--device", default="auto")
+    e.set_defaults(func=_evaluate)
     args = ap.parse_args(argv)
     from fmcw_sim.dataset import DatasetError
 
     from .checkpoint import CheckpointError
     from .data import DataError
+    from .evaluate import EvaluateError
     from .sample import SampleError
 
     try:
         return args.func(args)
-    except (CheckpointError, DataError, SampleError, DatasetError, FileExistsError, ValueError) as exc:
+    except (CheckpointError, DataError, SampleError, EvaluateError, DatasetError, FileExistsError,
+            ValueError) as exc:
         print(f"neural-gen {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -60,6 +60,8 @@ class TrainSettings:
     checkpoint_every: int = 500
     preview_every: int = 500
     device: str = "auto"
+    #: stop (with a checkpoint) once this many minutes of training have passed; None: no limit
+    time_limit_min: float | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -230,8 +232,16 @@ class Trainer:
         """Train to ``settings.iterations`` (from where a resumed run stands)."""
         self.out.mkdir(parents=True, exist_ok=True)
         start = time.perf_counter()
+        began = start
         done0 = self.iteration
+        limit = None if self.s.time_limit_min is None else 60.0 * self.s.time_limit_min
         while self.iteration < self.s.iterations:
+            if limit is not None and time.perf_counter() - began > limit:
+                self.log(f"time limit of {self.s.time_limit_min:g} min reached at iteration {self.iteration}")
+                self.seconds += time.perf_counter() - start
+                self.save()
+                self.preview(self.out / f"samples_{self.iteration:06d}.png")
+                break
             losses = self.step()
             if progress is not None:
                 progress(self.iteration, self.s.iterations, losses)

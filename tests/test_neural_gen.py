@@ -266,3 +266,45 @@ def test_cli_trains_and_samples(tiny, tmp_path):
     rc = cli.main(["sample", "--checkpoint", str(tmp_path / "run" / "checkpoint"), "--n", "2", "-o",
                    str(tmp_path / "s.h5")])
     assert rc == 0 and open_dataset(tmp_path / "s.h5").n_sequences == 2
+
+
+# -------------------------------------------------------------------- evaluate
+from neural_gen import evaluate as ev  # noqa: E402
+
+
+def test_cross_check_metrics_on_maps_with_known_answers():
+    """PSNR of a map against itself + 0.1 everywhere: 10 log10(1 / 0.01) = 20 dB; SSIM of a
+    map with itself 1; the box energy of a map whose only power is in a box is 1 and
+    of one with equal power outside the dilated box 0.5; extents and drift of a line
+    that moves one bin per frame."""
+    rng = np.random.default_rng(0)
+    a = rng.random((32, 32))
+    assert ev.psnr_db(a, np.clip(a + 0.1, None, 10)) == pytest.approx(20.0, abs=1e-9)
+    assert ev.ssim(a, a) == pytest.approx(1.0)
+    floor = -100.0
+    x = np.full((32, 32), floor)
+    box = np.array([[0, 0, 0, 1, 10, 12, 5, 8]], np.int32)
+    x[10:13, 5:9] = -60.0
+    assert ev.box_energy_fraction(x, box, floor) == pytest.approx(1.0)
+    y = x.copy()
+    y[25:28, 20:24] = -60.0  # as much power far outside
+    assert ev.box_energy_fraction(y, box, floor) == pytest.approx(0.5)
+    assert ev.extents(x, box[0]) == (3, 4)
+    frames = []
+    for h in range(5):
+        f = np.full((32, 32), floor)
+        f[11, 10 + h] = -50.0
+        frames.append(ev.range_centroid(f, np.array([0, 0, 0, 1, 10, 12, 9, 11]), floor))
+    assert ev.drift_bins_per_frame(frames) == pytest.approx(1.0)
+    bank = rng.random((10, 4, 4))
+    assert ev.nearest_rms(bank[:3], bank) == pytest.approx(np.zeros(3))
+
+
+def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
+    r = ev.evaluate([checkpoint], tiny, tmp_path / "ev", train=tiny, log=lambda *_: None)
+    (res,) = r.values()
+    assert len(res["psnr_db"]) == 5 and len(res["ssim"]) == 5 and "memorisation" in res
+    text = (tmp_path / "ev" / "report.md").read_text()
+    assert "PSNR (dB)" in text and "[" in text and list((tmp_path / "ev").glob("examples_*.png"))
+    with pytest.raises(FileExistsError):
+        ev.evaluate([checkpoint], tiny, tmp_path / "ev")

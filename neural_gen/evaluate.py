@@ -1,0 +1,284 @@
+"""The cross-check of the Generator-Predictor against the simulator (``neural-gen evaluate``).
+
+On held-out simulated sequences, the networks get each sequence's first-frame boxes
+(and, for the ``class`` conditioning, the objects' directions) and their five clean
+frames are compared with the simulator's true clean frames t .. t+4:
+
+* PSNR and SSIM per horizon, on maps normalised to [0, 1] by the checkpoint's
+  dynamic range (stated in the report): PSNR = 10 log10(1 / MSE); SSIM as
+  scikit-image computes it (``data_range=1``, 7 x 7 windows);
+* box energy: the fraction of the generated frame's above-floor power
+  (10^(x/10) - 10^(floor/10), summed) inside the requested boxes dilated by 2 bins
+  (the issue asks for >= 0.9); the simulator's own fraction beside it;
+* per class, each object's Doppler and range extent (rows and columns of its dilated
+  box holding a bin within 20 dB of the box's peak), generated over simulated: the
+  median ratio (the issue asks for 1 +- 0.2);
+* range drift over the five frames: the slope (bins per frame) of each object's
+  power-weighted range centroid, generated against simulated and against the
+  Doppler velocity's v T_frame / dr;
+* memorisation (with ``train``): each generated frame's nearest-neighbour RMS
+  distance to the training frames, against that of the held-out simulated frames.
+
+Metrics are pure functions of arrays (below); :func:`evaluate` runs them and writes
+``report.md``, ``metrics.json`` and example PNGs.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from fmcw_sim.boxes import Box
+from fmcw_sim.dataset import DatasetError, open_dataset
+from fmcw_sim.db import DynamicRange
+
+from .checkpoint import load_config, load_weights
+from .conditioning import box_directions, box_map, n_channels
+from .networks import Generator, Predictor
+from .train import pick_device
+
+DILATE_BINS = 2
+EXTENT_DB = 20.0
+
+
+class EvaluateError(ValueError):
+    """Bad input to ``neural-gen evaluate``."""
+
+
+# ------------------------------------------------------------------ metrics
+def psnr_db(a: np.ndarray, b: np.ndarray) -> float:
+    """PSNR (dB) of maps in [0, 1]: 10 log10(1 / MSE); infinite for identical maps."""
+    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
+    return float("inf") if mse == 0 else float(10.0 * np.log10(1.0 / mse))
+
+
+def ssim(a: np.ndarray, b: np.ndarray) -> float:
+    """SSIM of maps in [0, 1] (scikit-image, data_range 1, 7 x 7 windows)."""
+    from skimage.metrics import structural_similarity
+
+    return float(structural_similarity(np.asarray(a, np.float64), np.asarray(b, np.float64), data_range=1.0,
+                                       win_size=7))
+
+
+def dilated_mask(boxes: np.ndarray, shape: tuple[int, int], bins: int = DILATE_BINS) -> np.ndarray:
+    m = np.zeros(shape, bool)
+    for b in np.asarray(boxes).reshape(-1, 8):
+        m[max(0, b[Box.DOPPLER_LO] - bins):b[Box.DOPPLER_HI] + bins + 1,
+          max(0, b[Box.RANGE_LO] - bins):b[Box.RANGE_HI] + bins + 1] = True
+    return m
+
+
+def above_floor_power(x_db: np.ndarray, floor_db: float) -> np.ndarray:
+    return np.clip(10.0 ** (np.asarray(x_db, np.float64) / 10.0) - 10.0 ** (floor_db / 10.0), 0.0, None)
+
+
+def box_energy_fraction(x_db: np.ndarray, boxes: np.ndarray, floor_db: float) -> float:
+    """Fraction of the above-floor power inside the boxes dilated by 2 bins (nan: no power)."""
+    p = above_floor_power(x_db, floor_db)
+    total = p.sum()
+    return float(p[dilated_mask(boxes, p.shape)].sum() / total) if total > 0 else float("nan")
+
+
+def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> tuple[int, int]:
+    """(Doppler rows, range columns) of the dilated box holding a bin within ``level_db``
+    of the box's peak."""
+    m = dilated_mask(box, x_db.shape)
+    sub = np.full(x_db.shape, -np.inf)
+    sub[m] = x_db[m]
+    strong = sub >= sub.max() - level_db
+    return int(np.unique(np.nonzero(strong)[0]).size), int(np.unique(np.nonzero(strong)[1]).size)
+
+
+def range_centroid(x_db: np.ndarray, box: np.ndarray, floor_db: float, reach: int = 4) -> float:
+    """Power-weighted range bin of the box's Doppler rows, over its range span dilated
+    by 2 bins plus ``reach`` (room to move)."""
+    b = np.asarray(box).reshape(8)
+    d0, d1 = max(0, b[Box.DOPPLER_LO] - DILATE_BINS), b[Box.DOPPLER_HI] + DILATE_BINS + 1
+    r0 = max(0, b[Box.RANGE_LO] - DILATE_BINS - reach)
+    r1 = min(x_db.shape[1], b[Box.RANGE_HI] + DILATE_BINS + reach + 1)
+    p = above_floor_power(x_db[d0:d1, r0:r1], floor_db).sum(axis=0)
+    return float(np.sum(p * np.arange(r0, r1)) / p.sum()) if p.sum() > 0 else float("nan")
+
+
+def drift_bins_per_frame(centroids: np.ndarray) -> float:
+    c = np.asarray(centroids, np.float64)
+    ok = np.isfinite(c)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(np.arange(len(c))[ok], c[ok], 1)[0])
+
+
+def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
+    """For each map in ``x`` (n, D, R), the RMS distance to its nearest map in ``bank`` (m, D, R)."""
+    xf = x.reshape(len(x), -1).astype(np.float64)
+    bf = bank.reshape(len(bank), -1).astype(np.float64)
+    d2 = (xf**2).sum(1)[:, None] + (bf**2).sum(1)[None] - 2.0 * xf @ bf.T
+    return np.sqrt(np.maximum(d2.min(axis=1), 0.0) / xf.shape[1])
+
+
+# --------------------------------------------------------------- the cross-check
+def generate_for(checkpoint: str | Path, boxes_per_seq, dirs_per_seq, *, batch: int = 64, device: str = "auto"):
+    """Clean dB maps (n, frames, D, R) from the networks for the given first-frame boxes."""
+    config = load_config(checkpoint)
+    n_d, n_r = config["map_shape"]
+    dev = pick_device(device)
+    G = Generator(map_size=n_d, width=config["width"], in_channels=n_channels(config["conditioning"]))
+    P = Predictor(map_size=n_d, width=config["width"], frames_out=config["frames_out"])
+    load_weights(checkpoint, "generator", G)
+    load_weights(checkpoint, "predictor", P)
+    G.to(dev).eval(), P.to(dev).eval()
+    dr = DynamicRange(**config["dynamic_range"])
+    classes = tuple(config.get("classes", ()))
+    out = []
+    for start in range(0, len(boxes_per_seq), batch):
+        sl = slice(start, start + batch)
+        cond = np.stack([box_map(b, (n_d, n_r), config["conditioning"], directions=d, classes=classes)
+                         for b, d in zip(boxes_per_seq[sl], dirs_per_seq[sl])])
+        with torch.no_grad():
+            seq = P((G(torch.from_numpy(cond).to(dev)) + 1) / 2).cpu().numpy()
+        out.append(dr.from_unit(seq))
+    return np.concatenate(out), config, dr
+
+
+def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: str | Path | None = None,
+             max_sequences: int = 200, device: str = "auto", log=print) -> dict:
+    """Run the cross-check of every checkpoint on ``heldout``; write the report."""
+    out = Path(out_dir)
+    if out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"-o: {out} exists and is not empty")
+    try:
+        ds = open_dataset(heldout)
+    except DatasetError as exc:
+        raise EvaluateError(f"--data: {exc}") from None
+    if ds.rd_clean_db is None:
+        raise EvaluateError(f"--data: {Path(heldout).name} holds no clean maps to compare with")
+    seqs = [s for s in range(min(ds.n_sequences, max_sequences)) if len(ds.frame_boxes(s, 0))]
+    if not seqs:
+        raise EvaluateError(f"--data: {Path(heldout).name} has no sequence with boxes in its first frame")
+    boxes = [ds.frame_boxes(s, 0) for s in seqs]
+    dirs = [box_directions(b, ds.frame_targets(s, 0)) for s, b in zip(seqs, boxes)]
+    bank = None
+    if train is not None:
+        tr = open_dataset(train)
+        if tr.rd_clean_db is None:
+            raise EvaluateError(f"--train: {Path(train).name} holds no clean maps")
+        idx = np.linspace(0, tr.n_sequences * tr.n_frames - 1, min(2000, tr.n_sequences * tr.n_frames)).astype(int)
+        bank = np.stack([np.asarray(tr.rd_clean_db[i // tr.n_frames, i % tr.n_frames]) for i in idx])
+    results = {}
+    for ck in checkpoints:
+        gen, config, dr = generate_for(ck, boxes, dirs, device=device)
+        if tuple(config["map_shape"]) != ds.map_shape:
+            raise EvaluateError(f"{ck}: maps {config['map_shape']}, the held-out data's {list(ds.map_shape)}")
+        frames = gen.shape[1]
+        if ds.n_frames < frames:
+            raise EvaluateError(f"--data: sequences of {ds.n_frames} frames; the predictor makes {frames}")
+        sim = np.stack([np.asarray(ds.rd_clean_db[s, :frames]) for s in seqs])
+        gu, su = dr.to_unit(gen), dr.to_unit(sim)
+        r = {"dynamic_range": dr.to_dict(), "n_sequences": len(seqs), "recipe": config["recipe"],
+             "width": config["width"], "conditioning": config["conditioning"], "iteration": config["iteration"]}
+        r["psnr_db"] = [float(np.mean([psnr_db(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
+        r["ssim"] = [float(np.mean([ssim(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
+        r["box_energy_generated"] = float(np.nanmedian([box_energy_fraction(gen[i, 0], boxes[i], dr.floor_db)
+                                                        for i in range(len(seqs))]))
+        r["box_energy_simulated"] = float(np.nanmedian([box_energy_fraction(sim[i, 0], boxes[i], dr.floor_db)
+                                                        for i in range(len(seqs))]))
+        per_class: dict[str, dict[str, list[float]]] = {}
+        drifts = []
+        for i, b in enumerate(boxes):
+            for row in b:
+                name = ds.classes[int(row[Box.CLASS_ID])]
+                eg, es = extents(gen[i, 0], row), extents(sim[i, 0], row)
+                c = per_class.setdefault(name, {"doppler": [], "range": []})
+                if es[0] and es[1]:
+                    c["doppler"].append(eg[0] / es[0])
+                    c["range"].append(eg[1] / es[1])
+                dg = drift_bins_per_frame([range_centroid(gen[i, h], row, dr.floor_db) for h in range(frames)])
+                dsim = drift_bins_per_frame([range_centroid(sim[i, h], row, dr.floor_db) for h in range(frames)])
+                v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
+                radar = ds.attrs.radar
+                drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m))
+        r["extent_ratio"] = {k: {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
+                                 "n": len(v["doppler"])} for k, v in per_class.items() if v["doppler"]}
+        d = np.array(drifts, np.float64).reshape(-1, 3)
+        ok = np.isfinite(d).all(axis=1)
+        r["drift_bins_per_frame"] = {"generated_median": float(np.median(d[ok, 0])) if ok.any() else None,
+                                     "simulated_median": float(np.median(d[ok, 1])) if ok.any() else None,
+                                     "median_abs_difference": float(np.median(np.abs(d[ok, 0] - d[ok, 1])))
+                                     if ok.any() else None,
+                                     "expected_from_doppler_median_abs": float(np.median(np.abs(d[ok, 2])))
+                                     if ok.any() else None}
+        if bank is not None:
+            bu = dr.to_unit(bank)
+            r["memorisation"] = {"generated_nn_rms": float(np.median(nearest_rms(gu[:, 0], bu))),
+                                 "heldout_nn_rms": float(np.median(nearest_rms(su[:, 0], bu)))}
+        results[str(ck)] = r
+        _figure(out, Path(ck), boxes, gen, sim, config, dr)
+        log(f"{ck}: PSNR t {r['psnr_db'][0]:.2f} dB, box energy {r['box_energy_generated']:.3f}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(results, indent=1) + "\n")
+    (out / "report.md").write_text(_report(results, Path(heldout).name))
+    return results
+
+
+def _figure(out: Path, ck: Path, boxes, gen, sim, config, dr) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = min(3, len(gen))
+    frames = gen.shape[1]
+    fig, axes = plt.subplots(2 * n, frames, figsize=(1.8 * frames, 3.6 * n), squeeze=False)
+    for i in range(n):
+        for h in range(frames):
+            for k, (arr, label) in enumerate(((gen, "neural"), (sim, "simulated"))):
+                ax = axes[2 * i + k, h]
+                ax.imshow(dr.to_unit(arr[i, h]), origin="lower", cmap="viridis", vmin=0, vmax=1)
+                if h == 0:
+                    for b in boxes[i]:
+                        ax.add_patch(plt.Rectangle((b[Box.RANGE_LO] - 0.5, b[Box.DOPPLER_LO] - 0.5),
+                                                   b[Box.RANGE_HI] - b[Box.RANGE_LO] + 1,
+                                                   b[Box.DOPPLER_HI] - b[Box.DOPPLER_LO] + 1, fill=False,
+                                                   ec="w", lw=0.6))
+                ax.set_axis_off()
+                ax.set_title(f"{label} t+{h}", fontsize=6)
+    fig.suptitle(f"{ck.parent.name}/{ck.name}: {config['recipe']}, width {config['width']:g}, dynamic range "
+                 f"[{dr.floor_db:g}, {dr.ceiling_db:g}] dB", fontsize=7)
+    fig.tight_layout()
+    name = f"examples_{ck.parent.name}_{ck.name}.png".replace("/", "_")
+    fig.savefig(out / name, dpi=80)
+    plt.close(fig)
+
+
+def _report(results: dict, heldout: str) -> str:
+    lines = [f"# Generator-Predictor against the simulator ({heldout})", ""]
+    for ck, r in results.items():
+        dr = r["dynamic_range"]
+        lines += [f"## {ck}", "",
+                  f"recipe {r['recipe']}, width {r['width']:g}, conditioning {r['conditioning']}, iteration "
+                  f"{r['iteration']}; {r['n_sequences']} held-out sequences; maps normalised over "
+                  f"[{dr['floor_db']:g}, {dr['ceiling_db']:g}] dB ({dr['ceiling_db'] - dr['floor_db']:g} dB).", "",
+                  "| horizon | " + " | ".join(f"t+{h}" for h in range(len(r["psnr_db"]))) + " |",
+                  "|---|" + "---|" * len(r["psnr_db"]),
+                  "| PSNR (dB) | " + " | ".join(f"{x:.2f}" for x in r["psnr_db"]) + " |",
+                  "| SSIM | " + " | ".join(f"{x:.3f}" for x in r["ssim"]) + " |", "",
+                  f"Box energy (above-floor power inside the boxes dilated by {DILATE_BINS} bins, median): "
+                  f"generated {r['box_energy_generated']:.3f}, simulated {r['box_energy_simulated']:.3f} "
+                  "(asked: >= 0.9).", "",
+                  "| class | objects | Doppler extent ratio | range extent ratio |", "|---|---|---|---|"]
+        lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} |" for k, v in r["extent_ratio"].items()]
+        d = r["drift_bins_per_frame"]
+        if d["generated_median"] is not None:
+            lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "
+                          f"{d['simulated_median']:.3f}, |generated - simulated| {d['median_abs_difference']:.3f}; "
+                          f"|v T / dr| from the boxes' Doppler {d['expected_from_doppler_median_abs']:.3f}."]
+        if "memorisation" in r:
+            m = r["memorisation"]
+            lines += ["", f"Memorisation (median RMS distance to the nearest training frame, [0, 1] units): generated "
+                          f"{m['generated_nn_rms']:.4f}, held-out simulated {m['heldout_nn_rms']:.4f}."]
+        lines.append("")
+    return "\n".join(lines)
+
