@@ -40,6 +40,18 @@ class CheckpointError(ValueError):
     """A checkpoint that is missing, corrupt, unsafe or does not fit."""
 
 
+#: the checkpoint shipped inside the package (weights and config only, no training state)
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "default"
+
+
+def default_checkpoint() -> Path:
+    """The shipped checkpoint's directory (an error naming how to get one if it is absent)."""
+    if not (DEFAULT_CHECKPOINT / "config.json").is_file():
+        raise CheckpointError(f"no shipped checkpoint at {DEFAULT_CHECKPOINT}: give --checkpoint RUN_DIR/checkpoint "
+                              "(neural-gen train writes one)")
+    return DEFAULT_CHECKPOINT
+
+
 def _pickle_magic(path: Path) -> bool:
     with open(path, "rb") as fh:
         head = fh.read(2)

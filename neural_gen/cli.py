@@ -2,7 +2,7 @@
 
     neural-gen train --data SIM.h5 [--data MORE.h5 ...] --out RUN_DIR [--recipe paper|paired]
                      [--iterations N] [--batch B] [--resume] [--init CHECKPOINT] [--seed S]
-    neural-gen sample --checkpoint RUN_DIR/checkpoint --n N -o OUT.h5 [--boxes random|BOXES.h5]
+    neural-gen sample [--checkpoint RUN_DIR/checkpoint] --n N -o OUT.h5 [--boxes random|BOXES.h5]
                       [--noise simulated|EMPTY.h5] [--seed S] [--batch B]
     neural-gen evaluate --checkpoint RUN_DIR/checkpoint [--checkpoint ...] --data HELDOUT.h5 -o DIR
                         [--train TRAIN.h5]
@@ -50,9 +50,10 @@ def _train(args) -> int:
 
 
 def _sample(args) -> int:
+    from .checkpoint import default_checkpoint
     from .sample import sample
 
-    sample(args.checkpoint, args.n, args.out, boxes=args.boxes, noise=args.noise, seed=args.seed, batch=args.batch,
+    sample(args.checkpoint or default_checkpoint(), args.n, args.out, boxes=args.boxes, noise=args.noise, seed=args.seed, batch=args.batch,
            device=args.device, overwrite=args.overwrite)
     return 0
 
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)
     s = sub.add_parser("sample", help="generate a dataset of 5-frame sequences")
-    s.add_argument("--checkpoint", required=True, help="a checkpoint directory (RUN_DIR/checkpoint)")
+    s.add_argument("--checkpoint", help="a checkpoint directory (RUN_DIR/checkpoint); default: the shipped one")
     s.add_argument("--n", type=int, required=True, help="sequences to generate (>= 1)")
     s.add_argument("-o", "--out", required=True, help="output dataset (.h5)")
     s.add_argument("--boxes", default="random", help="random (default) or a dataset whose first frames' boxes to use")

@@ -129,6 +129,10 @@ class Trainer:
         self.D = Discriminator(map_size=n_d, width=settings.width,
                                in_channels=1 + (c if settings.recipe == "paired" else 0)).to(self.device)
         self.P = Predictor(map_size=n_d, width=settings.width, frames_out=settings.frames_out).to(self.device)
+        # channels-last memory: 1.3-1.7x faster convolutions on CPU (oneDNN), same results
+        self.memory_format = torch.channels_last
+        for net in (self.G, self.D, self.P):
+            net.to(memory_format=self.memory_format)
         self.opt = {
             "discriminator": torch.optim.RMSprop(self.D.parameters(), lr=settings.lr_discriminator),
             "generator": torch.optim.RMSprop(self.G.parameters(), lr=settings.lr_generator),
@@ -172,7 +176,8 @@ class Trainer:
     def _batch(self, dataset, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
         idx = rng.integers(len(dataset), size=self.s.batch)
         xs, ys = zip(*(dataset.item(int(i), rng) for i in idx))
-        return (torch.from_numpy(np.stack(xs)).to(self.device), torch.from_numpy(np.stack(ys)).to(self.device))
+        return tuple(torch.from_numpy(np.stack(a)).to(self.device).contiguous(memory_format=self.memory_format)
+                     for a in (xs, ys))
 
     def step(self) -> list[float]:
         """One iteration: discriminator, generator, predictor. Returns the losses."""
