@@ -47,7 +47,7 @@ from ._src.measured import load_adc
 # --- analysis
 from ._src.calibration import aspect_averaged_rcs_dbsm, rendered_rcs_dbsm
 from ._src.metrics import map_errors, target_region
-from ._src.noise import EmptyMaps, add_map_noise
+from ._src.noise import EmptyMaps, add_map_noise, pixel_noise
 from ._src.spectrogram import Spectrogram, compute_spectrogram, save_spectrogram
 from . import boxes, dataset, db  # noqa: E402  (the public modules)
 
@@ -69,5 +69,6 @@ __all__ = [
     "render_to_file", "write_preview",
     # analysis
     "EmptyMaps", "Spectrogram", "add_map_noise", "aspect_averaged_rcs_dbsm", "clean_map_db", "compute_spectrogram",
+    "pixel_noise",
     "map_errors", "noise_gain", "rendered_rcs_dbsm", "save_spectrogram", "target_region", "window",
 ]

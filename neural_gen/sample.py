@@ -46,21 +46,8 @@ class SampleError(ValueError):
     """Bad input to ``neural-gen sample``."""
 
 
-def pixel_noise(empty_db: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """The paper's noise step: each pixel of the result from a random one of the empty maps.
-
-    Parameters
-    ----------
-    empty_db : ndarray, shape (n_maps, n_doppler, n_range)
-    rng : numpy Generator
-
-    Returns
-    -------
-    ndarray, float32, shape (n_doppler, n_range)
-    """
-    empty_db = np.asarray(empty_db)
-    pick = rng.integers(empty_db.shape[0], size=empty_db.shape[1:])
-    return np.take_along_axis(empty_db, pick[None], axis=0)[0].astype(np.float32)
+#: the paper's noise step, shared with the simulator's ``noise: {empty_maps: ...}``
+pixel_noise = fs.pixel_noise
 
 
 def simulated_empty_maps(radar, n: int = N_EMPTY_MAPS, seed: int = 0) -> np.ndarray:

@@ -43,7 +43,7 @@ def test_power_sum_closed_form():
 
 def test_empty_maps_are_the_noise_of_a_render(tmp_path):
     empty = write_empty(tmp_path / "empty.h5")
-    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "empty.h5"})
+    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "empty.h5", "empty_maps_draw": "map"})
     out = fs.read_dataset(fs.render_to_file(scene, tmp_path / "o.h5"))
     clean, noisy = out.rd_clean_db[0].astype(np.float64), out.rd_db[0].astype(np.float64)
     for f in range(4):
@@ -57,6 +57,23 @@ def test_empty_maps_are_the_noise_of_a_render(tmp_path):
     assert np.array_equal(again.rd_db, out.rd_db)  # drawn from the frame's own stream
     other = fs.read_dataset(fs.render_to_file(scene.with_overrides(seed=4), tmp_path / "q.h5"))
     assert np.array_equal(other.rd_clean_db, out.rd_clean_db)
+
+
+def test_the_default_draw_is_the_papers_pixel_step(tmp_path):
+    """noise.empty_maps_draw: pixels (default): every pixel of the noisy map is the clean
+    one plus that pixel of one of the empty maps (de Oliveira & Bekooij 2020, Sec. III-C),
+    and the pixels come from more than one map."""
+    empty = write_empty(tmp_path / "empty.h5")
+    scene = scene_with(tmp_path, {"thermal": False, "empty_maps": "empty.h5"})
+    out = fs.read_dataset(fs.render_to_file(scene, tmp_path / "o.h5"))
+    clean, noisy = out.rd_clean_db[0].astype(np.float64), out.rd_db[0].astype(np.float64)
+    hits = []
+    for f in range(4):
+        cand = np.stack([fs.add_map_noise(clean[f], e) for e in empty])  # (n_maps, D, R)
+        assert np.abs(cand - noisy[f][None]).min(axis=0).max() < 1e-3
+        hits.append(sum(noisy[f, 0, k] > -100.0 for k in range(len(empty))))  # marker k: map k drawn there
+    # a whole-map draw shows exactly one marker per frame; pixel draws are independent
+    assert any(h != 1 for h in hits)
 
 
 def test_adc_code_maps_need_a_calibration(tmp_path):

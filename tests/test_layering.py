@@ -57,3 +57,13 @@ def test_import_loads_no_torch_cv2_sionna_or_heavy_scipy():
     heavy = ("torch", "cv2", "sionna", "mitsuba", "drjit", "matplotlib", "trimesh", "scipy.signal",
              "scipy.interpolate")
     assert loaded_after("import fmcw_sim", heavy) == []
+
+
+def test_the_public_modules_neural_gen_uses_load_no_torch():
+    """neural_gen reads and writes through fmcw_sim.dataset, .boxes and .db, and renders
+    empty maps with fmcw_sim: none of that loads torch (only neural_gen itself does),
+    so a simulator-only install and its DataLoader workers never pay for it."""
+    code = ("import fmcw_sim, fmcw_sim.dataset, fmcw_sim.boxes, fmcw_sim.db\n"
+            "s = fmcw_sim.scene_from_dict({'radar': {'preset': 'tef810x-paper'}, 'frames': 1, 'targets': []})\n"
+            "fmcw_sim.render_frame(s, 0)")
+    assert loaded_after(code, ("torch", "safetensors", "cv2")) == []

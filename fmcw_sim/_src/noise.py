@@ -41,6 +41,34 @@ def add_map_noise(clean_db: np.ndarray, noise_db: np.ndarray) -> np.ndarray:
     return (hi + 10.0 * np.log1p(10.0 ** ((lo - hi) / 10.0)) / np.log(10.0)).astype(np.float32)
 
 
+#: the most empty-map memory the pixel draw holds (bytes)
+_PIXEL_POOL_BYTES = 512 * 2**20
+
+
+def pixel_noise(empty_db: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The paper's noise step: every pixel from a randomly chosen one of the empty maps.
+
+    "The noise is produced by randomly selecting pixels on any of the 50 real FMCW
+    Range-Doppler maps without moving objects" (de Oliveira & Bekooij 2020, Sec. III-C).
+    The simulator's ``noise: {empty_maps: ...}`` and ``neural_gen``'s noise step both
+    call this.
+
+    Parameters
+    ----------
+    empty_db : ndarray, shape (n_maps, n_doppler, n_range)
+    rng : numpy Generator
+
+    Returns
+    -------
+    ndarray, float32, shape (n_doppler, n_range)
+    """
+    empty_db = np.asarray(empty_db)
+    if empty_db.ndim != 3 or empty_db.shape[0] < 1:
+        raise ValueError(f"empty maps must be (n_maps >= 1, n_doppler, n_range), got shape {empty_db.shape}")
+    pick = rng.integers(empty_db.shape[0], size=empty_db.shape[1:])
+    return np.take_along_axis(empty_db, pick[None], axis=0)[0].astype(np.float32)
+
+
 class EmptyMaps:
     """Empty maps to draw noise from: every frame of a dataset, in dBm.
 
@@ -78,12 +106,31 @@ class EmptyMaps:
                               "calibration: give the dB that turn it into dBm (the receiver's gain from "
                               f"its input to 1 ADC code^2); units with one: {', '.join(u for u in POWER_UNITS if 'ADC' not in u)}")
         self.n = self.reader.n_sequences * self.reader.n_frames
+        self._all: np.ndarray | None = None
 
-    def draw(self, rng: np.random.Generator) -> np.ndarray:
-        """One empty map (dBm, float32), chosen by ``rng``."""
-        k = int(rng.integers(self.n))
-        s, f = divmod(k, self.reader.n_frames)
-        return (self.reader.rd_db[s, f].astype(np.float64) + self.offset_db).astype(np.float32)
+    def draw(self, rng: np.random.Generator, mode: str = "pixels") -> np.ndarray:
+        """A noise map (dBm, float32) drawn by ``rng``: ``pixels`` (the paper's step,
+        :func:`pixel_noise` over every empty map of the file) or ``map`` (one whole
+        empty map, its texture kept)."""
+        if mode == "map":
+            k = int(rng.integers(self.n))
+            s, f = divmod(k, self.reader.n_frames)
+            return (self.reader.rd_db[s, f].astype(np.float64) + self.offset_db).astype(np.float32)
+        if mode != "pixels":
+            raise ValueError(f"unknown draw mode {mode!r}; allowed: pixels, map")
+        return pixel_noise(self.all_maps(), rng)
+
+    def all_maps(self) -> np.ndarray:
+        """Every empty map of the file (n, D, R), dBm, read once (the pixel draw needs them all)."""
+        if self._all is None:
+            if self.n * int(np.prod(self.reader.map_shape)) * 4 > _PIXEL_POOL_BYTES:
+                raise ConfigError("noise.empty_maps", f"{self.path.name} holds {self.n} maps, more than the pixel "
+                                  f"draw keeps in memory ({_PIXEL_POOL_BYTES // 2**20} MiB); use fewer (the paper "
+                                  "uses 50) or noise.empty_maps_draw: map")
+            maps = np.stack([np.asarray(self.reader.rd_db[s, f]) for s in range(self.reader.n_sequences)
+                             for f in range(self.reader.n_frames)])
+            self._all = (maps.astype(np.float64) + self.offset_db).astype(np.float32)
+        return self._all
 
 
 @lru_cache(maxsize=8)

@@ -84,11 +84,12 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
                         label_paths=labelled if analytic else None)
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
     rd = power_db(sig.spec_noisy) if sig.spec_noisy is not sig.spec_clean else rd_clean
-    if scene.noise.empty_maps is not None:  # the paper's noise step: a measured empty map, in power
+    if scene.noise.empty_maps is not None:  # the paper's noise step: measured empty maps, in power
         radar = scene.radar
         em = empty_maps(str(empty_maps_path(scene)), (radar.n_doppler, radar.range_bins),
                         scene.noise.empty_maps_offset_db)
-        rd = add_map_noise(rd_clean, em.draw(noise_map_rng(scene.seed, sequence, frame)))
+        rd = add_map_noise(rd_clean, em.draw(noise_map_rng(scene.seed, sequence, frame),
+                                             mode=scene.noise.empty_maps_draw))
     targets, boxes = frame_labels(scene, frame=frame, sequence=sequence, paths=labelled, visible=sig.visible)
     adc = sig.cube_noisy.astype(np.complex64) if with_adc else None
     return Frame(rd.astype(np.float32), rd_clean.astype(np.float32), adc, targets, boxes)

@@ -152,13 +152,16 @@ class NoiseConfig(BaseModel):
     """Noise of the maps. ``thermal``: k T0 F B_n receiver noise added to the IF samples.
     ``empty_maps``: a dataset of empty maps (measured or simulated, the project's
     format; relative to the scene file) whose maps are added in power to the clean
-    ones, one drawn per frame (the paper's noise step; needs ``thermal: false``).
+    ones (needs ``thermal: false``). ``empty_maps_draw``: ``pixels`` (default, the
+    paper's noise step: every pixel from a random one of the file's maps, drawn anew
+    each frame) or ``map`` (one whole empty map per frame, keeping its texture).
     ``empty_maps_offset_db``: dB that turn those maps into dBm, required when they are
     in ``dB re 1 ADC code^2``."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     thermal: StrictBool = True
     empty_maps: str | None = None
+    empty_maps_draw: Literal["pixels", "map"] = "pixels"
     empty_maps_offset_db: Number | None = Field(default=None, ge=-400.0, le=400.0)
 
 
