@@ -9,7 +9,12 @@ Recipes:
 * ``paired`` (what only a simulator gives: the exact clean map of every box map): the
   discriminator also sees the box map (a conditional GAN), and the generator's loss
   adds 100 x the L1 distance to the true clean map (pix2pix's weight: Isola et al.,
-  CVPR 2017).
+  CVPR 2017). RD maps are sparse (about 2 % of the bins of the paper-like data lie
+  above a 60 dB dynamic range's floor), so plain L1 and MSE are best met by an empty
+  map: both the L1 and the predictor's MSE weigh foreground bins (those above the
+  floor in the true map) 1 + 20 times, normalised by the mean weight (the
+  ``foreground_weight``; a class-balancing weight; with plain losses the networks of
+  a first CPU run put out empty maps after 500 iterations).
 
 Each iteration takes one discriminator step, one generator step and one predictor
 step, on batches whose frames and augmentations are drawn from
@@ -53,6 +58,10 @@ class TrainSettings:
     lr_generator: float = 2e-4
     lr_predictor: float = 1e-3
     l1_weight: float = 100.0
+    #: extra weight of foreground bins (above the dynamic range's floor) in the paired
+    #: recipe's L1 and the predictor's MSE; None: 0 for ``paper`` (the paper's plain
+    #: losses), 20 for ``paired``
+    foreground_weight: float | None = None
     frames_out: int = 5
     seed: int = 0
     mirror: bool = True
@@ -69,6 +78,10 @@ class TrainSettings:
             raise ValueError(f"--recipe: unknown {self.recipe!r}; allowed: {', '.join(RECIPES)}")
         if self.conditioning is None:
             self.conditioning = "paper" if self.recipe == "paper" else "class"
+        if self.foreground_weight is None:
+            self.foreground_weight = 0.0 if self.recipe == "paper" else 20.0
+        if not (isinstance(self.foreground_weight, (int, float)) and self.foreground_weight >= 0):
+            raise ValueError(f"--foreground-weight: must be >= 0, got {self.foreground_weight!r}")
         n_channels(self.conditioning)
         for name in ("iterations", "batch", "checkpoint_every", "preview_every", "frames_out"):
             v = getattr(self, name)
@@ -199,14 +212,17 @@ class Trainer:
 
         self.opt["generator"].zero_grad(set_to_none=True)
         loss_adv = self.bce(judge(fake), ones)
-        loss_l1 = torch.mean(torch.abs(fake - real))
+        fg = self.s.foreground_weight
+        w_real = 1.0 + fg * (real > -1.0).float() if fg else 1.0  # real is -1 at and below the floor
+        loss_l1 = torch.mean(w_real * torch.abs(fake - real)) / (torch.mean(w_real) if fg else 1.0)
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.opt["generator"].step()
 
         x0, seq = self._batch(self.seqs, rng)
         self.opt["predictor"].zero_grad(set_to_none=True)
-        loss_p = torch.mean((self.P(x0) - seq) ** 2)
+        w_seq = 1.0 + fg * (seq > 0.0).float() if fg else 1.0
+        loss_p = torch.mean(w_seq * (self.P(x0) - seq) ** 2) / (torch.mean(w_seq) if fg else 1.0)
         loss_p.backward()
         self.opt["predictor"].step()
         self.iteration += 1
