@@ -308,3 +308,23 @@ def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
     assert "PSNR (dB)" in text and "[" in text and list((tmp_path / "ev").glob("examples_*.png"))
     with pytest.raises(FileExistsError):
         ev.evaluate([checkpoint], tiny, tmp_path / "ev")
+
+
+def test_init_starts_from_a_pretrained_checkpoint(checkpoint, tiny, tmp_path):
+    """--init (pretrain on the simulator, fine-tune elsewhere): the new run starts from
+    the checkpoint's weights and dynamic range, with fresh optimisers."""
+    tr = Trainer([tiny], tmp_path / "ft", TrainSettings(recipe="paper", iterations=1, **SMALL), init=checkpoint,
+                 log=lambda *_: None)
+    g = Generator(map_size=32, width=0.25)
+    load_weights(checkpoint, "generator", g)
+    assert all(torch.equal(v, tr.G.state_dict()[k]) for k, v in g.state_dict().items())
+    assert tr.source.dynamic_range.to_dict() == load_config(checkpoint)["dynamic_range"]
+    assert tr.iteration == 0
+
+
+def test_a_box_file_without_boxes_is_refused(checkpoint, tmp_path):
+    scene = fs.scene_from_dict({"radar": TINY_RADAR, "frames": 2, "targets": [], "fidelity": "rd-direct"})
+    empty = fs.render_to_file(scene, tmp_path / "empty.h5")
+    with pytest.raises(SampleError, match="no boxes"):
+        sample(checkpoint, 2, tmp_path / "o.h5", boxes=str(empty), log=lambda *_: None)
+    assert not (tmp_path / "o.h5").exists()
