@@ -50,11 +50,13 @@ def test_second_writer_of_an_output_is_refused_and_the_first_is_untouched(tmp_pa
 
 def test_concurrent_cli_runs_on_one_output(tmp_path):
     """Two `fmcw-sim render` on the same output: the second is refused at once naming the
-    first's process; the first finishes with the file an uninterrupted run gives."""
+    first's process; the first finishes with the file an uninterrupted run gives. (1200
+    frames: long enough that the first is still writing when the second has started
+    Python, on a loaded 2-core machine too; 400 lost that race under load.)"""
     s = tmp_path / "s.yaml"
     s.write_text((ROOT / "scenes" / "point_targets.yaml").read_text() + "\n")
     out = tmp_path / "c.h5"
-    cmd = [sys.executable, "-m", "fmcw_sim.cli", "render", str(s), "-o", str(out), "--frames", "400", "--no-progress"]
+    cmd = [sys.executable, "-m", "fmcw_sim.cli", "render", str(s), "-o", str(out), "--frames", "1200", "--no-progress"]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     deadline = time.time() + 60
     while not (tmp_path / "c.h5.lock").exists() or not partial_path(out).exists():
@@ -65,7 +67,7 @@ def test_concurrent_cli_runs_on_one_output(tmp_path):
     err = second.stderr.strip().splitlines()
     assert len(err) == 1 and f"another job is writing it (process {first.pid} on " in err[0], second.stderr
     assert first.wait(timeout=300) == 0, first.stderr
-    fresh = fs.render_to_file(scene(400), tmp_path / "fresh.h5")
+    fresh = fs.render_to_file(scene(1200), tmp_path / "fresh.h5")
     a, b = fs.read_dataset(out), fs.read_dataset(fresh)
     assert np.array_equal(a.rd_db, b.rd_db) and np.array_equal(a.boxes, b.boxes)
 
