@@ -202,3 +202,32 @@ def test_walking_limbs_carry_less_power_against_the_torso_than_chens():
         return 10 * np.log10(np.mean(10 ** (np.array(r) / 10)))
 
     assert ratio("physical-optics") < ratio("chen-ellipsoid") - 1.0
+
+
+def test_mixed_shapes_each_take_their_own_model():
+    """part_rcs_m2 on points of every shape, and on a set without spheroids (a bike's
+    tubes only): each point equals its own model's function; fixed points keep their
+    value, given as integers too (found by mutation testing: a `break` for a
+    `continue` over the shapes skipped every shape after a missing one)."""
+    rng = np.random.default_rng(1)
+    n = 8
+    axis = rng.normal(size=(3, n, 3))
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    los = rng.normal(size=(3, n, 3))
+    los /= np.linalg.norm(los, axis=-1, keepdims=True)
+    radius = rng.uniform(0.01, 0.1, n)
+    length = rng.uniform(0.05, 0.5, n)
+    fixed = np.array([3, 0, 0, 0, 5, 0, 0, 0])  # integers
+    for shape in (np.array([rcs.FIXED, rcs.SPHEROID, rcs.BARREL, rcs.CYLINDER] * 2),
+                  np.array([rcs.FIXED, rcs.CYLINDER, rcs.BARREL, rcs.CYLINDER] * 2)):
+        got = rcs.part_rcs_m2(shape, axis, los, radius, length, fixed, LAMBDA)
+        for i, code in enumerate(shape):
+            a, s_, r, L = axis[:, i], los[:, i], radius[i], length[i]
+            want = {rcs.FIXED: np.full(3, float(fixed[i])),
+                    rcs.SPHEROID: walker.ellipsoid_rcs_m2(a, s_, r, L / 2),
+                    rcs.BARREL: rcs.barrel_rcs_m2(a, s_, r, L, LAMBDA, rcs.BODY_NORMAL_SPREAD_RAD),
+                    rcs.CYLINDER: rcs.cylinder_rcs_m2(a, s_, r, L, LAMBDA)}[code]
+            np.testing.assert_allclose(got[:, i], want, rtol=1e-12)
+    only = np.full(n, rcs.CYLINDER)
+    np.testing.assert_allclose(rcs.part_rcs_m2(only, axis, los, radius, length, np.zeros(n), LAMBDA),
+                               rcs.cylinder_rcs_m2(axis, los, radius, length, LAMBDA), rtol=1e-12)
