@@ -158,5 +158,8 @@ class Predictor(nn.Module):
             _conv(frames_out, frames_out), nn.Sigmoid(),
         )
 
-    def forward(self, frame: torch.Tensor) -> torch.Tensor:
-        return self.net(frame)
+    def forward(self, frame: torch.Tensor, *, logits: bool = False) -> torch.Tensor:
+        """Frames in [0, 1]; ``logits=True``: the values before the final sigmoid (for a
+        loss on logits, whose gradient does not vanish where the sigmoid saturates)."""
+        z = self.net[:-1](frame)
+        return z if logits else self.net[-1](z)

@@ -14,7 +14,11 @@ Recipes:
   map: both the L1 and the predictor's MSE weigh foreground bins (those above the
   floor in the true map) 1 + 20 times, normalised by the mean weight (the
   ``foreground_weight``; a class-balancing weight; with plain losses the networks of
-  a first CPU run put out empty maps after 500 iterations).
+  a first CPU run put out empty maps after 500 iterations). The predictor learns with
+  binary cross-entropy on its logits against the [0, 1] targets instead of MSE: with
+  MSE through the final sigmoid a first CPU run's predictor settled at empty maps,
+  where the sigmoid's gradient vanishes (its outputs at 5e-4); the logit loss's
+  gradient, sigmoid(z) - y, does not.
 
 Each iteration takes one discriminator step, one generator step and one predictor
 step, on batches whose frames and augmentations are drawn from
@@ -222,7 +226,11 @@ class Trainer:
         x0, seq = self._batch(self.seqs, rng)
         self.opt["predictor"].zero_grad(set_to_none=True)
         w_seq = 1.0 + fg * (seq > 0.0).float() if fg else 1.0
-        loss_p = torch.mean(w_seq * (self.P(x0) - seq) ** 2) / (torch.mean(w_seq) if fg else 1.0)
+        if paired:  # binary cross-entropy on the logits against the [0, 1] targets
+            loss_p = torch.mean(w_seq * nn.functional.binary_cross_entropy_with_logits(
+                self.P(x0, logits=True), seq, reduction="none")) / (torch.mean(w_seq) if fg else 1.0)
+        else:  # the paper's MSE
+            loss_p = torch.mean(w_seq * (self.P(x0) - seq) ** 2) / (torch.mean(w_seq) if fg else 1.0)
         loss_p.backward()
         self.opt["predictor"].step()
         self.iteration += 1
@@ -316,7 +324,8 @@ class Trainer:
             return
         a = np.asarray(self.losses)
         fig, ax = plt.subplots(figsize=(7, 3.5))
-        for k, label in enumerate(("discriminator (BCE)", "generator (BCE)", "generator L1", "predictor (MSE)")):
+        p_loss = "predictor (BCE)" if self.s.recipe == "paired" else "predictor (MSE)"
+        for k, label in enumerate(("discriminator (BCE)", "generator (BCE)", "generator L1", p_loss)):
             if k == 2 and self.s.recipe != "paired":
                 continue
             w = max(1, len(a) // 100)

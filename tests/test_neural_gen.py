@@ -137,13 +137,14 @@ def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
 # ---------------------------------------------------------------------- training
 def test_a_tiny_run_lowers_the_losses(tiny, tmp_path):
     """Paired recipe, 40 iterations: the generator's L1 to the true maps and the
-    predictor's MSE fall (means of the first and last 8 iterations)."""
+    predictor's cross-entropy fall (means of the first and last 8 iterations; the
+    cross-entropy's floor is the targets' own entropy, not 0: 0.64 -> 0.50 measured)."""
     tr = Trainer([tiny], tmp_path / "run", TrainSettings(recipe="paired", iterations=40, **SMALL), log=lambda *_: None)
     tr.run()
     a = np.asarray(tr.losses)
     assert np.isfinite(a).all()
     assert a[-8:, 2].mean() < 0.8 * a[:8, 2].mean()  # L1
-    assert a[-8:, 3].mean() < 0.5 * a[:8, 3].mean()  # predictor MSE
+    assert a[-8:, 3].mean() < 0.9 * a[:8, 3].mean()  # predictor BCE on logits
     assert (tmp_path / "run" / "losses.png").stat().st_size > 0
     assert list((tmp_path / "run").glob("samples_*.png"))
 
