@@ -329,3 +329,16 @@ def test_a_box_file_without_boxes_is_refused(checkpoint, tmp_path):
     with pytest.raises(SampleError, match="no boxes"):
         sample(checkpoint, 2, tmp_path / "o.h5", boxes=str(empty), log=lambda *_: None)
     assert not (tmp_path / "o.h5").exists()
+
+
+def test_the_shipped_checkpoint_samples_on_a_fresh_install(tmp_path):
+    """`neural-gen sample --n N -o OUT` with nothing else: the packaged checkpoint
+    (safetensors + JSON only) loads and writes a dataset the reader accepts."""
+    from neural_gen.checkpoint import default_checkpoint
+
+    ck = default_checkpoint()
+    assert sorted(p.name for p in ck.iterdir()) == ["config.json", "discriminator.safetensors",
+                                                    "generator.safetensors", "predictor.safetensors"]
+    assert cli.main(["sample", "--n", "2", "-o", str(tmp_path / "x.h5"), "--batch", "2"]) == 0
+    ds = open_dataset(tmp_path / "x.h5")
+    assert ds.shape == (2, 5, 128, 128) and ds.attrs.source == "neural"
