@@ -29,15 +29,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-import torch
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
-from fmcw_sim.db import DynamicRange
-
-from .checkpoint import load_config, load_weights
-from .conditioning import box_directions, box_map, n_channels
-from .networks import Generator, Predictor
-from .train import pick_device
+from .conditioning import box_directions
+from .sample import clean_frames, load_system
 
 DILATE_BINS = 2
 EXTENT_DB = 20.0
@@ -120,26 +115,12 @@ def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------- the cross-check
 def generate_for(checkpoint: str | Path, boxes_per_seq, dirs_per_seq, *, batch: int = 64, device: str = "auto"):
-    """Clean dB maps (n, frames, D, R) from the networks for the given first-frame boxes."""
-    config = load_config(checkpoint)
-    n_d, n_r = config["map_shape"]
-    dev = pick_device(device)
-    G = Generator(map_size=n_d, width=config["width"], in_channels=n_channels(config["conditioning"]))
-    P = Predictor(map_size=n_d, width=config["width"], frames_out=config["frames_out"])
-    load_weights(checkpoint, "generator", G)
-    load_weights(checkpoint, "predictor", P)
-    G.to(dev).eval(), P.to(dev).eval()
-    dr = DynamicRange(**config["dynamic_range"])
-    classes = tuple(config.get("classes", ()))
-    out = []
-    for start in range(0, len(boxes_per_seq), batch):
-        sl = slice(start, start + batch)
-        cond = np.stack([box_map(b, (n_d, n_r), config["conditioning"], directions=d, classes=classes)
-                         for b, d in zip(boxes_per_seq[sl], dirs_per_seq[sl])])
-        with torch.no_grad():
-            seq = P((G(torch.from_numpy(cond).to(dev)) + 1) / 2).cpu().numpy()
-        out.append(dr.from_unit(seq))
-    return np.concatenate(out), config, dr
+    """Clean dB maps (n, frames, D, R) from the networks for the given first-frame boxes,
+    with the checkpoint's config and dynamic range."""
+    system = load_system(checkpoint, device)
+    out = [clean_frames(system, boxes_per_seq[i:i + batch], dirs_per_seq[i:i + batch])
+           for i in range(0, len(boxes_per_seq), batch)]
+    return np.concatenate(out), system.config, system.dynamic_range
 
 
 def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: str | Path | None = None,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,46 @@ def dataset_empty_maps(path: str | Path, map_shape, power_unit: str) -> np.ndarr
         raise SampleError(f"--noise: {Path(path).name} is in {r.attrs.power_unit!r}, the checkpoint's maps in "
                           f"{power_unit!r}")
     return np.stack([np.asarray(r.rd_db[s, f]) for s in range(r.n_sequences) for f in range(r.n_frames)])
+
+
+@dataclass(frozen=True)
+class System:
+    """A checkpoint's generator and predictor, ready to run, with what they need."""
+
+    config: dict
+    generator: Generator
+    predictor: Predictor
+    dynamic_range: DynamicRange
+    classes: tuple[str, ...]
+    device: torch.device
+
+    @property
+    def map_shape(self) -> tuple[int, int]:
+        return tuple(self.config["map_shape"])
+
+
+def load_system(checkpoint: str | Path, device: str = "auto") -> System:
+    """Load a checkpoint's generator and predictor (safetensors) in eval mode."""
+    config = load_config(checkpoint)
+    n_d, _ = config["map_shape"]
+    dev = pick_device(device)
+    G = Generator(map_size=n_d, width=config["width"], in_channels=n_channels(config["conditioning"]))
+    P = Predictor(map_size=n_d, width=config["width"], frames_out=int(config["frames_out"]))
+    load_weights(checkpoint, "generator", G)
+    load_weights(checkpoint, "predictor", P)
+    G.to(dev).eval(), P.to(dev).eval()
+    return System(config, G, P, DynamicRange(**config["dynamic_range"]), tuple(config.get("classes", CLASSES)), dev)
+
+
+def clean_frames(system: System, boxes, directions) -> np.ndarray:
+    """The system's clean frames (len(boxes), frames_out, D, R) in dB for first-frame box
+    rows and their directions: box maps -> generator -> predictor (in [0, 1])."""
+    cond = np.stack([box_map(np.asarray(b), system.map_shape, system.config["conditioning"], directions=d,
+                             classes=system.classes) for b, d in zip(boxes, directions)])
+    with torch.no_grad():
+        g = system.generator(torch.from_numpy(cond).to(system.device))
+        seq = system.predictor((g + 1) / 2).cpu().numpy()
+    return system.dynamic_range.from_unit(seq)
 
 
 def random_boxes(config: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -120,19 +161,11 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
     if out.exists() and not overwrite:
         raise FileExistsError(f"-o: {out} exists (use --overwrite to replace it)")
     t_start = time.perf_counter()
-    config = load_config(checkpoint)
+    system = load_system(checkpoint, device)
+    config, dr = system.config, system.dynamic_range
     radar = fs.radar_from_dict(config["radar"])
-    n_d, n_r = config["map_shape"]
+    n_d, n_r = system.map_shape
     frames = int(config["frames_out"])
-    dev = pick_device(device)
-    c = n_channels(config["conditioning"])
-    G = Generator(map_size=n_d, width=config["width"], in_channels=c)
-    P = Predictor(map_size=n_d, width=config["width"], frames_out=frames)
-    load_weights(checkpoint, "generator", G)
-    load_weights(checkpoint, "predictor", P)
-    G.to(dev).eval(), P.to(dev).eval()
-    dr = DynamicRange(**config["dynamic_range"])
-    classes = tuple(config.get("classes", CLASSES))
     rng = np.random.default_rng(seed)
 
     if boxes == "random":
@@ -170,12 +203,7 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
         for start in range(0, n, batch):
             t0 = time.perf_counter()
             chunk = range(start, min(n, start + batch))
-            cond = np.stack([box_map(np.asarray(requests[i][0]), (n_d, n_r), config["conditioning"],
-                                     directions=requests[i][1], classes=classes) for i in chunk])
-            with torch.no_grad():
-                g = G(torch.from_numpy(cond).to(dev))
-                seq = P((g + 1) / 2).cpu().numpy()  # (b, frames, n_d, n_r) in [0, 1]
-            clean = dr.from_unit(seq)
+            clean = clean_frames(system, [requests[i][0] for i in chunk], [requests[i][1] for i in chunk])
             noisy = np.stack([[fs.add_map_noise(clean[j, f], pixel_noise(empties, rng)) for f in range(frames)]
                               for j in range(len(chunk))])
             w.add_seconds(time.perf_counter() - t0)

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from fmcw_sim.db import DynamicRange
 from torch import nn
 
 from . import __version__
@@ -121,13 +122,8 @@ class Trainer:
             raise FileExistsError(f"--out: {self.out} exists and is not empty (use --resume to continue that run, "
                                   "or another directory)")
         base = load_config(init) if init is not None else None
-        dr = None
-        from fmcw_sim.db import DynamicRange
-
-        for cfg in (prior, base):
-            if cfg is not None:
-                dr = DynamicRange(**cfg["dynamic_range"])
-                break
+        # a resumed or fine-tuned run keeps the normalisation its weights were trained with
+        dr = next((DynamicRange(**cfg["dynamic_range"]) for cfg in (prior, base) if cfg is not None), None)
         self.source = MapSource(data, dynamic_range=dr)
         for cfg, what in ((prior, "--resume"), (base, "--init")):
             if cfg is not None and tuple(cfg["map_shape"]) != tuple(self.source.map_shape):

@@ -111,6 +111,8 @@ def point_batch_scatterers(targets: list[PointTarget], t0_s: float, dt_s: np.nda
 # ------------------------------------------------------------ articulated targets
 #: the wavelength the part models assume when the caller gives none (77 GHz)
 WAVELENGTH_77GHZ_M = scipy.constants.c / 77e9
+
+
 def _xy(value):
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ValueError(f"must be a ground point [x, y], got {value!r}")

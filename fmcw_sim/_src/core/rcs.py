@@ -100,13 +100,13 @@ def barrel_rcs_m2(axis: np.ndarray, line_of_sight: np.ndarray, radius_m, length_
     spread_rad : float
         Standard deviation w (rad, > 0) of the segment's surface normals along its meridian.
     """
-    if not spread_rad > 0:
-        raise ValueError(f"spread_rad must be > 0, got {spread_rad!r}")
     return _barrel(sin_psi(axis, line_of_sight), np.asarray(radius_m, dtype=np.float64),
                    np.asarray(length_m, dtype=np.float64), wavelength_m, spread_rad)
 
 
 def _barrel(s: np.ndarray, a: np.ndarray, length: np.ndarray, wavelength_m: float, w: float) -> np.ndarray:
+    if not w > 0:  # here, so that part_rcs_m2's barrels are checked too
+        raise ValueError(f"spread_rad must be > 0, got {w!r}")
     s2 = s * s
     lobe = (np.pi / (np.sqrt(2.0 * np.pi) * w)) * (a * length) * np.exp(s2 * (-0.5 / (w * w)))
     edge = (wavelength_m / (8.0 * np.pi)) * a / (s2 + w * w)
