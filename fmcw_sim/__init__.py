@@ -44,6 +44,7 @@ from ._src.core.labels import rd_boxes
 from ._src.dataset import Dataset, DatasetAttrs, DatasetReader, DatasetWriter, open_dataset, read_dataset
 from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
+from ._src.rd_import import import_rd_maps_to_file
 # --- analysis
 from ._src.calibration import aspect_averaged_rcs_dbsm, rendered_rcs_dbsm
 from ._src.metrics import map_errors, target_region
@@ -65,7 +66,7 @@ __all__ = [
     "range_doppler_spectrum", "render_cubes", "render_frame", "resolve", "synthesize_if", "thermal_noise",
     # datasets
     "CLASSES", "Dataset", "DatasetAttrs", "DatasetReader", "DatasetWriter", "boxes", "dataset", "db",
-    "import_adc_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
+    "import_adc_to_file", "import_rd_maps_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
     "render_to_file", "write_preview",
     # analysis
     "EmptyMaps", "Spectrogram", "add_map_noise", "aspect_averaged_rcs_dbsm", "clean_map_db", "compute_spectrogram",

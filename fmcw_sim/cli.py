@@ -133,6 +133,23 @@ def _import_adc(args) -> int:
     return 0
 
 
+def _import_rd(args) -> int:
+    from ._src.jobs import check_writable
+    from ._src.rd_import import import_rd_maps_to_file
+    from ._src.scene import load_radar
+
+    out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
+    try:
+        radar = load_radar(args.radar)
+    except ConfigError as exc:
+        raise ConfigError("--radar" if exc.field == "radar" else f"--radar: {exc.field}", exc.message) from None
+    check_writable(out)
+    path = import_rd_maps_to_file(args.root, args.layout, radar, out, frames=args.frames, values=args.values,
+                                  power_unit=args.power_unit, flip_doppler=args.flip_doppler)
+    print(f"wrote {path}")
+    return 0
+
+
 def _preview(args) -> int:
     from ._src.jobs import write_preview
 
@@ -233,6 +250,18 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--nonfinite", default="error", help="error | zero: what to do with NaN or infinite samples")
     m.add_argument("--preview", help="preview image .png or .gif")
     m.set_defaults(func=_import_adc)
+
+    m = sub.add_parser("import-rd", help="import labelled range-Doppler maps (plain or CARRADA layout) into a dataset")
+    m.add_argument("root", help="folder in the layout (see fmcw_sim/_src/rd_import.py or the README)")
+    m.add_argument("--layout", required=True, help="plain | carrada")
+    m.add_argument("--radar", required=True, help="preset name or radar YAML file of the radar the maps come from")
+    m.add_argument("-o", "--output", required=True, help="output .h5 file")
+    m.add_argument("--frames", type=int, default=5, help="frames per sequence (recordings are cut into groups)")
+    m.add_argument("--values", default="db", help="db | power | amplitude: what the .npy maps hold")
+    m.add_argument("--power-unit", default="dB re 1 ADC code^2", help="unit of the dB maps: dBm | dBW | "
+                   "'dB re 1 ADC code^2'")
+    m.add_argument("--flip-doppler", action="store_true", help="reverse the Doppler axis (opposite sign convention)")
+    m.set_defaults(func=_import_rd)
     return p
 
 

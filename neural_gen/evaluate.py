@@ -32,85 +32,12 @@ import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
 from .conditioning import box_directions
+from .metrics import (DILATE_BINS, box_energy_fraction, drift_bins_per_frame, extents, nearest_rms, psnr_db,
+                      range_centroid, ssim)
 from .sample import clean_frames, load_system
-
-DILATE_BINS = 2
-EXTENT_DB = 20.0
-
 
 class EvaluateError(ValueError):
     """Bad input to ``neural-gen evaluate``."""
-
-
-# ------------------------------------------------------------------ metrics
-def psnr_db(a: np.ndarray, b: np.ndarray) -> float:
-    """PSNR (dB) of maps in [0, 1]: 10 log10(1 / MSE); infinite for identical maps."""
-    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
-    return float("inf") if mse == 0 else float(10.0 * np.log10(1.0 / mse))
-
-
-def ssim(a: np.ndarray, b: np.ndarray) -> float:
-    """SSIM of maps in [0, 1] (scikit-image, data_range 1, 7 x 7 windows)."""
-    from skimage.metrics import structural_similarity
-
-    return float(structural_similarity(np.asarray(a, np.float64), np.asarray(b, np.float64), data_range=1.0,
-                                       win_size=7))
-
-
-def dilated_mask(boxes: np.ndarray, shape: tuple[int, int], bins: int = DILATE_BINS) -> np.ndarray:
-    m = np.zeros(shape, bool)
-    for b in np.asarray(boxes).reshape(-1, 8):
-        m[max(0, b[Box.DOPPLER_LO] - bins):b[Box.DOPPLER_HI] + bins + 1,
-          max(0, b[Box.RANGE_LO] - bins):b[Box.RANGE_HI] + bins + 1] = True
-    return m
-
-
-def above_floor_power(x_db: np.ndarray, floor_db: float) -> np.ndarray:
-    return np.clip(10.0 ** (np.asarray(x_db, np.float64) / 10.0) - 10.0 ** (floor_db / 10.0), 0.0, None)
-
-
-def box_energy_fraction(x_db: np.ndarray, boxes: np.ndarray, floor_db: float) -> float:
-    """Fraction of the above-floor power inside the boxes dilated by 2 bins (nan: no power)."""
-    p = above_floor_power(x_db, floor_db)
-    total = p.sum()
-    return float(p[dilated_mask(boxes, p.shape)].sum() / total) if total > 0 else float("nan")
-
-
-def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> tuple[int, int]:
-    """(Doppler rows, range columns) of the dilated box holding a bin within ``level_db``
-    of the box's peak."""
-    m = dilated_mask(box, x_db.shape)
-    sub = np.full(x_db.shape, -np.inf)
-    sub[m] = x_db[m]
-    strong = sub >= sub.max() - level_db
-    return int(np.unique(np.nonzero(strong)[0]).size), int(np.unique(np.nonzero(strong)[1]).size)
-
-
-def range_centroid(x_db: np.ndarray, box: np.ndarray, floor_db: float, reach: int = 4) -> float:
-    """Power-weighted range bin of the box's Doppler rows, over its range span dilated
-    by 2 bins plus ``reach`` (room to move)."""
-    b = np.asarray(box).reshape(8)
-    d0, d1 = max(0, b[Box.DOPPLER_LO] - DILATE_BINS), b[Box.DOPPLER_HI] + DILATE_BINS + 1
-    r0 = max(0, b[Box.RANGE_LO] - DILATE_BINS - reach)
-    r1 = min(x_db.shape[1], b[Box.RANGE_HI] + DILATE_BINS + reach + 1)
-    p = above_floor_power(x_db[d0:d1, r0:r1], floor_db).sum(axis=0)
-    return float(np.sum(p * np.arange(r0, r1)) / p.sum()) if p.sum() > 0 else float("nan")
-
-
-def drift_bins_per_frame(centroids: np.ndarray) -> float:
-    c = np.asarray(centroids, np.float64)
-    ok = np.isfinite(c)
-    if ok.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.arange(len(c))[ok], c[ok], 1)[0])
-
-
-def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
-    """For each map in ``x`` (n, D, R), the RMS distance to its nearest map in ``bank`` (m, D, R)."""
-    xf = x.reshape(len(x), -1).astype(np.float64)
-    bf = bank.reshape(len(bank), -1).astype(np.float64)
-    d2 = (xf**2).sum(1)[:, None] + (bf**2).sum(1)[None] - 2.0 * xf @ bf.T
-    return np.sqrt(np.maximum(d2.min(axis=1), 0.0) / xf.shape[1])
 
 
 # --------------------------------------------------------------- the cross-check

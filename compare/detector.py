@@ -1,0 +1,315 @@
+"""The paper's detector (denoiser + foreground detector) and the CFAR baselines.
+
+The paper's system (its Fig. 6, and the authors' earlier denoiser, its Fig. 3):
+
+1. :class:`Denoiser`: three convolutional autoencoders in parallel, one on each of
+   three consecutive noisy frames (t-1, t, t+1), whose outputs a 1 x 1 convolution
+   fuses into one clean frame t. The paper gives no layer table for it; each CAE
+   here is a small encoder-decoder (two 3 x 3 convolutions with 2 x 2 pooling down,
+   two transposed convolutions up; ``width`` scales the channels). Trained on one
+   source's (noisy, clean) pairs with binary cross-entropy on maps in [0, 1] of a
+   stated :class:`~fmcw_sim.db.DynamicRange` (the clean maps of simulated data are
+   sparse: BCE's gradient does not vanish on the empty background the way MSE's
+   through a sigmoid does). At the first and last frame of a sequence the missing
+   neighbour is the frame itself.
+2. :class:`ForegroundDetector`: OpenCV contrib's ``bgsegm`` MOG (KaewTraKulPong &
+   Bowden 2001, the algorithm of MATLAB's ``vision.ForegroundDetector`` that the paper
+   used) with three Gaussian modes and background ratio 0.7, on 8-bit frames
+   quantised from the same dynamic range. Its background model is learnt from
+   ``history`` denoised training frames, then each test frame is judged with learning
+   off (so a frame's result does not depend on the order of the test set).
+3. Boxes: 8-connected components of the foreground mask
+   (``cv2.connectedComponentsWithStats``) of at least ``min_area`` bins.
+
+:class:`Cfar`: cell-averaging and ordered-statistic CFAR on the noisy maps' linear
+power, the classical baseline that needs no training; thresholds from the closed
+forms for square-law detected Gaussian noise (exponential power):
+CA: ``alpha = N (Pfa^(-1/N) - 1)`` (Richards, Fundamentals of Radar Signal
+Processing, 2nd ed., eq. 6.21); OS (Rohling 1983): ``Pfa = prod_{i=0}^{k-1} (N - i) /
+(N - i + T)``, solved for T. Training cells wrap in Doppler (the axis is periodic)
+and reflect at the range edges.
+
+torch and cv2 load with this module, never with ``import compare``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+from fmcw_sim.db import DynamicRange
+from torch import nn
+
+if not hasattr(cv2, "bgsegm"):  # pragma: no cover - the dependency is opencv-contrib
+    raise ImportError("compare's foreground detector needs OpenCV's contrib modules (cv2.bgsegm): "
+                      "pip install opencv-contrib-python-headless (not opencv-python)")
+
+
+# ------------------------------------------------------------------ denoiser
+class _Cae(nn.Module):
+    """One convolutional autoencoder: (B, 1, H, W) -> (B, 1, H, W); H, W divisible by 4."""
+
+    def __init__(self, width: float = 1.0):
+        super().__init__()
+        c1, c2 = max(4, round(16 * width)), max(4, round(32 * width))
+        self.net = nn.Sequential(
+            nn.Conv2d(1, c1, 3, padding=1), nn.ReLU(),                 # (c1, H, W)
+            nn.MaxPool2d(2),                                           # (c1, H/2, W/2)
+            nn.Conv2d(c1, c2, 3, padding=1), nn.ReLU(),                # (c2, H/2, W/2)
+            nn.MaxPool2d(2),                                           # (c2, H/4, W/4)
+            nn.ConvTranspose2d(c2, c1, 2, stride=2), nn.ReLU(),        # (c1, H/2, W/2)
+            nn.ConvTranspose2d(c1, c1, 2, stride=2), nn.ReLU(),        # (c1, H, W)
+            nn.Conv2d(c1, 1, 3, padding=1),                            # (1, H, W)
+        )
+
+    def forward(self, x):
+        return self.net(x)
+
+
+class Denoiser(nn.Module):
+    """Three CAEs on frames t-1, t, t+1 (channels of the input), fused by a 1 x 1
+    convolution into the logits of the clean frame t: (B, 3, H, W) -> (B, 1, H, W)."""
+
+    def __init__(self, width: float = 1.0):
+        super().__init__()
+        self.caes = nn.ModuleList(_Cae(width) for _ in range(3))
+        self.fuse = nn.Conv2d(3, 1, 1)
+
+    def forward(self, x):
+        return self.fuse(torch.cat([cae(x[:, i:i + 1]) for i, cae in enumerate(self.caes)], dim=1))
+
+
+def triplets(seq: np.ndarray) -> np.ndarray:
+    """(F, H, W) frames -> (F, 3, H, W): each frame with its neighbours (edge frames repeat)."""
+    idx = np.arange(len(seq))
+    return np.stack([seq[np.maximum(idx - 1, 0)], seq, seq[np.minimum(idx + 1, len(seq) - 1)]], axis=1)
+
+
+@dataclass(frozen=True)
+class DenoiserSettings:
+    epochs: int = 8
+    batch: int = 16
+    learning_rate: float = 1e-3
+    width: float = 1.0
+    #: weight of the bins whose clean target is above 0 (objects are a few % of a map)
+    foreground_weight: float = 10.0
+
+
+def train_denoiser(noisy_unit: np.ndarray, clean_unit: np.ndarray, settings: DenoiserSettings, *,
+                   seed: int, device: str | torch.device = "cpu", log=None) -> tuple[Denoiser, float]:
+    """Train a :class:`Denoiser` on sequences: ``noisy_unit`` and ``clean_unit`` (S, F,
+    H, W) in [0, 1]. Returns the network (eval mode) and the training seconds."""
+    t0 = time.perf_counter()
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)     # (S F, 3, H, W)
+    y = clean_unit.reshape(-1, 1, *clean_unit.shape[-2:]).astype(np.float32)      # (S F, 1, H, W)
+    net = Denoiser(settings.width).to(device)
+    opt = torch.optim.Adam(net.parameters(), lr=settings.learning_rate)
+    for epoch in range(settings.epochs):
+        order = rng.permutation(len(x))
+        total = 0.0
+        for i in range(0, len(order), settings.batch):
+            j = order[i:i + settings.batch]
+            xb, yb = torch.from_numpy(x[j]).to(device), torch.from_numpy(y[j]).to(device)
+            w = 1.0 + (settings.foreground_weight - 1.0) * (yb > 0).float()
+            loss = nn.functional.binary_cross_entropy_with_logits(net(xb), yb, weight=w)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(j)
+        if log is not None:
+            log(f"denoiser epoch {epoch + 1}/{settings.epochs}: loss {total / len(x):.4f}")
+    net.eval()
+    return net, time.perf_counter() - t0
+
+
+@torch.no_grad()
+def denoise(net: Denoiser, noisy_unit: np.ndarray, *, batch: int = 64,
+            device: str | torch.device = "cpu") -> np.ndarray:
+    """Clean frames in [0, 1] (S, F, H, W) from noisy sequences in [0, 1] (S, F, H, W)."""
+    x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)
+    out = [torch.sigmoid(net(torch.from_numpy(x[i:i + batch]).to(device))).cpu().numpy()
+           for i in range(0, len(x), batch)]
+    return np.concatenate(out)[:, 0].reshape(noisy_unit.shape)
+
+
+# ------------------------------------------------------------------ foreground detector
+class ForegroundDetector:
+    """Mixture-of-Gaussians foreground detection (``cv2.bgsegm`` MOG, 3 modes) on
+    8-bit frames, then boxes of the connected components.
+
+    :meth:`fit` learns the background from a stack of frames (in order, learning
+    rate 1/history as MOG's default); :meth:`apply` judges frames with learning off.
+    """
+
+    def __init__(self, *, history: int = 200, n_mixtures: int = 3, background_ratio: float = 0.7,
+                 noise_sigma: float = 0.0, min_area: int = 2):
+        self.history, self.n_mixtures = int(history), int(n_mixtures)
+        self.background_ratio, self.noise_sigma, self.min_area = background_ratio, noise_sigma, int(min_area)
+        self._mog = cv2.bgsegm.createBackgroundSubtractorMOG(history=self.history, nmixtures=self.n_mixtures,
+                                                             backgroundRatio=self.background_ratio,
+                                                             noiseSigma=self.noise_sigma)
+        self.fitted = False
+
+    def fit(self, frames_u8: np.ndarray) -> "ForegroundDetector":
+        frames = np.asarray(frames_u8)
+        if frames.dtype != np.uint8 or frames.ndim != 3 or not len(frames):
+            raise ValueError(f"fit takes a non-empty (n, H, W) uint8 stack, got {frames.dtype} {frames.shape}")
+        for f in frames:
+            self._mog.apply(np.ascontiguousarray(f))
+        self.fitted = True
+        return self
+
+    def mask(self, frame_u8: np.ndarray) -> np.ndarray:
+        if not self.fitted:
+            raise RuntimeError("ForegroundDetector.fit first: MOG needs a background to compare with")
+        f = np.ascontiguousarray(frame_u8)
+        if f.dtype != np.uint8 or f.ndim != 2:
+            raise ValueError(f"a frame is an (H, W) uint8 image, got {f.dtype} {f.shape}")
+        return self._mog.apply(f, learningRate=0.0) > 0
+
+    def apply(self, frame_u8: np.ndarray) -> np.ndarray:
+        """Boxes (n, 4) (doppler_lo, doppler_hi, range_lo, range_hi) of one frame's foreground."""
+        return mask_boxes(self.mask(frame_u8), self.min_area)
+
+
+def mask_boxes(mask: np.ndarray, min_area: int = 1) -> np.ndarray:
+    """Boxes (n, 4) (doppler_lo, doppler_hi, range_lo, range_hi), inclusive, of the
+    8-connected components of a boolean (D, R) mask with at least ``min_area`` bins."""
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    rows = []
+    for left, top, w, h, area in stats[1:]:  # row 0 is the background
+        if area >= min_area:
+            rows.append((top, top + h - 1, left, left + w - 1))
+    return np.asarray(rows, np.int64).reshape(-1, 4)
+
+
+# ------------------------------------------------------------------ CFAR
+def ca_cfar_alpha(n_cells: int, pfa: float) -> float:
+    """CA-CFAR threshold multiplier for N training cells of exponential noise."""
+    return n_cells * (pfa ** (-1.0 / n_cells) - 1.0)
+
+
+def os_cfar_factor(n_cells: int, k: int, pfa: float) -> float:
+    """OS-CFAR scale T on the k-th smallest of N cells for a false-alarm rate ``pfa``
+    (Rohling 1983): solves prod_{i=0}^{k-1} (N - i) / (N - i + T) = pfa."""
+    from scipy.optimize import brentq
+
+    if not 1 <= k <= n_cells:
+        raise ValueError(f"OS-CFAR rank k must lie in 1..{n_cells}, got {k}")
+
+    def log_pfa(t):
+        i = np.arange(k)
+        return float(np.sum(np.log(n_cells - i) - np.log(n_cells - i + t))) - math.log(pfa)
+
+    hi = 1.0
+    while log_pfa(hi) > 0:
+        hi *= 2.0
+    return float(brentq(log_pfa, 0.0, hi, xtol=1e-12))
+
+
+@dataclass(frozen=True)
+class Cfar:
+    """2-D CFAR on a (D, R) map of linear power.
+
+    ``kind``: ``"ca"`` (mean of the training cells) or ``"os"`` (their ``rank``-th
+    ordered value, default 3/4 of N, Rohling's usual choice). ``guard`` and ``train``
+    are half-widths in bins on both axes: the window is (2 (guard + train) + 1)^2
+    minus the (2 guard + 1)^2 guard square around the cell under test.
+    """
+
+    kind: str = "ca"
+    pfa: float = 1e-3
+    guard: int = 2
+    train: int = 4
+    rank: int | None = None
+    min_area: int = 1
+
+    def __post_init__(self):
+        if self.kind not in ("ca", "os"):
+            raise ValueError(f"Cfar.kind must be 'ca' or 'os', got {self.kind!r}")
+        if not 0.0 < self.pfa < 1.0:
+            raise ValueError(f"Cfar.pfa must lie in (0, 1), got {self.pfa}")
+        if self.guard < 0 or self.train < 1:
+            raise ValueError(f"Cfar needs guard >= 0 and train >= 1, got {self.guard}, {self.train}")
+
+    @property
+    def footprint(self) -> np.ndarray:
+        n = 2 * (self.guard + self.train) + 1
+        fp = np.ones((n, n), bool)
+        c = self.guard + self.train
+        fp[c - self.guard:c + self.guard + 1, c - self.guard:c + self.guard + 1] = False
+        return fp
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.footprint.sum())
+
+    @property
+    def k(self) -> int:
+        return self.rank if self.rank is not None else max(1, round(0.75 * self.n_cells))
+
+    def threshold(self, power: np.ndarray) -> np.ndarray:
+        from scipy import ndimage
+
+        p = np.asarray(power, np.float64)
+        pad = self.guard + self.train
+        # Doppler (axis 0) is periodic: wrap; range: reflect at the edges
+        padded = np.pad(np.pad(p, ((pad, pad), (0, 0)), mode="wrap"), ((0, 0), (pad, pad)), mode="reflect")
+        fp = self.footprint
+        if self.kind == "ca":
+            level = ndimage.correlate(padded, fp.astype(np.float64), mode="constant") / self.n_cells
+            factor = ca_cfar_alpha(self.n_cells, self.pfa)
+        else:
+            level = ndimage.rank_filter(padded, rank=self.k - 1, footprint=fp, mode="constant")
+            factor = os_cfar_factor(self.n_cells, self.k, self.pfa)
+        return factor * level[pad:-pad, pad:-pad]
+
+    def mask(self, map_db: np.ndarray) -> np.ndarray:
+        p = 10.0 ** (np.asarray(map_db, np.float64) / 10.0)
+        return p > self.threshold(p)
+
+    def apply(self, map_db: np.ndarray) -> np.ndarray:
+        """Boxes (n, 4) of the connected detections of one noisy dB map."""
+        return mask_boxes(self.mask(map_db), self.min_area)
+
+
+# ------------------------------------------------------------------ the paper's system
+@dataclass
+class PaperDetector:
+    """A trained denoiser + a fitted foreground detector, on one dynamic range."""
+
+    denoiser: Denoiser
+    foreground: ForegroundDetector
+    dynamic_range: DynamicRange
+    train_seconds: float
+    device: str = "cpu"
+
+    def denoise_db(self, noisy_db: np.ndarray) -> np.ndarray:
+        """Denoised sequences in [0, 1] (S, F, H, W) from noisy dB sequences."""
+        return denoise(self.denoiser, self.dynamic_range.to_unit(noisy_db), device=self.device)
+
+    def detect(self, denoised_unit: np.ndarray) -> list[list[np.ndarray]]:
+        """Boxes per sequence and frame from denoised sequences in [0, 1]."""
+        u8 = np.rint(np.clip(denoised_unit, 0, 1) * 255).astype(np.uint8)
+        return [[self.foreground.apply(f) for f in seq] for seq in u8]
+
+
+def train_paper_detector(noisy_db: np.ndarray, clean_db: np.ndarray, dynamic_range: DynamicRange,
+                         settings: DenoiserSettings, *, seed: int, history: int = 200, min_area: int = 2,
+                         device: str = "cpu", log=None) -> PaperDetector:
+    """Train the denoiser on (noisy, clean) dB sequences (S, F, H, W) and fit the MOG
+    background on ``history`` of its denoised training frames (in a seeded random order)."""
+    net, seconds = train_denoiser(dynamic_range.to_unit(noisy_db), dynamic_range.to_unit(clean_db), settings,
+                                  seed=seed, device=device, log=log)
+    t0 = time.perf_counter()
+    den = denoise(net, dynamic_range.to_unit(noisy_db), device=device).reshape(-1, *noisy_db.shape[-2:])
+    pick = np.random.default_rng(seed).permutation(len(den))[:history]
+    fg = ForegroundDetector(history=history, min_area=min_area)
+    fg.fit(np.rint(den[pick] * 255).astype(np.uint8))
+    return PaperDetector(net, fg, dynamic_range, seconds + time.perf_counter() - t0, str(device))

@@ -1,0 +1,287 @@
+"""Metrics of synthetic against reference range-Doppler maps: pure functions of arrays.
+
+Nothing here guesses a dynamic range: every metric on dB maps that needs one takes a
+:class:`fmcw_sim.db.DynamicRange`. No torch, no cv2 (the feature network that feeds
+:func:`frechet_distance` and :func:`kid` lives in :mod:`compare.features`).
+
+* image quality, where a paired ground truth exists: :func:`psnr_db` (the paper's: the
+  denoiser's output against the clean map, both in [0, 1] of the stated range) and
+  :func:`ssim`;
+* detection: :func:`box_iou`, :func:`match_frame` (the matching rule) and
+  :class:`DetectionCounts` (detection rate, false alarms per frame, precision, F1);
+* radar statistics: :func:`range_profile_db`, :func:`doppler_profile_db`,
+  :func:`profile_distance_db` (marginal spectra), :func:`floor_distance_db` (the
+  noise floor's histogram), :func:`envelope_curve` (micro-Doppler envelope);
+  :func:`box_energy_fraction` and :func:`nearest_rms` (memorisation) are
+  :mod:`neural_gen.metrics`' own, so that both packages compute the same numbers;
+* distributions of features: :func:`frechet_distance`, :func:`kid`;
+* :class:`Bracketed`: a distance with its floor (two halves of the reference) and its
+  ceiling (noise only), so that a number can be read.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from fmcw_sim.boxes import Box
+from fmcw_sim.db import DynamicRange
+from neural_gen.metrics import above_floor_power, box_energy_fraction, dilated_mask, nearest_rms
+
+__all__ = ["Bracketed", "DetectionCounts", "FrameMatch", "above_floor_power", "box_energy_fraction", "box_iou",
+           "dilated_mask", "doppler_profile_db", "envelope_curve", "floor_distance_db", "frechet_distance", "kid",
+           "match_frame", "nearest_rms", "profile_distance_db", "psnr_db", "range_profile_db", "ssim"]
+
+#: micro-Doppler envelope levels below the peak (dB), as in benchmarks/limb_balance.py
+ENVELOPE_LEVELS_DB = (10, 15, 20, 25, 30, 35)
+
+
+def _need_range(dynamic_range) -> DynamicRange:
+    if not isinstance(dynamic_range, DynamicRange):
+        raise TypeError(f"dynamic_range must be a fmcw_sim.db.DynamicRange (stated, never guessed), "
+                        f"got {type(dynamic_range).__name__}")
+    return dynamic_range
+
+
+# --------------------------------------------------------------- image quality
+def psnr_db(x_db, reference_db, dynamic_range: DynamicRange) -> float:
+    """PSNR (dB) of ``x_db`` against ``reference_db``, both mapped to [0, 1] by
+    ``dynamic_range`` (clipped outside): ``10 log10(1 / MSE)``, the peak being 1.
+
+    The paper's number (28.35 dB for the denoiser trained on synthetic data, 6.57 dB
+    for the noisy input) is this with the peak at the map's full scale. Infinite for
+    identical maps.
+    """
+    dr = _need_range(dynamic_range)
+    a, b = dr.to_unit(x_db, np.float64), dr.to_unit(reference_db, np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"psnr_db: shapes differ, {a.shape} vs {b.shape}")
+    mse = float(np.mean((a - b) ** 2))
+    return math.inf if mse == 0 else float(-10.0 * np.log10(mse))
+
+
+def ssim(x_db, reference_db, dynamic_range: DynamicRange) -> float:
+    """SSIM (scikit-image, Gaussian-free 7 x 7 windows, data range 1) of the two maps in
+    [0, 1] of ``dynamic_range``."""
+    from skimage.metrics import structural_similarity
+
+    dr = _need_range(dynamic_range)
+    return float(structural_similarity(dr.to_unit(x_db, np.float64), dr.to_unit(reference_db, np.float64),
+                                       data_range=1.0, win_size=7))
+
+
+# --------------------------------------------------------------- detection
+def box_iou(a, b) -> np.ndarray:
+    """IoU of boxes ``a`` (n, 4) against ``b`` (m, 4), each row (doppler_lo,
+    doppler_hi, range_lo, range_hi) with inclusive bins: (n, m)."""
+    a = np.asarray(a, np.int64).reshape(-1, 4)
+    b = np.asarray(b, np.int64).reshape(-1, 4)
+    ih = np.minimum(a[:, None, 1], b[None, :, 1]) - np.maximum(a[:, None, 0], b[None, :, 0]) + 1
+    iw = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 2], b[None, :, 2]) + 1
+    inter = np.clip(ih, 0, None) * np.clip(iw, 0, None)
+    area_a = (a[:, 1] - a[:, 0] + 1) * (a[:, 3] - a[:, 2] + 1)
+    area_b = (b[:, 1] - b[:, 0] + 1) * (b[:, 3] - b[:, 2] + 1)
+    union = area_a[:, None] + area_b[None, :] - inter
+    return inter / np.maximum(union, 1)
+
+
+@dataclass(frozen=True)
+class FrameMatch:
+    """The outcome of matching one frame's detections to its ground truth."""
+
+    objects: int          # ground-truth objects (a box split at +-v_max is one object)
+    detected: int         # objects with at least one matched detection
+    detections: int
+    true_positives: int   # detections matched to a ground-truth box
+
+    @property
+    def false_alarms(self) -> int:
+        return self.detections - self.true_positives
+
+
+def match_frame(detections, truth_boxes, iou_threshold: float) -> FrameMatch:
+    """Match one frame's detections to its ground-truth boxes.
+
+    The rule: pairs (detection, truth box) with IoU >= ``iou_threshold`` are taken
+    greedily in decreasing IoU, each detection and each truth box at most once. An
+    object is detected when any of its boxes is matched (a target that wraps past
+    +-v_max has two boxes, one at each edge of the map, ``Box.TARGET`` the same);
+    unmatched detections are false alarms. So one detection covering two objects
+    detects one of them; the other is missed.
+
+    ``detections``: (n, 4) (doppler_lo, doppler_hi, range_lo, range_hi);
+    ``truth_boxes``: rows of the dataset's boxes table (m, 8) of one frame.
+    """
+    if not 0.0 < iou_threshold <= 1.0:
+        raise ValueError(f"iou_threshold must lie in (0, 1], got {iou_threshold}")
+    det = np.asarray(detections, np.int64).reshape(-1, 4)
+    truth = np.asarray(truth_boxes, np.int64).reshape(-1, 8)
+    targets = truth[:, Box.TARGET]
+    objects = int(np.unique(targets).size)
+    if not len(det) or not len(truth):
+        return FrameMatch(objects, 0, len(det), 0)
+    iou = box_iou(det, truth[:, Box.DOPPLER_LO:Box.RANGE_HI + 1])
+    order = np.argsort(-iou, axis=None, kind="stable")
+    used_d, used_t = set(), set()
+    for flat in order:
+        i, j = divmod(int(flat), iou.shape[1])
+        if iou[i, j] < iou_threshold:
+            break
+        if i in used_d or j in used_t:
+            continue
+        used_d.add(i)
+        used_t.add(j)
+    detected = int(np.unique(targets[sorted(used_t)]).size) if used_t else 0
+    return FrameMatch(objects, detected, len(det), len(used_d))
+
+
+@dataclass
+class DetectionCounts:
+    """Totals of :class:`FrameMatch` over frames, and the scores the report gives."""
+
+    frames: int = 0
+    objects: int = 0
+    detected: int = 0
+    detections: int = 0
+    true_positives: int = 0
+
+    def add(self, m: FrameMatch) -> None:
+        self.frames += 1
+        self.objects += m.objects
+        self.detected += m.detected
+        self.detections += m.detections
+        self.true_positives += m.true_positives
+
+    @property
+    def detection_rate(self) -> float:
+        """Detected objects over objects: the paper's "correctly detected objects"."""
+        return self.detected / self.objects if self.objects else math.nan
+
+    @property
+    def false_alarms_per_frame(self) -> float:
+        return (self.detections - self.true_positives) / self.frames if self.frames else math.nan
+
+    @property
+    def precision(self) -> float:
+        return self.true_positives / self.detections if self.detections else math.nan
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.detection_rate
+        if not (math.isfinite(p) and math.isfinite(r)) or p + r == 0:
+            return math.nan if not (math.isfinite(p) and math.isfinite(r)) else 0.0
+        return 2 * p * r / (p + r)
+
+    def scores(self) -> dict[str, float]:
+        return {"detection_rate": self.detection_rate, "false_alarms_per_frame": self.false_alarms_per_frame,
+                "precision": self.precision, "f1": self.f1, "objects": self.objects, "frames": self.frames}
+
+
+# --------------------------------------------------------------- radar statistics
+def _power(maps_db) -> np.ndarray:
+    return 10.0 ** (np.asarray(maps_db, np.float64) / 10.0)
+
+
+def range_profile_db(maps_db) -> np.ndarray:
+    """Mean power over Doppler and over all maps, per range bin (dB): maps (..., D, R)."""
+    p = _power(maps_db)
+    return 10.0 * np.log10(p.reshape(-1, *p.shape[-2:]).mean(axis=(0, 1)))
+
+
+def doppler_profile_db(maps_db) -> np.ndarray:
+    """Mean power over range and over all maps, per Doppler bin (dB): maps (..., D, R)."""
+    p = _power(maps_db)
+    return 10.0 * np.log10(p.reshape(-1, *p.shape[-2:]).mean(axis=(0, 2)))
+
+
+def profile_distance_db(a_db, b_db) -> float:
+    """RMS difference (dB) of two marginal spectra of equal length."""
+    a, b = np.asarray(a_db, np.float64), np.asarray(b_db, np.float64)
+    if a.shape != b.shape:
+        raise ValueError(f"profiles differ in length: {a.shape} vs {b.shape}")
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def floor_distance_db(a_db, b_db) -> float:
+    """Wasserstein-1 distance (dB) between the value distributions of two sets of
+    noise-floor pixels (the pixels outside every box): the mean shift of the floor's
+    histogram, in dB, that a quantile-by-quantile comparison gives."""
+    from scipy.stats import wasserstein_distance
+
+    a, b = np.ravel(a_db), np.ravel(b_db)
+    if not a.size or not b.size:
+        raise ValueError("floor_distance_db needs pixels on both sides")
+    return float(wasserstein_distance(a, b))
+
+
+def envelope_curve(map_db, box, velocity_axis, body_velocity: float,
+                   levels_db=ENVELOPE_LEVELS_DB) -> np.ndarray:
+    """The micro-Doppler envelope of one object: for each X in ``levels_db``, the
+    largest |velocity| whose Doppler profile (power summed over the box's range bins)
+    is within X dB of its peak, over the body's |velocity| (nan for a body at rest)."""
+    b = np.asarray(box).reshape(-1)
+    v = np.asarray(velocity_axis, np.float64)
+    p = _power(map_db)[:, int(b[Box.RANGE_LO]):int(b[Box.RANGE_HI]) + 1].sum(axis=1)
+    if abs(body_velocity) == 0 or p.max() <= 0:
+        return np.full(len(levels_db), np.nan)
+    return np.array([np.abs(v[p >= p.max() * 10 ** (-x / 10)]).max() / abs(body_velocity) for x in levels_db])
+
+
+# --------------------------------------------------------------- feature distributions
+def frechet_distance(features_a, features_b) -> float:
+    """Frechet distance of Gaussians fitted to two feature sets (n, d), as FID:
+    ``|mu_a - mu_b|^2 + Tr(C_a + C_b - 2 (C_a C_b)^(1/2))``."""
+    from scipy import linalg
+
+    a, b = np.asarray(features_a, np.float64), np.asarray(features_b, np.float64)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or len(a) < 2 or len(b) < 2:
+        raise ValueError(f"frechet_distance needs two (n >= 2, d) feature sets of one d, got {a.shape}, {b.shape}")
+    mu = a.mean(0) - b.mean(0)
+    ca, cb = np.atleast_2d(np.cov(a, rowvar=False)), np.atleast_2d(np.cov(b, rowvar=False))
+    root = linalg.sqrtm(ca @ cb)
+    if not np.isfinite(root).all():  # singular product: regularise, as the FID reference code does
+        eps = 1e-6 * np.eye(len(ca))
+        root = linalg.sqrtm((ca + eps) @ (cb + eps))
+    return float(max(mu @ mu + np.trace(ca) + np.trace(cb) - 2.0 * np.trace(np.real(root)), 0.0))
+
+
+def kid(features_a, features_b, *, subsets: int = 20, subset_size: int = 100, seed: int = 0) -> float:
+    """Kernel inception distance: the unbiased MMD^2 with the cubic polynomial kernel
+    ``k(x, y) = (x . y / d + 1)^3``, averaged over random subsets (Binkowski et al. 2018)."""
+    a, b = np.asarray(features_a, np.float64), np.asarray(features_b, np.float64)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1]:
+        raise ValueError(f"kid needs two (n, d) feature sets of one d, got {a.shape}, {b.shape}")
+    m = min(subset_size, len(a), len(b))
+    if m < 2:
+        raise ValueError("kid needs at least 2 features on each side")
+    rng = np.random.default_rng(seed)
+    d = a.shape[1]
+    out = []
+    for _ in range(subsets):
+        x = a[rng.choice(len(a), m, replace=False)]
+        y = b[rng.choice(len(b), m, replace=False)]
+        kxx, kyy, kxy = ((x @ x.T / d + 1) ** 3, (y @ y.T / d + 1) ** 3, (x @ y.T / d + 1) ** 3)
+        out.append((kxx.sum() - np.trace(kxx)) / (m * (m - 1)) + (kyy.sum() - np.trace(kyy)) / (m * (m - 1))
+                   - 2.0 * kxy.mean())
+    return float(np.mean(out))
+
+
+@dataclass(frozen=True)
+class Bracketed:
+    """A distance read against its floor (two halves of the reference source: what
+    sampling alone gives) and its ceiling (the reference against noise-only maps)."""
+
+    value: float
+    floor: float
+    ceiling: float
+
+    @property
+    def relative(self) -> float:
+        """(value - floor) / (ceiling - floor): 0 is as close as the reference to
+        itself, 1 as far as noise (nan when the bracket is empty)."""
+        span = self.ceiling - self.floor
+        return (self.value - self.floor) / span if span > 0 else math.nan
+
+    def to_dict(self) -> dict[str, float]:
+        return {"value": self.value, "floor": self.floor, "ceiling": self.ceiling, "relative": self.relative}

@@ -1,0 +1,196 @@
+"""compare's metrics against values computed by hand on small arrays, the matching rule
+on constructed boxes, MOG on moving and static blobs, CFAR's false-alarm rate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmcw_sim.boxes import Box
+from fmcw_sim.db import DynamicRange
+
+from compare import metrics as M
+
+DR = DynamicRange(-100.0, -50.0)
+
+
+def row(target, d0, d1, r0, r1, cls=1):
+    r = np.zeros(8, np.int64)
+    r[Box.TARGET], r[Box.CLASS_ID] = target, cls
+    r[Box.DOPPLER_LO], r[Box.DOPPLER_HI], r[Box.RANGE_LO], r[Box.RANGE_HI] = d0, d1, r0, r1
+    return r
+
+
+# ------------------------------------------------------------------ image quality
+def test_psnr_by_hand_and_needs_a_stated_range():
+    """Maps 0.1 apart everywhere in [0, 1] of a 50 dB range (5 dB apart): MSE 0.01 ->
+    PSNR 20 dB exactly; a map against itself is infinite; no range, no number."""
+    a = np.full((4, 4), -80.0)
+    assert M.psnr_db(a + 5.0, a, DR) == pytest.approx(20.0, abs=1e-12)
+    assert M.psnr_db(a, a, DR) == math.inf
+    # clipping at the stated range: -120 dB and -100 dB are both 0
+    assert M.psnr_db(a * 0 - 120.0, a * 0 - 100.0, DR) == math.inf
+    with pytest.raises(TypeError, match="DynamicRange"):
+        M.psnr_db(a, a, None)
+
+
+def test_ssim_identity_and_inversion():
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-100, -50, (16, 16))
+    assert M.ssim(a, a, DR) == pytest.approx(1.0)
+    assert M.ssim(a, -150.0 - a, DR) < 0  # the negative image is anti-correlated
+
+
+# ------------------------------------------------------------------ detection
+def test_iou_by_hand():
+    """Inclusive bins: [0, 1] x [0, 1] (4 bins) against [1, 2] x [1, 2] (4 bins) share
+    one bin: IoU 1 / 7."""
+    assert M.box_iou([[0, 1, 0, 1]], [[1, 2, 1, 2]])[0, 0] == pytest.approx(1 / 7)
+    assert M.box_iou([[0, 1, 0, 1]], [[5, 6, 5, 6]])[0, 0] == 0.0
+    assert M.box_iou([[3, 5, 2, 9]], [[3, 5, 2, 9]])[0, 0] == 1.0
+
+
+def test_matching_rule_hits_misses_false_alarms():
+    truth = np.stack([row(0, 10, 14, 20, 24), row(1, 40, 44, 60, 64)])
+    # a hit on object 0, nothing on object 1, and a false alarm elsewhere
+    m = M.match_frame([[10, 14, 20, 23], [100, 101, 5, 6]], truth, 0.3)
+    assert (m.objects, m.detected, m.detections, m.true_positives, m.false_alarms) == (2, 1, 2, 1, 1)
+    # two detections on one object: one matches, the other is a false alarm
+    m = M.match_frame([[10, 14, 20, 24], [10, 14, 20, 23]], truth[:1], 0.3)
+    assert (m.detected, m.true_positives, m.false_alarms) == (1, 1, 1)
+    # below the threshold is a miss and a false alarm
+    m = M.match_frame([[10, 14, 24, 28]], truth[:1], 0.3)   # IoU 5 / 45
+    assert (m.detected, m.false_alarms) == (0, 1)
+
+
+def test_one_detection_on_two_objects_detects_one():
+    truth = np.stack([row(0, 10, 14, 20, 24), row(1, 10, 14, 26, 30)])
+    m = M.match_frame([[10, 14, 20, 30]], truth, 0.3)       # IoU 25 / 55 with each
+    assert (m.objects, m.detected, m.false_alarms) == (2, 1, 0)
+
+
+def test_wrapped_object_is_one_object():
+    """A target past +-v_max has a box at each edge of the map (same target id): it is
+    one object, detected when either box is."""
+    truth = np.stack([row(3, 0, 2, 20, 24), row(3, 125, 127, 20, 24)])
+    m = M.match_frame([[0, 2, 20, 24]], truth, 0.5)
+    assert (m.objects, m.detected, m.false_alarms) == (1, 1, 0)
+
+
+def test_detection_counts_scores():
+    c = M.DetectionCounts()
+    c.add(M.FrameMatch(objects=2, detected=1, detections=3, true_positives=1))
+    c.add(M.FrameMatch(objects=2, detected=2, detections=2, true_positives=2))
+    s = c.scores()
+    assert s["detection_rate"] == pytest.approx(3 / 4)
+    assert s["false_alarms_per_frame"] == pytest.approx(2 / 2)
+    assert s["precision"] == pytest.approx(3 / 5)
+    assert s["f1"] == pytest.approx(2 * 0.6 * 0.75 / 1.35)
+
+
+# ------------------------------------------------------------------ radar statistics
+def test_marginal_profiles_average_power():
+    """Two bins of 1 mW and 0 (in power) average to 0.5 mW: -3.01 dBm."""
+    m = np.array([[0.0, -300.0], [0.0, -300.0]])  # (D, R)
+    assert M.range_profile_db(m) == pytest.approx([0.0, -300.0 + 0.0], abs=1e-9)
+    assert M.doppler_profile_db(m) == pytest.approx([10 * np.log10(0.5)] * 2, abs=1e-9)
+    assert M.profile_distance_db([0.0, 0.0], [3.0, 4.0]) == pytest.approx(math.sqrt(12.5))
+
+
+def test_floor_distance_is_the_shift_of_the_histogram():
+    rng = np.random.default_rng(1)
+    a = rng.normal(-100, 3, 5000)
+    assert M.floor_distance_db(a, a + 2.0) == pytest.approx(2.0, abs=1e-9)
+
+
+def test_envelope_curve_by_hand():
+    """A body at 2 m/s with a limb line at 4 m/s, 20 dB down: within 10 dB of the
+    peak the envelope is the body (1.0); within 25 dB it reaches the limb (2.0)."""
+    v = np.linspace(-5, 5, 11)            # 1 m/s bins
+    m = np.full((11, 4), -300.0)
+    m[7, 1] = 0.0                         # 2 m/s
+    m[9, 1] = -20.0                       # 4 m/s
+    env = M.envelope_curve(m, row(0, 0, 10, 0, 3), v, 2.0, levels_db=(10, 25))
+    assert env == pytest.approx([1.0, 2.0])
+
+
+def test_frechet_distance_of_shifted_and_scaled_gaussians():
+    """Closed form for diagonal covariances: |dmu|^2 + sum (s_a - s_b)^2."""
+    rng = np.random.default_rng(2)
+    a = rng.normal(0, 1, (20000, 2))
+    b = a * np.array([2.0, 1.0]) + np.array([3.0, 0.0])
+    assert M.frechet_distance(a, b) == pytest.approx(9.0 + 1.0, rel=0.03)
+    assert M.frechet_distance(a, a) == pytest.approx(0.0, abs=1e-8)
+
+
+def test_kid_by_hand_on_two_points():
+    """One subset of all points, d = 1: k(x, y) = (x y + 1)^3. a = {0, 1}, b = {0, 2}:
+    k_aa(0,1) = 1, k_bb(0,2) = 1, k_ab = [1, 1, 1, 27] -> mean 7.5.
+    MMD^2 = 1 + 1 - 2 * 7.5 = -13."""
+    a, b = np.array([[0.0], [1.0]]), np.array([[0.0], [2.0]])
+    assert M.kid(a, b, subsets=1, subset_size=2) == pytest.approx(-13.0)
+
+
+def test_bracketed_relative():
+    b = M.Bracketed(value=3.0, floor=1.0, ceiling=5.0)
+    assert b.relative == pytest.approx(0.5)
+    assert math.isnan(M.Bracketed(1.0, 2.0, 2.0).relative)
+
+
+# ------------------------------------------------------------------ detectors
+def test_mog_finds_a_moving_blob_not_a_static_one():
+    from compare.detector import ForegroundDetector
+
+    frames = np.zeros((60, 32, 32), np.uint8)
+    for i in range(60):
+        frames[i, 5:8, 5:8] = 200                      # static blob
+        x = (3 * i) % 28
+        frames[i, 20:23, x:x + 3] = 200                # a blob moving in range
+    fg = ForegroundDetector(history=60).fit(frames)
+    test = np.zeros((32, 32), np.uint8)
+    test[5:8, 5:8] = 200
+    test[20:23, 10:13] = 200
+    boxes = fg.apply(test)
+    assert boxes.tolist() == [[20, 22, 10, 12]]
+
+
+def test_foreground_detector_needs_a_background():
+    from compare.detector import ForegroundDetector
+
+    with pytest.raises(RuntimeError, match="fit first"):
+        ForegroundDetector().apply(np.zeros((8, 8), np.uint8))
+    with pytest.raises(ValueError, match="uint8"):
+        ForegroundDetector().fit(np.zeros((2, 8, 8)))
+
+
+@pytest.mark.parametrize("kind", ["ca", "os"])
+def test_cfar_holds_its_false_alarm_rate_on_noise(kind):
+    """Square-law detected complex Gaussian noise has exponential power; the CA
+    threshold N (Pfa^(-1/N) - 1) (Richards, eq. 6.21) and Rohling's OS threshold give
+    Pfa exactly for independent cells. 40 maps of 128 x 128 at Pfa 1e-3: about 655
+    false alarms expected, sd 26; tolerance 15 % (3.8 sd)."""
+    from compare.detector import Cfar
+
+    rng = np.random.default_rng(11)
+    maps = 10 * np.log10(rng.exponential(1.0, (40, 128, 128)))
+    c = Cfar(kind=kind, pfa=1e-3)
+    rate = np.mean([c.mask(m).mean() for m in maps])
+    assert rate == pytest.approx(1e-3, rel=0.15)
+
+
+def test_cfar_detects_a_target_over_its_threshold():
+    from compare.detector import Cfar
+
+    rng = np.random.default_rng(12)
+    m = 10 * np.log10(rng.exponential(1.0, (64, 64)))
+    m[30, 40] = 10 * np.log10(200.0)  # 23 dB over the mean noise
+    boxes = Cfar(kind="ca", pfa=1e-4).apply(m)
+    assert [30, 30, 40, 40] in boxes.tolist()
+
+
+def test_os_cfar_factor_closed_form_for_k_equals_one():
+    """k = 1: Pfa = N / (N + T) -> T = N (1 / Pfa - 1)."""
+    from compare.detector import os_cfar_factor
+
+    assert os_cfar_factor(16, 1, 1e-2) == pytest.approx(16 * 99.0, rel=1e-9)
