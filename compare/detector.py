@@ -19,7 +19,8 @@ The paper's system (its Fig. 6, and the authors' earlier denoiser, its Fig. 3):
    ``history`` denoised training frames, then each test frame is judged with learning
    off (so a frame's result does not depend on the order of the test set).
 3. Boxes: 8-connected components of the foreground mask
-   (``cv2.connectedComponentsWithStats``) of at least ``min_area`` bins.
+   (``cv2.connectedComponentsWithStats``) of at least ``min_area`` bins, after an
+   optional morphological closing (``close_bins``) that joins a blob's fragments.
 
 :class:`Cfar`: cell-averaging and ordered-statistic CFAR on the noisy maps' linear
 power, the classical baseline that needs no training; thresholds from the closed
@@ -121,7 +122,7 @@ def train_denoiser(noisy_unit: np.ndarray, clean_unit: np.ndarray, settings: Den
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(j)
+            total += loss.item() * len(j)
         if log is not None:
             log(f"denoiser epoch {epoch + 1}/{settings.epochs}: loss {total / len(x):.4f}")
     net.eval()
@@ -148,7 +149,8 @@ class ForegroundDetector:
     """
 
     def __init__(self, *, history: int = 200, n_mixtures: int = 3, background_ratio: float = 0.7,
-                 noise_sigma: float = 0.0, min_area: int = 2):
+                 noise_sigma: float = 0.0, min_area: int = 2, close_bins: int = 0):
+        self.close_bins = int(close_bins)
         self.history, self.n_mixtures = int(history), int(n_mixtures)
         self.background_ratio, self.noise_sigma, self.min_area = background_ratio, noise_sigma, int(min_area)
         self._mog = cv2.bgsegm.createBackgroundSubtractorMOG(history=self.history, nmixtures=self.n_mixtures,
@@ -171,7 +173,10 @@ class ForegroundDetector:
         f = np.ascontiguousarray(frame_u8)
         if f.dtype != np.uint8 or f.ndim != 2:
             raise ValueError(f"a frame is an (H, W) uint8 image, got {f.dtype} {f.shape}")
-        return self._mog.apply(f, learningRate=0.0) > 0
+        m = self._mog.apply(f, learningRate=0.0)
+        if self.close_bins > 1:  # join the fragments of one blob (a morphological closing)
+            m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, np.ones((self.close_bins, self.close_bins), np.uint8))
+        return m > 0
 
     def apply(self, frame_u8: np.ndarray) -> np.ndarray:
         """Boxes (n, 4) (doppler_lo, doppler_hi, range_lo, range_hi) of one frame's foreground."""
@@ -229,6 +234,9 @@ class Cfar:
     train: int = 4
     rank: int | None = None
     min_area: int = 1
+    #: Doppler bins on each side of zero velocity left out (0: none): a moving-target
+    #: detector ignores the static clutter line, as MTI processing would
+    notch_bins: int = 0
 
     def __post_init__(self):
         if self.kind not in ("ca", "os"):
@@ -272,7 +280,11 @@ class Cfar:
 
     def mask(self, map_db: np.ndarray) -> np.ndarray:
         p = 10.0 ** (np.asarray(map_db, np.float64) / 10.0)
-        return p > self.threshold(p)
+        hit = p > self.threshold(p)
+        if self.notch_bins > 0:  # the fftshifted axis: zero velocity at row n // 2
+            z = p.shape[0] // 2
+            hit[max(0, z - self.notch_bins + 1):z + self.notch_bins] = False
+        return hit
 
     def apply(self, map_db: np.ndarray) -> np.ndarray:
         """Boxes (n, 4) of the connected detections of one noisy dB map."""
@@ -302,7 +314,7 @@ class PaperDetector:
 
 def train_paper_detector(noisy_db: np.ndarray, clean_db: np.ndarray, dynamic_range: DynamicRange,
                          settings: DenoiserSettings, *, seed: int, history: int = 200, min_area: int = 2,
-                         device: str = "cpu", log=None) -> PaperDetector:
+                         close_bins: int = 0, device: str = "cpu", log=None) -> PaperDetector:
     """Train the denoiser on (noisy, clean) dB sequences (S, F, H, W) and fit the MOG
     background on ``history`` of its denoised training frames (in a seeded random order)."""
     net, seconds = train_denoiser(dynamic_range.to_unit(noisy_db), dynamic_range.to_unit(clean_db), settings,
@@ -310,6 +322,6 @@ def train_paper_detector(noisy_db: np.ndarray, clean_db: np.ndarray, dynamic_ran
     t0 = time.perf_counter()
     den = denoise(net, dynamic_range.to_unit(noisy_db), device=device).reshape(-1, *noisy_db.shape[-2:])
     pick = np.random.default_rng(seed).permutation(len(den))[:history]
-    fg = ForegroundDetector(history=history, min_area=min_area)
+    fg = ForegroundDetector(history=history, min_area=min_area, close_bins=close_bins)
     fg.fit(np.rint(den[pick] * 255).astype(np.uint8))
     return PaperDetector(net, fg, dynamic_range, seconds + time.perf_counter() - t0, str(device))

@@ -29,7 +29,7 @@ from fmcw_sim.boxes import Box
 from fmcw_sim.db import DynamicRange
 from neural_gen.metrics import above_floor_power, box_energy_fraction, dilated_mask, nearest_rms
 
-__all__ = ["Bracketed", "DetectionCounts", "FrameMatch", "above_floor_power", "box_energy_fraction", "box_iou",
+__all__ = ["Bracketed", "DetectionCounts", "FrameMatch", "MATCH_RULES", "above_floor_power", "box_energy_fraction", "box_iou",
            "dilated_mask", "doppler_profile_db", "envelope_curve", "floor_distance_db", "frechet_distance", "kid",
            "match_frame", "nearest_rms", "profile_distance_db", "psnr_db", "range_profile_db", "ssim"]
 
@@ -94,46 +94,80 @@ class FrameMatch:
     detected: int         # objects with at least one matched detection
     detections: int
     true_positives: int   # detections matched to a ground-truth box
+    duplicates: int = 0   # unmatched detections centred inside a ground-truth box (fragments)
 
     @property
     def false_alarms(self) -> int:
-        return self.detections - self.true_positives
+        return self.detections - self.true_positives - self.duplicates
 
 
-def match_frame(detections, truth_boxes, iou_threshold: float) -> FrameMatch:
+#: matching rules of :func:`match_frame`
+MATCH_RULES = ("iou-or-centre", "iou")
+
+
+def _centre_inside(det: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(n, m): whether detection i's centre lies inside truth box j (inclusive bins)."""
+    cd = (det[:, 0] + det[:, 1]) / 2.0
+    cr = (det[:, 2] + det[:, 3]) / 2.0
+    return ((cd[:, None] >= truth[None, :, 0]) & (cd[:, None] <= truth[None, :, 1])
+            & (cr[:, None] >= truth[None, :, 2]) & (cr[:, None] <= truth[None, :, 3]))
+
+
+def match_frame(detections, truth_boxes, iou_threshold: float, rule: str = "iou-or-centre") -> FrameMatch:
     """Match one frame's detections to its ground-truth boxes.
 
-    The rule: pairs (detection, truth box) with IoU >= ``iou_threshold`` are taken
-    greedily in decreasing IoU, each detection and each truth box at most once. An
-    object is detected when any of its boxes is matched (a target that wraps past
-    +-v_max has two boxes, one at each edge of the map, ``Box.TARGET`` the same);
-    unmatched detections are false alarms. So one detection covering two objects
-    detects one of them; the other is missed.
+    The rule: a (detection, truth box) pair is a candidate when their IoU is at least
+    ``iou_threshold`` or (``rule="iou-or-centre"``, the default) the detection's
+    centre lies inside the box; candidates are taken greedily, by decreasing IoU, each
+    detection and each truth box at most once. An object is detected when any of its
+    boxes is matched (a target that wraps past +-v_max has two boxes, one at each edge
+    of the map, ``Box.TARGET`` the same). So one detection covering two objects detects
+    one of them; the other is missed.
+
+    An unmatched detection centred inside a truth box is a duplicate (a second fragment
+    of a labelled object: a torso and a wheel blob, a limb's trace), counted apart;
+    every other unmatched detection is a false alarm (under ``rule="iou"`` every
+    unmatched detection is).
+
+    The centre clause is there because a box labels the whole micro-Doppler extent
+    (a cyclist's spokes can span the Doppler axis) while a detector's blob is often
+    the body alone: IoU alone would call a correct detection of such an object a miss.
+    ``rule="iou"`` is the strict rule.
 
     ``detections``: (n, 4) (doppler_lo, doppler_hi, range_lo, range_hi);
     ``truth_boxes``: rows of the dataset's boxes table (m, 8) of one frame.
     """
     if not 0.0 < iou_threshold <= 1.0:
         raise ValueError(f"iou_threshold must lie in (0, 1], got {iou_threshold}")
+    if rule not in MATCH_RULES:
+        raise ValueError(f"rule {rule!r} is not known (allowed: {', '.join(MATCH_RULES)})")
     det = np.asarray(detections, np.int64).reshape(-1, 4)
     truth = np.asarray(truth_boxes, np.int64).reshape(-1, 8)
     targets = truth[:, Box.TARGET]
     objects = int(np.unique(targets).size)
     if not len(det) or not len(truth):
         return FrameMatch(objects, 0, len(det), 0)
-    iou = box_iou(det, truth[:, Box.DOPPLER_LO:Box.RANGE_HI + 1])
-    order = np.argsort(-iou, axis=None, kind="stable")
+    tb = truth[:, Box.DOPPLER_LO:Box.RANGE_HI + 1]
+    iou = box_iou(det, tb)
+    inside = _centre_inside(det, tb)
+    ok = iou >= iou_threshold
+    if rule == "iou-or-centre":
+        ok |= inside
+    score = np.where(ok, iou + 1.0, -1.0)  # candidates first, by IoU
+    order = np.argsort(-score, axis=None, kind="stable")
     used_d, used_t = set(), set()
     for flat in order:
         i, j = divmod(int(flat), iou.shape[1])
-        if iou[i, j] < iou_threshold:
+        if not ok[i, j]:
             break
         if i in used_d or j in used_t:
             continue
         used_d.add(i)
         used_t.add(j)
     detected = int(np.unique(targets[sorted(used_t)]).size) if used_t else 0
-    return FrameMatch(objects, detected, len(det), len(used_d))
+    rest = [i for i in range(len(det)) if i not in used_d]
+    duplicates = int(inside[rest].any(axis=1).sum()) if rest and rule == "iou-or-centre" else 0
+    return FrameMatch(objects, detected, len(det), len(used_d), duplicates)
 
 
 @dataclass
@@ -145,6 +179,7 @@ class DetectionCounts:
     detected: int = 0
     detections: int = 0
     true_positives: int = 0
+    duplicates: int = 0
 
     def add(self, m: FrameMatch) -> None:
         self.frames += 1
@@ -152,6 +187,7 @@ class DetectionCounts:
         self.detected += m.detected
         self.detections += m.detections
         self.true_positives += m.true_positives
+        self.duplicates += m.duplicates
 
     @property
     def detection_rate(self) -> float:
@@ -160,11 +196,13 @@ class DetectionCounts:
 
     @property
     def false_alarms_per_frame(self) -> float:
-        return (self.detections - self.true_positives) / self.frames if self.frames else math.nan
+        return (self.detections - self.true_positives - self.duplicates) / self.frames if self.frames else math.nan
 
     @property
     def precision(self) -> float:
-        return self.true_positives / self.detections if self.detections else math.nan
+        """Matched detections over detections that are not duplicates."""
+        n = self.detections - self.duplicates
+        return self.true_positives / n if n else math.nan
 
     @property
     def f1(self) -> float:
@@ -175,7 +213,8 @@ class DetectionCounts:
 
     def scores(self) -> dict[str, float]:
         return {"detection_rate": self.detection_rate, "false_alarms_per_frame": self.false_alarms_per_frame,
-                "precision": self.precision, "f1": self.f1, "objects": self.objects, "frames": self.frames}
+                "precision": self.precision, "f1": self.f1, "objects": self.objects, "frames": self.frames,
+                "duplicates_per_frame": self.duplicates / self.frames if self.frames else math.nan}
 
 
 # --------------------------------------------------------------- radar statistics
@@ -239,10 +278,10 @@ def frechet_distance(features_a, features_b) -> float:
         raise ValueError(f"frechet_distance needs two (n >= 2, d) feature sets of one d, got {a.shape}, {b.shape}")
     mu = a.mean(0) - b.mean(0)
     ca, cb = np.atleast_2d(np.cov(a, rowvar=False)), np.atleast_2d(np.cov(b, rowvar=False))
-    root = linalg.sqrtm(ca @ cb)
-    if not np.isfinite(root).all():  # singular product: regularise, as the FID reference code does
-        eps = 1e-6 * np.eye(len(ca))
-        root = linalg.sqrtm((ca + eps) @ (cb + eps))
+    # a small ridge keeps the product's square root defined for rank-deficient
+    # covariances (fewer samples than features, dead features), as FID code does
+    eps = 1e-10 * max(np.trace(ca), np.trace(cb), 1e-30) / len(ca) * np.eye(len(ca))
+    root = linalg.sqrtm((ca + eps) @ (cb + eps))
     return float(max(mu @ mu + np.trace(ca) + np.trace(cb) - 2.0 * np.trace(np.real(root)), 0.0))
 
 

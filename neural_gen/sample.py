@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from fmcw_sim.boxes import CLASSES, Box, Truth, class_id
 from fmcw_sim.dataset import DatasetAttrs, DatasetError, DatasetWriter, open_dataset
-from fmcw_sim.db import DynamicRange
+from fmcw_sim.db import MAP_FLOOR_DB, DynamicRange
 
 import fmcw_sim as fs
 
@@ -102,13 +102,20 @@ def load_system(checkpoint: str | Path, device: str = "auto") -> System:
 
 def clean_frames(system: System, boxes, directions) -> np.ndarray:
     """The system's clean frames (len(boxes), frames_out, D, R) in dB for first-frame box
-    rows and their directions: box maps -> generator -> predictor (in [0, 1])."""
+    rows and their directions: box maps -> generator -> predictor (in [0, 1]).
+
+    Bins below the first 8-bit step of the checkpoint's dynamic range (u < 1/255) are
+    below that range: they hold no power the networks can state, and read
+    ``MAP_FLOOR_DB`` like the simulator's empty bins (not the range's floor, which a
+    metric with a lower floor would count as power everywhere)."""
     cond = np.stack([box_map(np.asarray(b), system.map_shape, system.config["conditioning"], directions=d,
                              classes=system.classes) for b, d in zip(boxes, directions)])
     with torch.no_grad():
         g = system.generator(torch.from_numpy(cond).to(system.device))
         seq = system.predictor((g + 1) / 2).cpu().numpy()
-    return system.dynamic_range.from_unit(seq)
+    out = system.dynamic_range.from_unit(seq)
+    out[seq < 1.0 / 255.0] = MAP_FLOOR_DB
+    return out
 
 
 def random_boxes(config: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -194,6 +201,8 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
     attrs = DatasetAttrs(source="neural", backend="neural", fidelity="neural", power_unit=config["power_unit"],
                          radar=radar, generator=f"neural_gen {__version__} sample", seed=seed,
                          extra={"checkpoint": str(Path(checkpoint).name), "checkpoint_iteration": config["iteration"],
+                                "checkpoint_train_seconds": float(config.get("total_train_seconds",
+                                                                             config.get("train_seconds", 0.0))),
                                 "recipe": config["recipe"], "conditioning": config["conditioning"],
                                 "boxes": "random" if boxes == "random" else Path(boxes).name,
                                 "noise": "simulated" if noise == "simulated" else Path(noise).name,

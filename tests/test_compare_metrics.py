@@ -56,11 +56,22 @@ def test_matching_rule_hits_misses_false_alarms():
     # a hit on object 0, nothing on object 1, and a false alarm elsewhere
     m = M.match_frame([[10, 14, 20, 23], [100, 101, 5, 6]], truth, 0.3)
     assert (m.objects, m.detected, m.detections, m.true_positives, m.false_alarms) == (2, 1, 2, 1, 1)
-    # two detections on one object: one matches, the other is a false alarm
+    # two detections on one object: one matches, the other (centred inside) is a duplicate
     m = M.match_frame([[10, 14, 20, 24], [10, 14, 20, 23]], truth[:1], 0.3)
-    assert (m.detected, m.true_positives, m.false_alarms) == (1, 1, 1)
-    # below the threshold is a miss and a false alarm
-    m = M.match_frame([[10, 14, 24, 28]], truth[:1], 0.3)   # IoU 5 / 45
+    assert (m.detected, m.true_positives, m.duplicates, m.false_alarms) == (1, 1, 1, 0)
+    # below the threshold with the centre outside: a miss and a false alarm
+    m = M.match_frame([[10, 14, 24, 28]], truth[:1], 0.3)   # IoU 5 / 45, centre at range 26
+    assert (m.detected, m.false_alarms) == (0, 1)
+
+
+def test_centre_rule_detects_a_body_blob_in_a_tall_box():
+    """A cyclist's box spans its spokes' Doppler extent (100 rows); the detector finds
+    the body (5 rows): IoU 0.05, but its centre is inside: a hit by the default rule,
+    a miss (and a false alarm) by the strict IoU rule."""
+    truth = row(0, 10, 109, 20, 24)[None]
+    det = [[58, 62, 20, 24]]
+    assert M.match_frame(det, truth, 0.25).detected == 1
+    m = M.match_frame(det, truth, 0.25, rule="iou")
     assert (m.detected, m.false_alarms) == (0, 1)
 
 
@@ -80,11 +91,12 @@ def test_wrapped_object_is_one_object():
 
 def test_detection_counts_scores():
     c = M.DetectionCounts()
-    c.add(M.FrameMatch(objects=2, detected=1, detections=3, true_positives=1))
+    c.add(M.FrameMatch(objects=2, detected=1, detections=4, true_positives=1, duplicates=1))
     c.add(M.FrameMatch(objects=2, detected=2, detections=2, true_positives=2))
     s = c.scores()
     assert s["detection_rate"] == pytest.approx(3 / 4)
     assert s["false_alarms_per_frame"] == pytest.approx(2 / 2)
+    assert s["duplicates_per_frame"] == pytest.approx(1 / 2)
     assert s["precision"] == pytest.approx(3 / 5)
     assert s["f1"] == pytest.approx(2 * 0.6 * 0.75 / 1.35)
 

@@ -1,0 +1,105 @@
+"""``compare``: the command line of the comparison (``compare report``).
+
+Every input is checked before any training starts; errors name the flag and the source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .sources import ReportError
+
+
+def _named(value: str, flag: str) -> tuple[str, str]:
+    name, sep, path = value.partition("=")
+    if not sep or not name or not path:
+        raise ReportError(f"{flag} {value!r}: give NAME=PATH")
+    return name, path
+
+
+def _budgets(text: str) -> tuple[int, ...]:
+    try:
+        out = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ReportError(f"--budgets {text!r}: comma-separated positive integers") from None
+    if not out or min(out) < 1:
+        raise ReportError(f"--budgets {text!r}: comma-separated positive integers")
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="compare", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("report", help="train detectors on every source and budget; write the cost/quality report")
+    r.add_argument("--source", action="append", default=[], metavar="NAME=PATH",
+                   help="a dataset to train a detector on (repeatable); none: the built-in default set")
+    r.add_argument("--test", metavar="NAME=PATH", help="the labelled source the detectors are tested on (its "
+                   "held-out part) and whose training part gives the budget curve; required with --source")
+    r.add_argument("--budgets", help="training sequences of the test source, comma-separated "
+                   "(default 10,20,40,80,100,200,400,1000; --quick 2,5)")
+    r.add_argument("--seeds", type=int, help="seeds per detector (default 3; --quick 2)")
+    r.add_argument("--steps", type=int, help="optimiser steps per detector (default 400; --quick 20)")
+    r.add_argument("--iou", type=float, default=0.25, help="IoU of a hit (default 0.25)")
+    r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
+    r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
+    r.add_argument("--device", default="auto", help="auto | cpu | cuda")
+    r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
+    r.set_defaults(func=_report)
+    return p
+
+
+def _report(args) -> int:
+    from .report import DEFAULT_BUDGETS, ReportSettings, run_report
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"-o {out}: exists and is not a folder")
+    if (out / "report.md").exists():
+        raise ReportError(f"-o {out}: holds a report already; give a new folder")
+    sources = dict(_named(v, "--source") for v in args.source)
+    if len(sources) != len(args.source):
+        raise ReportError("--source: every NAME must differ")
+    if sources and not args.test:
+        raise ReportError("--test NAME=PATH is required with --source (the labelled source to test on)")
+    quick = args.quick
+    device = args.device
+    if device == "auto":
+        import torch
+
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    st = ReportSettings(budgets=_budgets(args.budgets) if args.budgets else ((2, 5) if quick else DEFAULT_BUDGETS),
+                        seeds=args.seeds or (2 if quick else 3), steps=args.steps or (20 if quick else 400),
+                        iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,
+                        feature_epochs=1 if quick else 4, history=50 if quick else 200)
+    notes = []
+    if sources:
+        test = _named(args.test, "--test")
+        for name, path in [*sources.items(), test]:  # fail on a missing path before anything else
+            if not Path(path).exists():
+                raise ReportError(f"{'--test' if (name, path) == test else '--source'} {name}={path}: no such file")
+    else:
+        if args.test:
+            raise ReportError("--test needs --source (without --source the default set brings its own test source)")
+        from .defaults import build
+
+        sources, test, notes = build(out / "data", quick=quick)
+    run_report(sources, test, out, st, notes=notes)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ReportError, FileExistsError) as exc:
+        print(f"compare: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("compare: interrupted; the rendered data sets are kept (rerun to reuse them)", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

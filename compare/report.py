@@ -1,0 +1,610 @@
+"""``compare report``: the paper's train-on-synthetic protocol, the realism metrics and the
+cost of every source, as Markdown, a self-contained HTML page, PNGs and JSON.
+
+The protocol (the paper's Section IV and Table III):
+
+* the test source (``--test``; by default a held-out high-fidelity simulation playing
+  "measured") is split by whole sequences into a training part and a held-out test
+  part (``test_fraction``, seeded);
+* a detector (:mod:`compare.detector`: denoiser + MOG + boxes) is trained on each
+  ``--source`` (all its sequences), and on each budget of the test source's training
+  part (the first ``budget`` sequences of a seeded shuffle: Table III's "number of
+  real radar data in training", counted in groups of sequential frames, as the paper
+  does); every one for ``steps`` optimiser steps (the same for every budget, so that
+  small budgets are not also under-trained), for each of ``seeds`` seeds;
+* each is tested on the held-out part: detection rate, false alarms per frame,
+  precision and F1 (matching rule: :func:`compare.metrics.match_frame` at ``iou``),
+  and the denoiser's PSNR and SSIM against the clean maps (beside the noisy input's);
+* the CFAR baselines (CA and OS) run on the same noisy test maps, with no training.
+
+One :class:`fmcw_sim.db.DynamicRange` serves every number that needs one: ``span_db``
+(60 dB) below the peak of the test source's training maps, the ceiling rounded up to
+a whole dB. It is stated in the report.
+
+The realism metrics, each bracketed (:class:`compare.metrics.Bracketed`) by its floor
+(the two halves of the test part) and its ceiling (noise only: thermal-noise maps of
+the same radar rendered by ``fmcw_sim`` for absolute power units; the test maps with
+their objects removed for ADC-code units): range and Doppler marginal spectra, the
+noise floor's histogram, Frechet distance and KID on the features of
+:mod:`compare.features`; plus box energy and the pedestrian micro-Doppler envelope.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmcw_sim.boxes import Box, Truth
+from fmcw_sim.db import DynamicRange
+
+from . import metrics as M
+from .sources import ReportError, Source, check_compatible, load_source, split_sequences
+
+DEFAULT_BUDGETS = (10, 20, 40, 80, 100, 200, 400, 1000)
+#: the paper's numbers, shown beside ours
+PAPER = {"synthetic_only_detection_rate": 0.952, "real_4008_detection_rate": 0.965, "denoised_psnr_db": 28.35,
+         "noisy_psnr_db": 6.57, "budget_curve": {10: .860, 20: .875, 40: .884, 80: .853, 100: .921, 150: .924,
+                                                 200: .916, 250: .913, 300: .915, 400: .946, 500: .950, 800: .945,
+                                                 1000: .940, 1300: .951, 1600: .963, 1898: .964, 4008: .965}}
+
+
+@dataclass
+class ReportSettings:
+    budgets: tuple[int, ...] = DEFAULT_BUDGETS
+    seeds: int = 3
+    iou: float = 0.25
+    match_rule: str = "iou-or-centre"
+    #: morphological closing of the foreground mask before the boxes (bins; 0: none)
+    close_bins: int = 3
+    steps: int = 400
+    batch: int = 16
+    width: float = 1.0
+    history: int = 200
+    min_area: int = 2
+    span_db: float = 60.0
+    test_fraction: float = 0.2
+    cfar_pfa: float = 1e-3
+    cfar_notch_bins: int = 1
+    feature_epochs: int = 4
+    max_feature_frames: int = 1500
+    device: str = "cpu"
+    quick: bool = False
+
+    def __post_init__(self):
+        if not self.budgets or any(isinstance(b, bool) or not isinstance(b, int) or b < 1 for b in self.budgets):
+            raise ReportError(f"--budgets: positive integers (sequences of the test source), got {self.budgets}")
+        if self.seeds < 1:
+            raise ReportError(f"--seeds: at least 1, got {self.seeds}")
+        if not 0 < self.iou <= 1:
+            raise ReportError(f"--iou: in (0, 1], got {self.iou}")
+
+
+@dataclass
+class Log:
+    """Progress lines with the elapsed time."""
+
+    print_fn: object = print
+    t0: float = field(default_factory=time.perf_counter)
+
+    def __call__(self, msg: str) -> None:
+        if self.print_fn is not None:
+            self.print_fn(f"[{time.perf_counter() - self.t0:7.1f} s] {msg}")
+
+
+# ------------------------------------------------------------------ detection runs
+def _targets_for_denoiser(src: Source) -> tuple[np.ndarray, str]:
+    """The denoiser's training target: the clean maps, or (a source without them) the
+    noisy maps with everything outside the dilated boxes at the map floor."""
+    if src.clean is not None:
+        return src.clean, "clean maps"
+    out = np.full_like(src.noisy, -300.0)
+    for s in range(src.n_sequences):
+        for f in range(src.noisy.shape[1]):
+            m = M.dilated_mask(src.frame_boxes(s, f), src.map_shape)
+            out[s, f][m] = src.noisy[s, f][m]
+    return out, "noisy maps inside the dilated boxes (no clean maps)"
+
+
+def _score(pred_boxes, test: Source, iou: float, rule: str) -> M.DetectionCounts:
+    c = M.DetectionCounts()
+    for s, seq in enumerate(pred_boxes):
+        for f, det in enumerate(seq):
+            c.add(M.match_frame(det, test.frame_boxes(s, f), iou, rule))
+    return c
+
+
+def _train_and_test(train: Source, test: Source, dr: DynamicRange, st: ReportSettings, seed: int, log) -> dict:
+    from .detector import DenoiserSettings, train_paper_detector
+
+    n_frames = train.noisy.shape[0] * train.noisy.shape[1]
+    epochs = max(1, math.ceil(st.steps * st.batch / n_frames))
+    target, target_kind = _targets_for_denoiser(train)
+    det = train_paper_detector(train.noisy, target, dr, DenoiserSettings(epochs=epochs, batch=st.batch,
+                                                                         width=st.width),
+                               seed=seed, history=min(st.history, n_frames), min_area=st.min_area,
+                               close_bins=st.close_bins, device=st.device)
+    den = det.denoise_db(test.noisy)
+    counts = _score(det.detect(den), test, st.iou, st.match_rule)
+    ref, _ = _targets_for_denoiser(test)
+    den_db = dr.from_unit(den)
+    psnr = [M.psnr_db(den_db[s, f], ref[s, f], dr) for s in range(test.n_sequences) for f in range(den.shape[1])]
+    ssim = [M.ssim(den_db[s, f], ref[s, f], dr) for s in range(test.n_sequences) for f in range(den.shape[1])]
+    return {**counts.scores(), "psnr_db": float(np.mean(psnr)), "ssim": float(np.mean(ssim)),
+            "train_seconds": det.train_seconds, "train_frames": n_frames, "epochs": epochs,
+            "denoiser_target": target_kind, "_denoised": den}
+
+
+def _mean_std(runs: list[dict], key: str) -> tuple[float, float]:
+    v = np.array([r[key] for r in runs], np.float64)
+    v = v[np.isfinite(v)]
+    return (float(v.mean()), float(v.std())) if v.size else (math.nan, math.nan)
+
+
+def _cfar(test: Source, st: ReportSettings) -> dict:
+    from .detector import Cfar
+
+    out = {}
+    for kind in ("ca", "os"):
+        c = Cfar(kind=kind, pfa=st.cfar_pfa, min_area=1, notch_bins=st.cfar_notch_bins)
+        t0 = time.perf_counter()
+        pred = [[c.apply(test.noisy[s, f]) for f in range(test.noisy.shape[1])] for s in range(test.n_sequences)]
+        out[f"{kind}-cfar"] = {**_score(pred, test, st.iou, st.match_rule).scores(), "seconds": time.perf_counter() - t0,
+                               "pfa": st.cfar_pfa, "guard": c.guard, "train": c.train, "notch_bins": c.notch_bins}
+    return out
+
+
+# ------------------------------------------------------------------ realism metrics
+def _noise_only(test: Source, n: int, seed: int) -> np.ndarray:
+    """Noise-only maps (n, D, R) in the test source's power unit."""
+    from fmcw_sim.db import convert_db
+
+    unit = test.attrs.power_unit
+    if unit in ("dBm", "dBW"):
+        from neural_gen.sample import simulated_empty_maps
+
+        maps = simulated_empty_maps(test.attrs.radar, n=n, seed=seed)
+        return convert_db(maps, "dBm", unit).astype(np.float32)
+    rng = np.random.default_rng(seed)
+    flat = test.noisy.reshape(-1, *test.map_shape)
+    out = flat[rng.choice(len(flat), n)].copy()
+    for i in range(n):  # objects removed: box pixels replaced by pixels from outside them
+        s, f = divmod(int(rng.integers(test.n_sequences * test.noisy.shape[1])), test.noisy.shape[1])
+        out[i] = test.noisy[s, f]
+        m = M.dilated_mask(test.frame_boxes(s, f), test.map_shape)
+        if m.any() and (~m).any():
+            out[i][m] = rng.choice(out[i][~m], int(m.sum()))
+    return out
+
+
+def _floor_pixels(maps: np.ndarray, src: Source | None, sequences=None, limit: int = 200_000,
+                  seed: int = 0) -> np.ndarray:
+    """Pixels outside every dilated box (all pixels for noise-only maps), subsampled."""
+    vals = []
+    for k, m in enumerate(maps.reshape(-1, *maps.shape[-2:])):
+        if src is None:
+            vals.append(m.ravel())
+        else:
+            s, f = divmod(k, maps.shape[1])
+            vals.append(m[~M.dilated_mask(src.frame_boxes(s, f), m.shape)])
+    v = np.concatenate(vals)
+    return np.random.default_rng(seed).choice(v, min(limit, v.size), replace=False)
+
+
+def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: DynamicRange, st: ReportSettings,
+             log) -> dict:
+    from .features import features, presence_labels, train_features
+
+    n_test = test.n_sequences
+    half_a, half_b = test.subset(np.arange(0, n_test, 2), "A"), test.subset(np.arange(1, n_test, 2), "B")
+    noise = _noise_only(test, min(st.max_feature_frames, max(20, n_test * test.noisy.shape[1])), seed=5)
+
+    def frames(src: Source):
+        return src.noisy.reshape(-1, *src.map_shape)
+
+    # the feature network, trained on the reference's training part
+    tr_frames = frames(test_train)
+    labels = presence_labels([test_train.frame_boxes(s, f) for s in range(test_train.n_sequences)
+                              for f in range(test_train.noisy.shape[1])], test_train.classes)
+    net, acc, secs = train_features(dr.to_unit(tr_frames), labels, epochs=st.feature_epochs, device=st.device)
+    log(f"feature network: training accuracy {acc:.3f} ({secs:.0f} s)")
+    rng = np.random.default_rng(9)
+
+    def feats(maps):
+        maps = maps if len(maps) <= st.max_feature_frames else maps[rng.choice(len(maps), st.max_feature_frames,
+                                                                               replace=False)]
+        return features(net, dr.to_unit(maps), device=st.device)
+
+    f_test, f_a, f_b, f_noise = feats(frames(test)), feats(frames(half_a)), feats(frames(half_b)), feats(noise)
+    floor_test = _floor_pixels(test.noisy, test)
+
+    def bracket(fn, x_of, name):
+        return M.Bracketed(fn(x_of("src")), fn(x_of("A")), fn(x_of("noise")))
+
+    out = {"feature_network": {"train_accuracy": acc, "train_seconds": secs, "n_features": int(f_test.shape[1])},
+           "noise_only": ("thermal-noise maps rendered by fmcw_sim at the radar" if test.attrs.power_unit
+                          in ("dBm", "dBW") else "the test maps with their objects removed"),
+           "sources": {}}
+    rp_b, dp_b = M.range_profile_db(half_b.noisy), M.doppler_profile_db(half_b.noisy)
+    fl_b = _floor_pixels(half_b.noisy, half_b)
+    for name, src in sources.items():
+        f_src = feats(frames(src))
+        rp = {"src": M.range_profile_db(src.noisy), "A": M.range_profile_db(half_a.noisy),
+              "noise": M.range_profile_db(noise)}
+        dp = {"src": M.doppler_profile_db(src.noisy), "A": M.doppler_profile_db(half_a.noisy),
+              "noise": M.doppler_profile_db(noise)}
+        fl = {"src": _floor_pixels(src.noisy, src), "A": _floor_pixels(half_a.noisy, half_a),
+              "noise": _floor_pixels(noise, None)}
+        fe = {"src": f_src, "A": f_a, "noise": f_noise}
+        r = {"range_profile_db": bracket(lambda x: M.profile_distance_db(x, rp_b), rp.get, "range").to_dict(),
+             "doppler_profile_db": bracket(lambda x: M.profile_distance_db(x, dp_b), dp.get, "doppler").to_dict(),
+             "floor_histogram_db": bracket(lambda x: M.floor_distance_db(x, fl_b), fl.get, "floor").to_dict(),
+             "frechet": bracket(lambda x: M.frechet_distance(x, f_b), fe.get, "fd").to_dict(),
+             "kid": bracket(lambda x: M.kid(x, f_b, subset_size=min(100, len(f_b))), fe.get, "kid").to_dict()}
+        r["box_energy"] = _box_energy(src, dr)
+        r["envelope"] = _envelope(src)
+        out["sources"][name] = r
+        log(f"realism of {name}: FD {r['frechet']['value']:.3g} (floor {r['frechet']['floor']:.3g}, ceiling "
+            f"{r['frechet']['ceiling']:.3g})")
+    del f_test, floor_test
+    return out
+
+
+def _box_energy(src: Source, dr: DynamicRange) -> float | None:
+    maps = src.clean if src.clean is not None else None
+    if maps is None:
+        return None
+    vals = [M.box_energy_fraction(maps[s, f], src.frame_boxes(s, f), dr.floor_db)
+            for s in range(src.n_sequences) for f in range(maps.shape[1]) if len(src.frame_boxes(s, f))]
+    vals = [v for v in vals if np.isfinite(v)]
+    return float(np.median(vals)) if vals else None
+
+
+def _envelope(src: Source) -> list[float] | None:
+    """Median micro-Doppler envelope of the pedestrians (first frame, clean maps)."""
+    if src.clean is None or "pedestrian" not in src.classes:
+        return None
+    ped = src.classes.index("pedestrian")
+    curves = []
+    for s in range(src.n_sequences):
+        b = src.frame_boxes(s, 0)
+        for row in b[b[:, Box.CLASS_ID] == ped]:
+            t = src.targets[(src.targets[:, 0] == s) & (src.targets[:, 1] == 0) & (src.targets[:, 2] == row[2])]
+            if len(t) and abs(t[0, Truth.RADIAL_VELOCITY_MPS]) > 0.3:
+                curves.append(M.envelope_curve(src.clean[s, 0], row, src.velocity_mps,
+                                               float(t[0, Truth.RADIAL_VELOCITY_MPS])))
+    return [float(x) for x in np.nanmedian(curves, axis=0)] if curves else None
+
+
+# ------------------------------------------------------------------ the report
+def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out_dir: str | Path,
+               settings: ReportSettings, *, notes: list[str] | None = None, log=print) -> dict:
+    """Run the protocol and write ``report.md``, ``report.html``, PNGs and ``results.json``."""
+    log = log if isinstance(log, Log) else Log(log)
+    out = Path(out_dir)
+    st = settings
+    # ---- every check before any training
+    if not sources:
+        raise ReportError("give at least one --source NAME=PATH (or none at all, for the built-in default set)")
+    if test[0] in sources:
+        raise ReportError(f"--test {test[0]}: the name is also a --source; names must differ")
+    srcs = {name: load_source(name, p) for name, p in sources.items()}
+    tst = load_source(test[0], test[1], flag="--test")
+    check_compatible([tst, *srcs.values()])
+    if not len(tst.boxes):
+        raise ReportError(f"--test {tst.name}={tst.path}: the test source has no boxes; a detection report needs "
+                          "labelled maps (fmcw-sim import-rd for measured maps with boxes)")
+    for s in srcs.values():
+        if s.clean is None and not len(s.boxes):
+            raise ReportError(f"--source {s.name}={s.path}: neither clean maps nor boxes: nothing to train a "
+                              "detector on")
+    train_idx, test_idx = split_sequences(tst.n_sequences, st.test_fraction, seed=0)
+    too_big = [b for b in st.budgets if b > len(train_idx)]
+    if too_big:
+        raise ReportError(f"--budgets {','.join(map(str, too_big))}: larger than the test source's training part "
+                          f"({len(train_idx)} of its {tst.n_sequences} sequences; {len(test_idx)} are held out)")
+    out.mkdir(parents=True, exist_ok=True)
+    test_train, test_test = tst.subset(train_idx, f"{tst.name} (training part)"), tst.subset(test_idx)
+    ref = test_train.clean if test_train.clean is not None else test_train.noisy
+    dr = DynamicRange(math.ceil(float(np.max(ref))) - st.span_db, math.ceil(float(np.max(ref))))
+    log(f"test source {tst.name}: {len(train_idx)} training / {len(test_idx)} held-out sequences; dynamic range "
+        f"[{dr.floor_db:g}, {dr.ceiling_db:g}] {tst.attrs.power_unit}")
+    results: dict = {"settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(st).items()},
+                     "dynamic_range": dr.to_dict(), "power_unit": tst.attrs.power_unit, "notes": notes or [],
+                     "test": {"name": tst.name, "path": str(tst.path), "train_sequences": int(len(train_idx)),
+                              "test_sequences": int(len(test_idx)), "frames_per_sequence": int(tst.noisy.shape[1])},
+                     "paper": PAPER}
+    # ---- the noisy input's PSNR, CFAR
+    ref_test, _ = _targets_for_denoiser(test_test)
+    results["noisy_input"] = {
+        "psnr_db": float(np.mean([M.psnr_db(test_test.noisy[s, f], ref_test[s, f], dr)
+                                  for s in range(test_test.n_sequences) for f in range(tst.noisy.shape[1])])),
+        "ssim": float(np.mean([M.ssim(test_test.noisy[s, f], ref_test[s, f], dr)
+                               for s in range(test_test.n_sequences) for f in range(tst.noisy.shape[1])]))}
+    results["cfar"] = _cfar(test_test, st)
+    log("CFAR: " + ", ".join(f"{k} {v['detection_rate']:.3f} ({v['false_alarms_per_frame']:.2f} FA/frame)"
+                             for k, v in results["cfar"].items()))
+    # ---- detectors: every source, every budget, every seed
+    examples = {}
+    detection: dict[str, dict] = {}
+    jobs = [(name, s, None) for name, s in srcs.items()]
+    order = np.random.default_rng(1).permutation(len(train_idx))
+    jobs += [(f"{tst.name} x {b}", test_train.subset(np.sort(order[:b])), b) for b in st.budgets]
+    for k, (name, train, budget) in enumerate(jobs):
+        runs = []
+        for seed in range(st.seeds):
+            r = _train_and_test(train, test_test, dr, st, seed, log)
+            if seed == 0:
+                examples[name] = r["_denoised"][0]
+            runs.append({k2: v for k2, v in r.items() if k2 != "_denoised"})
+            log(f"detector {k + 1}/{len(jobs)} {name} seed {seed}: detection {r['detection_rate']:.3f}, "
+                f"{r['false_alarms_per_frame']:.2f} FA/frame, PSNR {r['psnr_db']:.2f} dB ({r['train_seconds']:.0f} s)")
+        summary = {key: _mean_std(runs, key) for key in ("detection_rate", "false_alarms_per_frame",
+                                                         "duplicates_per_frame", "precision", "f1", "psnr_db", "ssim",
+                                                         "train_seconds")}
+        detection[name] = {"budget": budget, "runs": runs, "summary": summary,
+                           "train_sequences": int(train.n_sequences), "train_frames": runs[0]["train_frames"],
+                           "denoiser_target": runs[0]["denoiser_target"]}
+    results["detection"] = detection
+    # ---- realism and cost
+    results["realism"] = _realism(srcs, test_test, test_train, dr, st, log)
+    results["cost"] = {name: _cost(s) for name, s in {**srcs, tst.name: tst}.items()}
+    # ---- write
+    figures = _figures(out, srcs, tst, test_test, examples, results, dr)
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n")
+    blocks = _blocks(results, figures, srcs, tst)
+    (out / "report.md").write_text(_markdown(blocks))
+    (out / "report.html").write_text(_html(blocks, out))
+    log(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'results.json'}")
+    return results
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def _cost(src: Source) -> dict:
+    a = src.attrs
+    c = {"source": a.source, "backend": a.backend, "fidelity": a.fidelity, "ms_per_frame": 1e3 * a.seconds_per_frame,
+         "startup_s": a.startup_seconds, "device": a.cost_device, "generator": a.generator}
+    if "checkpoint_train_seconds" in a.extra:
+        c["training_s"] = float(a.extra["checkpoint_train_seconds"])
+    return c
+
+
+# ------------------------------------------------------------------ figures
+def _figures(out: Path, srcs, tst, test_test, examples, results, dr) -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figs = {}
+    # budget curve
+    det = results["detection"]
+    budgets = [(v["budget"], v["summary"]["detection_rate"]) for v in det.values() if v["budget"] is not None]
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    if budgets:
+        b = np.array([x[0] for x in budgets])
+        m = np.array([x[1][0] for x in budgets])
+        s = np.array([x[1][1] for x in budgets])
+        ax.errorbar(b, m, yerr=s, marker="o", capsize=3, label=f"trained on {tst.name} (budget)")
+    for i, (name, v) in enumerate(det.items()):
+        if v["budget"] is None:
+            ax.axhline(v["summary"]["detection_rate"][0], color=f"C{i + 1}", ls="-", lw=1.2,
+                       label=f"{name} only")
+    for j, (name, v) in enumerate(results["cfar"].items()):
+        ax.axhline(v["detection_rate"], color="grey", ls=":" if j else "--", lw=1, label=name.upper())
+    pb = PAPER["budget_curve"]
+    ax.plot(list(pb), list(pb.values()), "k.", ms=4, alpha=0.5, label="paper, Table III (real)")
+    ax.axhline(PAPER["synthetic_only_detection_rate"], color="k", ls="-.", lw=0.8, alpha=0.5,
+               label="paper, synthetic only")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"training sequences of {tst.name} ({tst.noisy.shape[1]} frames each)")
+    ax.set_ylabel("detection rate")
+    ax.set_ylim(0, 1.02)
+    ax.legend(fontsize=6, loc="lower right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    figs["budget_curve"] = _save(fig, out / "budget_curve.png")
+    # example maps of every source
+    allsrc = {**srcs, tst.name: tst}
+    fig, axes = plt.subplots(3, len(allsrc), figsize=(2.4 * len(allsrc), 7.2), squeeze=False)
+    for j, (name, s) in enumerate(allsrc.items()):
+        k = next((i for i in range(s.n_sequences) if len(s.frame_boxes(i, 0))), 0)
+        rows = [(s.noisy[k, 0], "noisy"), (s.clean[k, 0] if s.clean is not None else None, "clean")]
+        for i, (m, label) in enumerate(rows):
+            ax = axes[i, j]
+            if m is not None:
+                ax.imshow(dr.to_unit(m), origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
+                for b in s.frame_boxes(k, 0):
+                    ax.add_patch(plt.Rectangle((b[Box.RANGE_LO] - .5, b[Box.DOPPLER_LO] - .5),
+                                               b[Box.RANGE_HI] - b[Box.RANGE_LO] + 1,
+                                               b[Box.DOPPLER_HI] - b[Box.DOPPLER_LO] + 1, fill=False, ec="w", lw=.6))
+            ax.set_title(f"{name}: {label}", fontsize=7)
+            ax.set_axis_off()
+        ax = axes[2, j]
+        ex = examples.get(name)
+        if ex is not None:
+            ax.imshow(ex[0], origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
+        ax.set_title(f"denoised by the {name} detector" if ex is not None else "", fontsize=6)
+        ax.set_axis_off()
+    fig.suptitle(f"range (x) - Doppler (y); [{dr.floor_db:g}, {dr.ceiling_db:g}] {tst.attrs.power_unit}", fontsize=8)
+    fig.tight_layout()
+    figs["examples"] = _save(fig, out / "examples.png")
+    # marginal spectra
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3))
+    for name, s in {**srcs, f"{tst.name} (test part)": test_test}.items():
+        axes[0].plot(tst.attrs.radar.range_axis_m, M.range_profile_db(s.noisy), lw=1, label=name)
+        axes[1].plot(s.velocity_mps, M.doppler_profile_db(s.noisy), lw=1, label=name)
+    axes[0].set_xlabel("range (m)")
+    axes[1].set_xlabel("radial velocity (m/s)")
+    for ax in axes:
+        ax.set_ylabel(f"mean power ({tst.attrs.power_unit})")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=6)
+    fig.tight_layout()
+    figs["marginals"] = _save(fig, out / "marginals.png")
+    # envelope
+    env = {n: r["envelope"] for n, r in results["realism"]["sources"].items() if r["envelope"]}
+    if env:
+        fig, ax = plt.subplots(figsize=(5, 3))
+        for n, e in env.items():
+            ax.plot(M.ENVELOPE_LEVELS_DB, e, marker="o", label=n)
+        ax.set_xlabel("X (dB below the peak)")
+        ax.set_ylabel("max |v| within X dB / torso |v|")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        figs["envelope"] = _save(fig, out / "envelope.png")
+    return figs
+
+
+def _save(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+# ------------------------------------------------------------------ Markdown and HTML
+def _f(x, fmt=".3f"):
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def _pm(ms, fmt=".3f"):
+    return f"{_f(ms[0], fmt)} +- {_f(ms[1], fmt)}"
+
+
+def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
+    dr = r["dynamic_range"]
+    st = r["settings"]
+    t = r["test"]
+    b: list[tuple] = [("h1", "Neural vs simulated vs measured: cost and quality")]
+    b.append(("p", f"Test source: **{t['name']}** ({t['path']}), split by whole sequences into {t['train_sequences']} "
+                   f"training and {t['test_sequences']} held-out sequences of {t['frames_per_sequence']} frames."))
+    for n in r["notes"]:
+        b.append(("p", n))
+    b.append(("p", f"Dynamic range of every number that needs one: [{dr['floor_db']:g}, {dr['ceiling_db']:g}] "
+                   f"{r['power_unit']} ({dr['ceiling_db'] - dr['floor_db']:g} dB below the test source's training "
+                   f"peak, rounded up). Matching: a detection hits an object when IoU >= {st['iou']:g} (greedy, one "
+                   f"to one; an object split at +-v_max is one object). Detectors: {st['steps']} steps of batch "
+                   f"{st['batch']} each, {st['seeds']} seeds, MOG history {st['history']}, boxes of >= "
+                   f"{st['min_area']} bins."))
+    # cost
+    rows = []
+    for name, c in r["cost"].items():
+        det = r["detection"].get(name)
+        rows.append([name, c["source"], f"{c['backend']} / {c['fidelity']}", _f(c["ms_per_frame"], ".3g"),
+                     _f(c["startup_s"], ".3g"), _f(c.get("training_s"), ".0f") if "training_s" in c else "",
+                     _pm(det["summary"]["train_seconds"], ".1f") if det else "", c["device"]])
+    b.append(("h2", "Cost"))
+    b.append(("table", ["source", "kind", "backend / fidelity", "ms per frame", "start-up (s)",
+                        "generator training (s)", "detector training (s)", "measured on"], rows))
+    # quality
+    rows = []
+    for name, d in r["detection"].items():
+        s = d["summary"]
+        rows.append([name, str(d["train_sequences"]), _pm(s["detection_rate"]), _pm(s["false_alarms_per_frame"], ".2f"),
+                     _pm(s["duplicates_per_frame"], ".2f"), _pm(s["precision"]), _pm(s["f1"]), _pm(s["psnr_db"], ".2f"),
+                     _pm(s["ssim"])])
+    for name, c in r["cfar"].items():
+        rows.append([f"{name.upper()} (Pfa {c['pfa']:g}, zero-Doppler row out, no training)", "0", _f(c["detection_rate"]),
+                     _f(c["false_alarms_per_frame"], ".2f"), _f(c["duplicates_per_frame"], ".2f"), _f(c["precision"]),
+                     _f(c["f1"]), "", ""])
+    ni = r["noisy_input"]
+    rows.append(["noisy input (no denoiser)", "", "", "", "", "", "", _f(ni["psnr_db"], ".2f"), _f(ni["ssim"])])
+    p = r["paper"]
+    rows.append(["paper: synthetic only / 4008 real", "", f"{p['synthetic_only_detection_rate']:.3f} / "
+                 f"{p['real_4008_detection_rate']:.3f}", "", "", "", "", f"{p['denoised_psnr_db']:.2f} (noisy "
+                 f"{p['noisy_psnr_db']:.2f})", ""])
+    b.append(("h2", "Detection on the held-out test part"))
+    b.append(("table", ["trained on", "training sequences", "detection rate", "false alarms / frame",
+                        "duplicates / frame", "precision", "F1", "denoiser PSNR (dB)", "SSIM"], rows))
+    b.append(("img", figs["budget_curve"], "Detection rate against the test source's training budget (as Table III), "
+                                           "synthetic-only detectors as horizontal lines, the paper's real-data curve "
+                                           "as dots."))
+    # realism
+    re = r["realism"]
+    b.append(("h2", "Realism against the test part"))
+    b.append(("p", f"Each distance: value / floor (half of the test part against the other half) / ceiling "
+                   f"(noise only: {re['noise_only']}); relative = (value - floor) / (ceiling - floor). Features: a "
+                   f"presence classifier trained on the test source's training part (training accuracy "
+                   f"{re['feature_network']['train_accuracy']:.3f})."))
+    rows = []
+    for name, m in re["sources"].items():
+        row = [name]
+        for key in ("range_profile_db", "doppler_profile_db", "floor_histogram_db", "frechet", "kid"):
+            v = m[key]
+            row.append(f"{_f(v['value'], '.3g')} / {_f(v['floor'], '.3g')} / {_f(v['ceiling'], '.3g')} "
+                       f"({_f(v['relative'], '.2f')})")
+        row.append(_f(m["box_energy"]))
+        rows.append(row)
+    b.append(("table", ["source", "range spectrum RMS (dB)", "Doppler spectrum RMS (dB)", "floor histogram W1 (dB)",
+                        "Frechet distance", "KID", "box energy"], rows))
+    b.append(("img", figs["examples"], "One frame of every source (noisy, clean, and denoised by its detector)."))
+    b.append(("img", figs["marginals"], "Marginal spectra of the noisy maps."))
+    if "envelope" in figs:
+        rows = [[n, *(_f(x, ".2f") for x in m["envelope"])] for n, m in re["sources"].items() if m["envelope"]]
+        b.append(("table", ["source", *(f"{x} dB" for x in M.ENVELOPE_LEVELS_DB)], rows))
+        b.append(("img", figs["envelope"], "Pedestrian micro-Doppler envelope: max |v| within X dB of the peak over "
+                                           "the torso's |v| (median over pedestrians, first frames, clean maps)."))
+    return b
+
+
+def _markdown(blocks) -> str:
+    out = []
+    for kind, *rest in blocks:
+        if kind == "h1":
+            out += [f"# {rest[0]}", ""]
+        elif kind == "h2":
+            out += [f"## {rest[0]}", ""]
+        elif kind == "p":
+            out += [rest[0], ""]
+        elif kind == "table":
+            head, rows = rest
+            out += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            out += ["| " + " | ".join(r) + " |" for r in rows]
+            out.append("")
+        elif kind == "img":
+            out += [f"![{rest[1]}]({rest[0]})", "", rest[1], ""]
+    return "\n".join(out)
+
+
+def _html(blocks, out: Path) -> str:
+    import re
+
+    def inline(s):
+        return re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", html.escape(s))
+
+    body = []
+    for kind, *rest in blocks:
+        if kind in ("h1", "h2"):
+            body.append(f"<{kind}>{html.escape(rest[0])}</{kind}>")
+        elif kind == "p":
+            body.append(f"<p>{inline(rest[0])}</p>")
+        elif kind == "table":
+            head, rows = rest
+            body.append("<table><thead><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr></thead>"
+                        "<tbody>" + "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>"
+                                            for r in rows) + "</tbody></table>")
+        elif kind == "img":
+            data = base64.b64encode((out / rest[0]).read_bytes()).decode()
+            body.append(f'<figure><img alt="{html.escape(rest[0])}" src="data:image/png;base64,{data}">'
+                        f"<figcaption>{html.escape(rest[1])}</figcaption></figure>")
+    style = ("body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em;color:#222}"
+             "table{border-collapse:collapse;margin:1em 0;font-size:.85em}td,th{border:1px solid #bbb;"
+             "padding:.25em .5em;text-align:right}th{background:#eee}td:first-child{text-align:left}"
+             "img{max-width:100%}figcaption{font-size:.85em;color:#555}")
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>compare report</title>"
+            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")

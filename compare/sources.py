@@ -1,0 +1,116 @@
+"""Sources of a comparison: datasets in the project's format, loaded and checked before
+any training starts.
+
+A source is any dataset ``fmcw_sim.dataset`` reads: neural (``neural-gen sample``),
+simulated at any fidelity and backend (``fmcw-sim render-dataset``), measured
+(``fmcw-sim import-adc`` without boxes, ``fmcw-sim import-rd`` with them). Every
+check names the source (``--source NAME``) and what is allowed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmcw_sim.boxes import Box, frame_rows
+from fmcw_sim.dataset import DatasetAttrs, DatasetError, open_dataset
+
+
+class ReportError(ValueError):
+    """Bad input to ``compare``: raised before any training starts."""
+
+
+@dataclass
+class Source:
+    """One dataset, in memory: noisy and clean dB maps (S, F, D, R), boxes, truths."""
+
+    name: str
+    path: Path
+    attrs: DatasetAttrs
+    noisy: np.ndarray
+    clean: np.ndarray | None
+    boxes: np.ndarray
+    targets: np.ndarray
+    classes: tuple[str, ...]
+    velocity_mps: np.ndarray
+
+    @property
+    def n_sequences(self) -> int:
+        return self.noisy.shape[0]
+
+    @property
+    def map_shape(self) -> tuple[int, int]:
+        return tuple(self.noisy.shape[-2:])
+
+    def frame_boxes(self, sequence: int, frame: int) -> np.ndarray:
+        return frame_rows(self.boxes, sequence, frame)
+
+    def subset(self, sequences, name: str | None = None) -> "Source":
+        """The sequences ``sequences`` (renumbered 0..n-1, boxes and truths with them)."""
+        seqs = np.asarray(sequences, np.int64)
+        new = {int(s): i for i, s in enumerate(seqs)}
+
+        def take(table):
+            keep = np.isin(table[:, Box.SEQUENCE], seqs)
+            t = table[keep].copy()
+            t[:, 0] = [new[int(s)] for s in t[:, 0]]
+            return t
+
+        return Source(name or self.name, self.path, self.attrs, self.noisy[seqs],
+                      None if self.clean is None else self.clean[seqs], take(self.boxes), take(self.targets),
+                      self.classes, self.velocity_mps)
+
+
+def load_source(name: str, path: str | Path, *, flag: str = "--source", max_sequences: int | None = None) -> Source:
+    """Open and read a dataset (its first ``max_sequences``), or a :class:`ReportError`."""
+    p = Path(path)
+    if not p.exists():
+        raise ReportError(f"{flag} {name}={path}: no such file")
+    try:
+        with open_dataset(p) as ds:
+            n = ds.n_sequences if max_sequences is None else min(ds.n_sequences, max_sequences)
+            if n < 1 or ds.n_frames < 1:
+                raise ReportError(f"{flag} {name}={path}: the dataset is empty")
+            noisy = np.asarray(ds.rd_db[:n], np.float32)
+            clean = None if ds.rd_clean_db is None else np.asarray(ds.rd_clean_db[:n], np.float32)
+            boxes = np.asarray(ds.boxes)
+            boxes = boxes[boxes[:, Box.SEQUENCE] < n]
+            targets = np.asarray(ds.targets)
+            targets = targets[targets[:, 0] < n]
+            return Source(name, p, ds.attrs, noisy, clean, boxes, targets, tuple(ds.classes),
+                          np.asarray(ds.velocity_mps))
+    except DatasetError as exc:
+        raise ReportError(f"{flag} {name}={path}: not a dataset in the project's format ({exc})") from None
+
+
+def check_compatible(sources: list[Source]) -> None:
+    """One map size, one radar waveform (the range and velocity axes, the frame period and
+    the carrier: what makes bins comparable; antenna patterns, gains and impairments may
+    differ, they are what is compared) and one power unit (the error names both)."""
+    first = sources[0]
+    for s in sources[1:]:
+        if s.map_shape != first.map_shape:
+            raise ReportError(f"sources {first.name!r} and {s.name!r} have different map sizes: "
+                              f"{first.map_shape} and {s.map_shape} (Doppler x range bins)")
+        ra, rb = first.attrs.radar, s.attrs.radar
+        for what, a, b in (("range axis (m)", ra.range_axis_m, rb.range_axis_m),
+                           ("velocity axis (m/s)", ra.velocity_axis_mps, rb.velocity_axis_mps),
+                           ("frame period (s)", ra.frame_period_s, rb.frame_period_s),
+                           ("wavelength (m)", ra.wavelength_m, rb.wavelength_m)):
+            if np.shape(a) != np.shape(b) or not np.allclose(a, b, rtol=1e-9, atol=0):
+                fa, fb = (np.ravel(a)[-1], np.ravel(b)[-1]) if np.size(a) and np.size(b) else (a, b)
+                raise ReportError(f"sources {first.name!r} and {s.name!r} are of different radars: their "
+                                  f"{what} differ ({fa:.6g} vs {fb:.6g} at the last bin)")
+        if s.attrs.power_unit != first.attrs.power_unit:
+            raise ReportError(f"sources {first.name!r} and {s.name!r} are in different power units: "
+                              f"{first.attrs.power_unit!r} and {s.attrs.power_unit!r}")
+
+
+def split_sequences(n: int, test_fraction: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A seeded split of ``n`` sequences into (train, test), whole sequences each."""
+    order = np.random.default_rng(seed).permutation(n)
+    n_test = max(1, int(round(test_fraction * n)))
+    if n - n_test < 1:
+        raise ReportError(f"the test source has {n} sequences: too few to split into a training and a test part")
+    return np.sort(order[n_test:]), np.sort(order[:n_test])

@@ -1,0 +1,189 @@
+"""``compare report``: bad input refused before any training; a run on tiny data writes
+tables that hold numbers; ``--quick`` (the built-in default set, ray tracing included)
+end to end; the HTML report in a real headless browser."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+pytest.importorskip("cv2")
+
+import fmcw_sim as fs  # noqa: E402
+from compare import cli  # noqa: E402
+from compare.report import ReportSettings, run_report  # noqa: E402
+from compare.sources import ReportError  # noqa: E402
+
+TINY_RADAR = {"preset": "tef810x-paper", "position_m": [0, 0, 1], "samples_per_chirp": 64,
+              "sample_rate_hz": 640000.0, "chirps_per_frame": 32, "range_bins": 32}
+
+
+def tiny_config(seed, n=8, radar=TINY_RADAR, fidelity="rd-direct", objects=(1, 2)) -> dict:
+    return {"radar": radar, "frames": 5, "n_sequences": n, "seed": seed,
+            "objects": {"min": objects[0], "max": objects[1]},
+            "class_mix": {"pedestrian": 0.5, "cyclist": 0.5}, "start_range_m": {"uniform": [1.5, 2.8]},
+            "azimuth_deg": {"uniform": [-10.0, 10.0]}, "heading": {"towards": 0.5, "spread_deg": 10.0},
+            "fidelity": fidelity, "noise": {"thermal": True}}
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("cmp")
+    out = {}
+    for name, cfg in {"a": tiny_config(1), "b": tiny_config(2, fidelity="frame"), "test": tiny_config(3, n=12),
+                      "empty_boxes": tiny_config(4, n=2, objects=(0, 0))}.items():
+        out[name] = fs.render_dataset_to_file(fs.dataset_config_from_dict(cfg), d / f"{name}.h5")
+    big = dict(TINY_RADAR, chirps_per_frame=64)
+    out["other_size"] = fs.render_dataset_to_file(fs.dataset_config_from_dict(tiny_config(5, n=2, radar=big)),
+                                                  d / "other.h5")
+    out["other_radar"] = fs.render_dataset_to_file(
+        fs.dataset_config_from_dict(tiny_config(6, n=2, radar=dict(TINY_RADAR, bandwidth_hz=1.0e9))),
+        d / "other_radar.h5")
+    (d / "junk.h5").write_bytes(b"not hdf5")
+    out["junk"] = d / "junk.h5"
+    return out
+
+
+TINY = dict(budgets=(2, 4), seeds=2, steps=6, batch=8, history=20, feature_epochs=1, max_feature_frames=100)
+
+
+def test_report_on_tiny_data_holds_numbers(data, tmp_path):
+    res = run_report({"a": data["a"], "b": data["b"]}, ("test", data["test"]), tmp_path / "r",
+                     ReportSettings(**TINY), log=None)
+    md = (tmp_path / "r" / "report.md").read_text()
+    for name in ("report.html", "results.json", "budget_curve.png", "examples.png", "marginals.png"):
+        assert (tmp_path / "r" / name).stat().st_size > 0
+    # every table row of the detection table has numbers where numbers belong
+    det_rows = [line for line in md.splitlines() if line.startswith("| a |") or line.startswith("| test x 2 |")]
+    assert len(det_rows) >= 3
+    assert "nan" not in md.lower().replace("n/a", "") and "placeholder" not in md.lower()
+    assert res["test"]["train_sequences"] + res["test"]["test_sequences"] == 12
+    assert set(res["detection"]) == {"a", "b", "test x 2", "test x 4"}
+    for d in res["detection"].values():
+        assert len(d["runs"]) == 2 and all(0.0 <= r["detection_rate"] <= 1.0 for r in d["runs"])
+        assert math.isfinite(d["summary"]["psnr_db"][0])
+    for key in ("range_profile_db", "frechet", "kid", "floor_histogram_db"):
+        v = res["realism"]["sources"]["a"][key]
+        assert all(math.isfinite(v[k]) for k in ("value", "floor", "ceiling"))
+    assert res["cost"]["a"]["ms_per_frame"] > 0
+    json.loads((tmp_path / "r" / "results.json").read_text())
+    assert "ca-cfar" in res["cfar"] and "os-cfar" in res["cfar"]
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing", "--source a=.*: no such file"),
+    ("junk", "--source a=.*: not a dataset in the project's format"),
+    ("sizes", "sources 'test' and 'a' have different map sizes: \\(32, 32\\) and \\(64, 32\\)"),
+    ("radars", "sources 'test' and 'a' are of different radars: their range axis"),
+    ("no_boxes", "--test test=.*: the test source has no boxes"),
+    ("budget", "--budgets 50: larger than the test source's training part"),
+])
+def test_bad_input_is_refused_before_training(data, tmp_path, case, message):
+    sources = {"a": data["a"]}
+    test = ("test", data["test"])
+    budgets = (2,)
+    if case == "missing":
+        sources = {"a": tmp_path / "nope.h5"}
+    elif case == "junk":
+        sources = {"a": data["junk"]}
+    elif case == "sizes":
+        sources = {"a": data["other_size"]}
+    elif case == "radars":
+        sources = {"a": data["other_radar"]}
+    elif case == "no_boxes":
+        test = ("test", data["empty_boxes"])
+    elif case == "budget":
+        budgets = (50,)
+    with pytest.raises(ReportError, match=message):
+        run_report(sources, test, tmp_path / "r", ReportSettings(**{**TINY, "budgets": budgets}), log=None)
+    assert not (tmp_path / "r").exists()  # nothing written
+
+
+def test_cli_bad_input(data, tmp_path, capsys):
+    assert cli.main(["report", "--source", f"a={data['a']}", "-o", str(tmp_path / "r")]) == 2
+    assert "--test NAME=PATH is required" in capsys.readouterr().err
+    assert cli.main(["report", "--source", "a", "--test", f"t={data['test']}", "-o", str(tmp_path / "r")]) == 2
+    assert "give NAME=PATH" in capsys.readouterr().err
+    assert cli.main(["report", "--source", f"a={data['a']}", "--test", f"t={data['test']}", "--budgets", "0,x",
+                     "-o", str(tmp_path / "r")]) == 2
+    assert "--budgets" in capsys.readouterr().err
+
+
+def test_import_compare_loads_no_torch_or_cv2():
+    import subprocess
+    import sys
+
+    code = ("import sys, compare, compare.metrics, compare.sources, compare.cli, compare.report; "
+            "print([m for m in ('torch', 'cv2') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("quick") / "report"
+    assert cli.main(["report", "--quick", "-o", str(out)]) == 0
+    return out
+
+
+def test_quick_report_end_to_end(quick_report):
+    """The built-in default set (ray-traced reference, rd-direct, chirp, neural from the
+    shipped checkpoint) on tiny sizes: every table is there and holds numbers."""
+    md = (quick_report / "report.md").read_text()
+    for heading in ("## Cost", "## Detection on the held-out test part", "## Realism against the test part"):
+        assert heading in md
+    res = json.loads((quick_report / "results.json").read_text())
+    assert set(res["cost"]) == {"fast", "chirp", "neural", "reference"}
+    assert res["cost"]["reference"]["backend"] == "raytrace" and res["cost"]["reference"]["fidelity"] == "chirp"
+    assert res["cost"]["neural"]["training_s"] > 0
+    assert "It is not a measurement" in md
+    numbers = re.findall(r"\| (\d+\.\d+) \+- (\d+\.\d+)", md)
+    assert len(numbers) > 10
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def test_html_report_in_a_headless_browser(quick_report):
+    """Opened in headless Chromium (Selenium): every image decoded, every table
+    present, no console errors; a screenshot for docs/img."""
+    webdriver = pytest.importorskip("selenium.webdriver")
+    if _chromium() is None or shutil.which("chromedriver") is None:
+        if __import__("os").environ.get("CI") == "true":
+            pytest.fail("CI must have chromium and chromedriver (.ci/system-deps.sh installs them)")
+        pytest.skip("no chromium / chromedriver (apt-get install chromium chromium-driver)")
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = _chromium()
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,2400"):
+        opts.add_argument(a)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    service = webdriver.ChromeService(executable_path=shutil.which("chromedriver"))
+    driver = webdriver.Chrome(options=opts, service=service)
+    try:
+        driver.get((quick_report / "report.html").resolve().as_uri())
+        images = driver.execute_script(
+            "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.alt]);")
+        assert len(images) >= 3 and all(c and w > 0 for c, w, _ in images), images
+        n_tables = driver.execute_script("return document.querySelectorAll('table').length;")
+        assert n_tables >= 3
+        cells = driver.execute_script(
+            "return Array.from(document.querySelectorAll('td')).map(td => td.textContent);")
+        assert any(re.match(r"\d+\.\d+ \+- \d+\.\d+", c) for c in cells)
+        errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == []
+        shot = quick_report / "report_screenshot.png"
+        driver.save_screenshot(str(shot))
+        assert shot.stat().st_size > 10_000
+    finally:
+        driver.quit()
