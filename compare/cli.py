@@ -1,4 +1,4 @@
-"""``compare``: the command line of the comparison (``compare report``).
+"""``compare``: the command line of the comparison (``compare report``, ``compare realism``).
 
 Every input is checked before any training starts; errors name the flag and the source.
 """
@@ -47,7 +47,27 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)
+
+    z = sub.add_parser("realism", help="label-free checks of sources against measured maps without boxes")
+    z.add_argument("--measured", required=True, metavar="NAME=PATH", help="measured maps (fmcw-sim import-adc)")
+    z.add_argument("--source", action="append", default=[], required=True, metavar="NAME=PATH",
+                   help="a source to check (repeatable), e.g. simulated at the measured radar's preset")
+    z.add_argument("--moving-mps", type=float, default=1.0, help="bins faster than this place the noise floor")
+    z.add_argument("-o", "--out", required=True, help="output folder (realism.md, realism.json, realism.png)")
+    z.set_defaults(func=_realism)
     return p
+
+
+def _realism(args) -> int:
+    from .realism import run_realism
+
+    out = Path(args.out)
+    if (out / "realism.md").exists():
+        raise ReportError(f"-o {out}: holds a realism report already; give a new folder")
+    sources = dict(_named(v, "--source") for v in args.source)
+    run_realism(_named(args.measured, "--measured"), sources, out, moving_mps=args.moving_mps)
+    print(f"wrote {out / 'realism.md'}")
+    return 0
 
 
 def _report(args) -> int:

@@ -116,6 +116,28 @@ def test_cli_bad_input(data, tmp_path, capsys):
     assert "--budgets" in capsys.readouterr().err
 
 
+def test_realism_against_measured_without_boxes(data, tmp_path):
+    """A source against itself sits at the floor's scale; thermal noise alone at the
+    ceiling's. The label-free statistics need no boxes and no common unit."""
+    from compare.realism import run_realism, statistics
+
+    res = run_realism(("meas", data["test"]), {"same": data["test"], "a": data["a"]}, tmp_path / "z", log=None)
+    same = res["sources"]["same"]
+    assert same["noise_histogram_db"]["value"] == pytest.approx(0.0, abs=1e-9)
+    assert same["clutter_profile_db"]["value"] == pytest.approx(0.0, abs=1e-9)
+    assert res["measured"]["noise_std_db"] > 0 and (tmp_path / "z" / "realism.png").stat().st_size > 0
+    assert "| a |" in (tmp_path / "z" / "realism.md").read_text()
+    # statistics by hand: a flat map 3 dB over a floor of -100 everywhere but one row
+    v = np.linspace(-2, 2, 5)
+    m = np.full((1, 5, 4), -100.0)
+    m[0, 2] = -90.0                      # the zero-Doppler row: clutter 10 dB over the floor
+    st = statistics(m, v, moving_mps=1.0)
+    assert st["floor_db"] == -100.0 and st["noise_std_db"] == 0.0
+    assert st["clutter_profile_db"] == pytest.approx([10.0] * 4)
+    with pytest.raises(ReportError, match="different map sizes"):
+        run_realism(("meas", data["test"]), {"big": data["other_size"]}, tmp_path / "y", log=None)
+
+
 def test_import_compare_loads_no_torch_or_cv2():
     import subprocess
     import sys
