@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--budgets", help="training sequences of the test source, comma-separated "
                    "(default 10,20,40,80,100,200,400,1000; --quick 2,5)")
     r.add_argument("--seeds", type=int, help="seeds per detector (default 3; --quick 2)")
-    r.add_argument("--steps", type=int, help="optimiser steps per detector (default 400; --quick 20)")
+    r.add_argument("--steps", type=int, help="optimiser steps per detector (default 300; --quick 20)")
     r.add_argument("--iou", type=float, default=0.25, help="IoU of a hit (default 0.25)")
     r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
@@ -90,7 +90,7 @@ def _report(args) -> int:
 
         device = "cuda" if torch.cuda.is_available() else "cpu"
     st = ReportSettings(budgets=_budgets(args.budgets) if args.budgets else ((2, 5) if quick else DEFAULT_BUDGETS),
-                        seeds=args.seeds or (2 if quick else 3), steps=args.steps or (20 if quick else 400),
+                        seeds=args.seeds or (2 if quick else 3), steps=args.steps or (20 if quick else 300),
                         iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,
                         feature_epochs=1 if quick else 4, history=50 if quick else 200)
     notes = []

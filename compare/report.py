@@ -26,7 +26,10 @@ The realism metrics, each bracketed (:class:`compare.metrics.Bracketed`) by its 
 the same radar rendered by ``fmcw_sim`` for absolute power units; the test maps with
 their objects removed for ADC-code units): range and Doppler marginal spectra, the
 noise floor's histogram, Frechet distance and KID on the features of
-:mod:`compare.features`; plus box energy and the pedestrian micro-Doppler envelope.
+:mod:`compare.features`; plus box energy, the pedestrian micro-Doppler envelope and
+memorisation (each source's median nearest-neighbour RMS distance to the test
+source's training maps, beside the held-out maps' own: a source much closer than
+the held-out maps copies its training data).
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ class ReportSettings:
     match_rule: str = "iou-or-centre"
     #: morphological closing of the foreground mask before the boxes (bins; 0: none)
     close_bins: int = 3
-    steps: int = 400
+    steps: int = 300
     batch: int = 16
     width: float = 1.0
     history: int = 200
@@ -221,6 +224,14 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
         return features(net, dr.to_unit(maps), device=st.device)
 
     f_test, f_a, f_b, f_noise = feats(frames(test)), feats(frames(half_a)), feats(frames(half_b)), feats(noise)
+
+    # memorisation: nearest-neighbour RMS distance (in [0, 1] of the range) of a source's
+    # maps to the reference's training maps, against that of the held-out reference maps
+    def sample(maps, n):
+        return maps if len(maps) <= n else maps[np.random.default_rng(3).choice(len(maps), n, replace=False)]
+
+    bank = dr.to_unit(sample(tr_frames, 2000))
+    held_out_nn = float(np.median(M.nearest_rms(dr.to_unit(sample(frames(test), 300)), bank)))
     floor_test = _floor_pixels(test.noisy, test)
 
     def bracket(fn, x_of, name):
@@ -248,6 +259,9 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
              "kid": bracket(lambda x: M.kid(x, f_b, subset_size=min(100, len(f_b))), fe.get, "kid").to_dict()}
         r["box_energy"] = _box_energy(src, dr)
         r["envelope"] = _envelope(src)
+        r["nearest_training_rms"] = {"value": float(np.median(M.nearest_rms(dr.to_unit(sample(frames(src), 300)),
+                                                                            bank))),
+                                     "held_out": held_out_nn}
         out["sources"][name] = r
         log(f"realism of {name}: FD {r['frechet']['value']:.3g} (floor {r['frechet']['floor']:.3g}, ceiling "
             f"{r['frechet']['ceiling']:.3g})")
@@ -549,9 +563,11 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
             row.append(f"{_f(v['value'], '.3g')} / {_f(v['floor'], '.3g')} / {_f(v['ceiling'], '.3g')} "
                        f"({_f(v['relative'], '.2f')})")
         row.append(_f(m["box_energy"]))
+        nn = m.get("nearest_training_rms")
+        row.append(f"{_f(nn['value'], '.4f')} (held out {_f(nn['held_out'], '.4f')})" if nn else "")
         rows.append(row)
     b.append(("table", ["source", "range spectrum RMS (dB)", "Doppler spectrum RMS (dB)", "floor histogram W1 (dB)",
-                        "Frechet distance", "KID", "box energy"], rows))
+                        "Frechet distance", "KID", "box energy", "nearest training map RMS"], rows))
     b.append(("img", figs["examples"], "One frame of every source (noisy, clean, and denoised by its detector)."))
     b.append(("img", figs["marginals"], "Marginal spectra of the noisy maps."))
     if "envelope" in figs:
