@@ -320,8 +320,12 @@ def train_paper_detector(noisy_db: np.ndarray, clean_db: np.ndarray, dynamic_ran
     net, seconds = train_denoiser(dynamic_range.to_unit(noisy_db), dynamic_range.to_unit(clean_db), settings,
                                   seed=seed, device=device, log=log)
     t0 = time.perf_counter()
-    den = denoise(net, dynamic_range.to_unit(noisy_db), device=device).reshape(-1, *noisy_db.shape[-2:])
-    pick = np.random.default_rng(seed).permutation(len(den))[:history]
+    n_seq, n_fr = noisy_db.shape[:2]
+    pick = np.random.default_rng(seed).permutation(n_seq * n_fr)[:history]
+    seqs = np.unique(pick // n_fr)  # denoise only the sequences that hold the picked frames
+    den = denoise(net, dynamic_range.to_unit(noisy_db[seqs]), device=device)
+    where = {int(s): i for i, s in enumerate(seqs)}
+    frames = np.stack([den[where[int(k // n_fr)], int(k % n_fr)] for k in pick])
     fg = ForegroundDetector(history=history, min_area=min_area, close_bins=close_bins)
-    fg.fit(np.rint(den[pick] * 255).astype(np.uint8))
+    fg.fit(np.rint(frames * 255).astype(np.uint8))
     return PaperDetector(net, fg, dynamic_range, seconds + time.perf_counter() - t0, str(device))

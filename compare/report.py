@@ -67,7 +67,7 @@ class ReportSettings:
     close_bins: int = 3
     steps: int = 300
     batch: int = 16
-    width: float = 1.0
+    width: float = 0.5
     history: int = 200
     min_area: int = 2
     span_db: float = 60.0
@@ -141,6 +141,28 @@ def _train_and_test(train: Source, test: Source, dr: DynamicRange, st: ReportSet
     return {**counts.scores(), "psnr_db": float(np.mean(psnr)), "ssim": float(np.mean(ssim)),
             "train_seconds": det.train_seconds, "train_frames": n_frames, "epochs": epochs,
             "denoiser_target": target_kind, "_denoised": den}
+
+
+def _cached_run(out: Path, name: str, seed: int, key: str, compute) -> dict:
+    import hashlib
+
+    d = out / "runs"
+    stem = hashlib.sha256(f"{key}|{name}|{seed}".encode()).hexdigest()[:16]
+    js, npy = d / f"{stem}.json", d / f"{stem}.npy"
+    if js.exists() and npy.exists():
+        r = json.loads(js.read_text())
+        r["_denoised"] = np.load(npy, allow_pickle=False)
+        return r
+    r = compute()
+    d.mkdir(parents=True, exist_ok=True)
+    tmp = npy.with_suffix(".tmp.npy")
+    np.save(tmp, r["_denoised"][0].astype(np.float32))
+    tmp.replace(npy)
+    tmp = js.with_suffix(".tmp")
+    tmp.write_text(json.dumps({k: v for k, v in r.items() if k != "_denoised"}, default=_json_default))
+    tmp.replace(js)
+    r = dict(r, _denoised=r["_denoised"][0])
+    return r
 
 
 def _mean_std(runs: list[dict], key: str) -> tuple[float, float]:
@@ -346,15 +368,20 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     # ---- detectors: every source, every budget, every seed
     examples = {}
     detection: dict[str, dict] = {}
+    # finished detector runs are kept under OUT/runs and reused by a rerun of the same
+    # report (same settings, same sources): a long report resumes
+    key = json.dumps({"settings": results["settings"], "dynamic_range": dr.to_dict(),
+                      "sources": {n: [str(s.path), s.path.stat().st_size] for n, s in {**srcs, tst.name: tst}.items()}},
+                     sort_keys=True)
     jobs = [(name, s, None) for name, s in srcs.items()]
     order = np.random.default_rng(1).permutation(len(train_idx))
     jobs += [(f"{tst.name} x {b}", test_train.subset(np.sort(order[:b])), b) for b in st.budgets]
     for k, (name, train, budget) in enumerate(jobs):
         runs = []
         for seed in range(st.seeds):
-            r = _train_and_test(train, test_test, dr, st, seed, log)
+            r = _cached_run(out, name, seed, key, lambda: _train_and_test(train, test_test, dr, st, seed, log))
             if seed == 0:
-                examples[name] = r["_denoised"][0]
+                examples[name] = r["_denoised"]
             runs.append({k2: v for k2, v in r.items() if k2 != "_denoised"})
             log(f"detector {k + 1}/{len(jobs)} {name} seed {seed}: detection {r['detection_rate']:.3f}, "
                 f"{r['false_alarms_per_frame']:.2f} FA/frame, PSNR {r['psnr_db']:.2f} dB ({r['train_seconds']:.0f} s)")
