@@ -207,7 +207,7 @@ def _noise_only(test: Source, n: int, seed: int) -> np.ndarray:
     return out
 
 
-def _floor_pixels(maps: np.ndarray, src: Source | None, sequences=None, limit: int = 200_000,
+def _floor_pixels(maps: np.ndarray, src: Source | None, limit: int = 200_000,
                   seed: int = 0) -> np.ndarray:
     """Pixels outside every dilated box (all pixels for noise-only maps), subsampled."""
     vals = []
@@ -254,7 +254,6 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
 
     bank = dr.to_unit(sample(tr_frames, 2000))
     held_out_nn = float(np.median(M.nearest_rms(dr.to_unit(sample(frames(test), 300)), bank)))
-    floor_test = _floor_pixels(test.noisy, test)
 
     def bracket(fn, x_of, name):
         return M.Bracketed(fn(x_of("src")), fn(x_of("A")), fn(x_of("noise")))
@@ -287,7 +286,6 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
         out["sources"][name] = r
         log(f"realism of {name}: FD {r['frechet']['value']:.3g} (floor {r['frechet']['floor']:.3g}, ceiling "
             f"{r['frechet']['ceiling']:.3g})")
-    del f_test, floor_test
     return out
 
 
