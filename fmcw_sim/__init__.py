@@ -45,6 +45,8 @@ from ._src.dataset import Dataset, DatasetAttrs, DatasetReader, DatasetWriter, o
 from ._src.jobs import import_adc_to_file, render_dataset_to_file, render_to_file, write_preview
 from ._src.measured import load_adc
 from ._src.rd_import import import_rd_maps_to_file
+from ._src.parallel import dask_client, render_dataset_parallel
+from ._src.store import VerifyReport, convert_dataset, verify_dataset
 # --- analysis
 from ._src.calibration import aspect_averaged_rcs_dbsm, rendered_rcs_dbsm
 from ._src.metrics import map_errors, target_region
@@ -66,8 +68,8 @@ __all__ = [
     "range_doppler_spectrum", "render_cubes", "render_frame", "resolve", "synthesize_if", "thermal_noise",
     # datasets
     "CLASSES", "Dataset", "DatasetAttrs", "DatasetReader", "DatasetWriter", "boxes", "dataset", "db",
-    "import_adc_to_file", "import_rd_maps_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
-    "render_to_file", "write_preview",
+    "VerifyReport", "convert_dataset", "dask_client", "import_adc_to_file", "import_rd_maps_to_file", "load_adc", "open_dataset", "rd_boxes", "read_dataset", "render_dataset_to_file",
+    "render_dataset_parallel", "render_to_file", "verify_dataset", "write_preview",
     # analysis
     "EmptyMaps", "Spectrogram", "add_map_noise", "aspect_averaged_rcs_dbsm", "clean_map_db", "compute_spectrogram",
     "pixel_noise",

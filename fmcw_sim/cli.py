@@ -44,17 +44,62 @@ def _render_dataset(args) -> int:
     from ._src.jobs import render_dataset_to_file
     from ._src.randomize import load_dataset_config, with_overrides
 
-    out = _out_path(args.output, (".h5", ".hdf5"), "-o/--output")
+    if args.workers < 1:
+        raise ConfigError("--workers", f"must be an integer >= 1, got {args.workers}")
+    if args.chunk_sequences is not None and args.chunk_sequences < 1:
+        raise ConfigError("--chunk-sequences", f"must be an integer >= 1, got {args.chunk_sequences}")
+    p = Path(args.output)
+    zarr_out = p.suffix.lower() == ".zarr"
+    if not zarr_out:
+        out = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "-o/--output")
+        if args.workers > 1 or args.scheduler:
+            raise ConfigError("-o/--output", f"{args.output!r}: --workers > 1 and --scheduler write a Zarr store "
+                              "(the workers write their own chunks); give a path ending in .zarr (fmcw-sim convert "
+                              "makes one .h5 file of it)")
     preview = _out_path(args.preview, (".png", ".gif"), "--preview") if args.preview else None
     config = with_overrides(load_dataset_config(args.config), n_sequences=args.n_sequences, frames=args.frames,
                             seed=args.seed, fidelity=args.fidelity, backend=args.backend)
-    path = render_dataset_to_file(config, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
-                                  resume=not args.no_resume)
+    if zarr_out:
+        from ._src.parallel import render_dataset_parallel
+
+        try:
+            path = render_dataset_parallel(config, p, workers=args.workers, scheduler=args.scheduler,
+                                           with_adc=args.adc, chunk_sequences=args.chunk_sequences,
+                                           overwrite=args.overwrite, preview=preview, progress=not args.no_progress)
+        except ConfigError as exc:  # the library names its argument; the CLI names its flag
+            flag = {"workers": "--workers", "scheduler": "--scheduler", "chunk_sequences": "--chunk-sequences",
+                    "output": "-o/--output"}.get(exc.field)
+            if flag is None:
+                raise
+            raise ConfigError(flag, exc.message) from None
+    else:
+        path = render_dataset_to_file(config, out, with_adc=args.adc, preview=preview, progress=not args.no_progress,
+                                      resume=not args.no_resume, overwrite=args.overwrite)
     print(f"wrote {path}" + (f" and {preview}" if preview else ""))
     return 0
 
 
-DATASET_SUFFIXES = (".h5", ".hdf5")
+def _convert(args) -> int:
+    from ._src.store import convert_dataset
+
+    dst = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "OUTPUT") if not args.output.lower().endswith(".zarr") \
+        else Path(args.output)
+    if Path(args.dataset).resolve() == dst.resolve():
+        raise ConfigError("OUTPUT", "is the input itself; give another path")
+    path = convert_dataset(args.dataset, dst, chunk_sequences=args.chunk_sequences, overwrite=args.overwrite)
+    print(f"wrote {path}")
+    return 0
+
+
+def _verify(args) -> int:
+    from ._src.store import verify_dataset
+
+    report = verify_dataset(args.dataset)
+    print(report.summary())
+    return 0 if report.ok else 1
+
+
+DATASET_SUFFIXES = (".h5", ".hdf5", ".zarr")
 
 
 def _dataset_info(path: str) -> int:
@@ -64,7 +109,8 @@ def _dataset_info(path: str) -> int:
         a = ds.attrs
         print(f"dataset {path}: {ds.n_sequences} sequences x {ds.n_frames} frames of {ds.map_shape[0]} x "
               f"{ds.map_shape[1]} maps ({a.power_unit}), format_version {a.format_version}")
-        print(f"source {a.source}, backend {a.backend}, fidelity {a.fidelity}, seed {a.seed}, generator "
+        print(f"storage {ds.storage}; source {a.source}, backend {a.backend}, fidelity {a.fidelity}, seed {a.seed}, "
+              f"generator "
               f"{a.generator!r}, version {a.version}")
         print(f"cost: {a.seconds_per_frame * 1e3:.3g} ms per frame ({a.render_seconds:.3g} s in all, start-up "
               f"{a.startup_seconds:.3g} s) on {a.cost_device or 'an unrecorded device'}")
@@ -206,7 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("render-dataset", help="render a randomised dataset from a config of distributions")
     d.add_argument("config", help="dataset config YAML (see scenes/paper_dataset.yaml)")
-    d.add_argument("-o", "--output", required=True, help="output .h5 file (written atomically, resumable)")
+    d.add_argument("-o", "--output", required=True, help="output .h5 file (written atomically, resumable) or .zarr "
+                   "store (sharded, written by the workers, resumable)")
     d.add_argument("--n-sequences", type=int, help="override the config's n_sequences")
     d.add_argument("--frames", type=int, help="override the frames per sequence")
     d.add_argument("--seed", type=int, help="override the config's seed")
@@ -215,8 +262,26 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--fidelity", choices=FIDELITY_CHOICES, help="override the config's fidelity level")
     d.add_argument("--backend", choices=BACKEND_CHOICES, help="override the config's backend")
     d.add_argument("--no-progress", action="store_true")
-    d.add_argument("--no-resume", action="store_true")
+    d.add_argument("--no-resume", action="store_true", help="(.h5) ignore a .partial file of an interrupted run")
+    d.add_argument("--workers", type=int, default=1, help="local worker processes (default 1; > 1 needs a .zarr "
+                   "output)")
+    d.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://host:8786) whose workers "
+                   "render; they must see the .zarr output at the same path")
+    d.add_argument("--chunk-sequences", type=int, help="(.zarr) sequences per chunk (default: about 8 MiB of maps)")
+    d.add_argument("--overwrite", action="store_true", help="replace an output made with another config")
     d.set_defaults(func=_render_dataset)
+
+    c = sub.add_parser("convert", help="copy a dataset between one HDF5 file (.h5) and a Zarr store (.zarr)")
+    c.add_argument("dataset", help="input .h5 file or .zarr store")
+    c.add_argument("output", help="output .h5 or .zarr")
+    c.add_argument("--chunk-sequences", type=int, help="(.zarr output) sequences per chunk")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    c.set_defaults(func=_convert)
+
+    v = sub.add_parser("verify", help="check a dataset's manifest and every checksum; name each bad chunk or frame "
+                                      "(exit 1 when anything is bad or unfinished)")
+    v.add_argument("dataset", help=".h5 file or .zarr store")
+    v.set_defaults(func=_verify)
 
     sp = sub.add_parser("spectrogram", help="micro-Doppler spectrogram (range-summed slow-time STFT) of a scene")
     sp.add_argument("scene")

@@ -1,7 +1,8 @@
 """Training data for the Generator-Predictor: PyTorch datasets over ``fmcw_sim.dataset``.
 
-:class:`MapSource` opens any number of dataset files of one radar (the project's
-format: simulated, measured with boxes, or neural) and normalises their clean maps
+:class:`MapSource` opens any number of dataset files of one radar through the project's
+one dataset class, :class:`fmcw_sim.torchdata.RDFrames` (HDF5 files or Zarr stores;
+simulated, measured with boxes, or neural), and normalises their clean maps
 with one :class:`fmcw_sim.db.DynamicRange`, which the checkpoint stores. Two views:
 
 * :class:`GeneratorPairs`: (box map, clean frame in [-1, 1]) per labelled frame, the
@@ -23,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import torch
 from fmcw_sim.boxes import Box
-from fmcw_sim.dataset import DatasetError, open_dataset
+from fmcw_sim.dataset import DatasetError
 from fmcw_sim.db import DynamicRange
+from fmcw_sim.torchdata import RDFrames
 
 import fmcw_sim as fs
 
@@ -56,24 +58,15 @@ class MapSource:
         self.paths = [Path(p) for p in paths]
         if not self.paths:
             raise DataError("give at least one dataset (--data)")
-        self.readers = []
-        for p in self.paths:
-            try:
-                r = open_dataset(p)
-            except DatasetError as exc:
-                raise DataError(str(exc)) from None
-            if r.rd_clean_db is None:
-                raise DataError(f"{p}: holds no clean maps (rd_clean_db); the generator learns clean maps")
-            self.readers.append(r)
+        try:  # the project's one dataset class opens and checks the files (radar, unit, map size)
+            self.frames_view = RDFrames(self.paths, fields=("clean",))
+        except DatasetError as exc:
+            msg = str(exc)
+            if "holds no clean maps" in msg:
+                msg = msg.split(";")[0] + "; the generator learns clean maps"
+            raise DataError(msg) from None
+        self.readers = self.frames_view.readers
         first = self.readers[0]
-        for p, r in zip(self.paths[1:], self.readers[1:]):
-            if r.attrs.radar != first.attrs.radar:
-                diff = [k for k, v in first.attrs.radar.model_dump().items() if r.attrs.radar.model_dump().get(k) != v]
-                raise DataError(f"{p}: its radar differs from {self.paths[0].name}'s ({', '.join(diff[:5])}): "
-                                "data files of different radars cannot be mixed in one run")
-            if r.attrs.power_unit != first.attrs.power_unit:
-                raise DataError(f"{p}: maps in {r.attrs.power_unit!r}, {self.paths[0].name}'s in "
-                                f"{first.attrs.power_unit!r}")
         self.radar = first.attrs.radar
         self.power_unit = first.attrs.power_unit
         self.classes = first.classes

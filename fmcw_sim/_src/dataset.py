@@ -95,6 +95,64 @@ def partial_path(path: str | Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+#: attributes that record what a job cost, not what it makes (outside a job's identity)
+_COST_ATTRS = ("render_seconds", "startup_seconds", "seconds_per_frame", "cost_device")
+
+
+def job_identity(attrs: "DatasetAttrs", shape, *, adc_shape=None, with_clean: bool = True,
+                 sequence_fields: tuple[str, ...] = (), **more) -> dict[str, Any]:
+    """What makes two jobs the same job: the attributes but their costs, the shapes, the
+    tables stored, and ``more`` (a store's chunking). A resume continues only an output of
+    the same identity; :func:`identity_difference` names what differs."""
+    ident = {k: v for k, v in attrs.to_hdf5().items() if k not in _COST_ATTRS}
+    out = {"attrs": ident, "shape": [int(x) for x in shape],
+           "adc": None if adc_shape is None else [int(x) for x in adc_shape], "clean": bool(with_clean),
+           "sequence": sorted(sequence_fields), "format": FORMAT_VERSION}
+    out.update(more)
+    return json.loads(json.dumps(out, sort_keys=True, default=str))
+
+
+def identity_key(identity: Mapping[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def identity_difference(old: Mapping[str, Any], new: Mapping[str, Any], limit: int = 4) -> str:
+    """The first few differences between two job identities, in the user's terms
+    (``seed 0 -> 1``, ``config objects.max 2 -> 3``, ``shape [4, 5, 64, 32] -> [8, ...]``)."""
+    import yaml
+
+    def flat(d, pre=""):
+        if isinstance(d, Mapping):
+            for k, v in d.items():
+                yield from flat(v, f"{pre}{k}.")
+        else:
+            yield pre[:-1], d
+
+    def config(ident):
+        try:
+            return yaml.safe_load(ident.get("attrs", {}).get("scene_yaml", "")) or {}
+        except yaml.YAMLError:
+            return {}
+
+    a, b = dict(flat(old)), dict(flat(new))
+    a.pop("attrs.scene_yaml", None), b.pop("attrs.scene_yaml", None)
+    ca, cb = dict(flat(config(old))), dict(flat(config(new)))
+    diffs = [f"config {k} {ca.get(k, '(absent)')!r} -> {cb.get(k, '(absent)')!r}"
+             for k in sorted(set(ca) | set(cb)) if ca.get(k) != cb.get(k)]
+    names = {"attrs.radar_json": "radar"}
+    shown = {"attrs.version", "attrs.format_version"}  # a new package version alone is not another job
+    said = {d.split(" ")[1] for d in diffs}  # the config's own keys say it already (seed, fidelity...)
+    diffs += [f"{names.get(k, k.removeprefix('attrs.'))} {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}"
+              if k not in names else "the radar"
+              for k in sorted(set(a) | set(b))
+              if a.get(k) != b.get(k) and k not in shown and k.removeprefix("attrs.") not in said]
+    if not diffs and old != new:
+        diffs = [f"{k.removeprefix('attrs.')} {a.get(k)!r} -> {b.get(k)!r}" for k in sorted(set(a) | set(b))
+                 if a.get(k) != b.get(k)]
+    more = f" (and {len(diffs) - limit} more)" if len(diffs) > limit else ""
+    return "; ".join(diffs[:limit]) + more
+
+
 def cost_device() -> str:
     """Where a cost was measured: ``cpu: <processor> x<cores>``."""
     cpu = platform.processor() or platform.machine() or "cpu"
@@ -319,11 +377,8 @@ class DatasetWriter:
         self.adc_shape = None if adc_shape is None else tuple(int(x) for x in adc_shape)
         self.with_clean = with_clean
         self.sequence_fields = tuple(sequence_fields)
-        identity = {k: v for k, v in attrs.to_hdf5().items()
-                    if k not in ("render_seconds", "startup_seconds", "seconds_per_frame", "cost_device")}
-        key_src = json.dumps({"attrs": identity, "shape": self.shape, "adc": self.adc_shape, "clean": with_clean,
-                              "sequence": self.sequence_fields, "format": FORMAT_VERSION}, sort_keys=True, default=str)
-        self.job_key = hashlib.sha256(key_src.encode()).hexdigest()
+        self.job_key = identity_key(job_identity(attrs, self.shape, adc_shape=self.adc_shape, with_clean=with_clean,
+                                                 sequence_fields=self.sequence_fields))
         self._f: h5py.File | None = None
         self._lock: OutputLock | None = None
         self._lock = OutputLock(self.path)  # before anything of the output is touched
@@ -666,11 +721,17 @@ class DatasetReader:
         self._check()
 
     # ------------------------------------------------------------------ file handle
-    def _file(self) -> h5py.File:
+    def _file(self):
+        """The open HDF5 file or Zarr group (both index tables by name the same way)."""
         if self._f is None or self._pid != os.getpid():
-            self._f = _open_h5(self.path)  # a handle inherited over fork is never used
+            self._f = _open_store(self.path)  # a handle inherited over fork is never used
             self._pid = os.getpid()
         return self._f
+
+    @property
+    def storage(self) -> str:
+        """``"hdf5"`` (one file) or ``"zarr"`` (a sharded store, see :mod:`fmcw_sim._src.store`)."""
+        return "zarr" if self.path.is_dir() else "hdf5"
 
     def _read(self, name: str, index) -> np.ndarray:
         if name in _FRAME_ARRAYS and self._has_crc:
@@ -716,8 +777,8 @@ class DatasetReader:
         return data[(slice(None),) * n_lead + rest] if rest else data
 
     def close(self) -> None:
-        if self._f is not None and self._pid == os.getpid():
-            self._f.close()
+        if self._f is not None and self._pid == os.getpid() and hasattr(self._f, "close"):
+            self._f.close()  # a Zarr group holds no handle
         self._f = None
 
     def __enter__(self) -> "DatasetReader":
@@ -776,7 +837,7 @@ class DatasetReader:
             shape = tuple(rd.shape)
             clean = tuple(f["rd_clean_db"].shape) if "rd_clean_db" in f else None
             adc = (tuple(f["adc"].shape), f["adc"].dtype) if "adc" in f else None
-            self._sequence_names = tuple(sorted(k for k in f.keys() if k.startswith("sequence_")))
+            self._sequence_names = tuple(sorted(k for k in _names(f) if k.startswith("sequence_")))
         except (OSError, RuntimeError, ValueError, TypeError) as exc:
             raise DatasetError(f"{p}: corrupt data ({exc})") from None
         if len(shape) != 4:
@@ -900,9 +961,19 @@ def _io_reason(exc: BaseException) -> str:
     return os.strerror(int(m.group(1))) if m else str(exc).splitlines()[0][:200]
 
 
-def _checked_tables(f: h5py.File) -> list[str]:
+def _names(f) -> list[str]:
+    """The tables of an HDF5 file or a Zarr group (a store's manifest and chunk records
+    sit beside its arrays, and Zarr would warn about each on every listing)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Object at .* is not recognized as a component of a Zarr")
+        return list(f.keys())
+
+
+def _checked_tables(f) -> list[str]:
     """The tables covered by the ``checksums`` attribute: axes, labels, per-sequence metadata."""
-    return sorted(n for n in f.keys() if n in ("range_m", "velocity_mps", "boxes", "targets")
+    return sorted(n for n in _names(f) if n in ("range_m", "velocity_mps", "boxes", "targets")
                   or n.startswith("sequence_"))
 
 
@@ -917,6 +988,49 @@ def _frame_index(table: np.ndarray, frames: tuple[int, int]) -> tuple[np.ndarray
     return order, starts
 
 
+#: the manifest of a Zarr store (see :mod:`fmcw_sim._src.store`)
+ZARR_MANIFEST = "manifest.json"
+
+
+def read_manifest(path: Path) -> dict:
+    """The manifest of the Zarr store at ``path``; :class:`DatasetError` if there is none
+    or it is not readable JSON."""
+    m = Path(path) / ZARR_MANIFEST
+    if not m.is_file():
+        raise DatasetError(f"{path}: a Zarr store without {ZARR_MANIFEST}: not a dataset of this project, or "
+                           "one whose render never got past its start")
+    try:
+        manifest = json.loads(m.read_text())
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"{m}: unreadable manifest ({exc})") from None
+    if not isinstance(manifest, dict) or "identity" not in manifest or "n_chunks" not in manifest:
+        raise DatasetError(f"{m}: not a manifest of this project (no identity or n_chunks)")
+    return manifest
+
+
+def _open_zarr(path: Path):
+    p = str(path)
+    if not (path / "zarr.json").is_file():
+        raise DatasetError(f"{p}: is a directory, not a dataset (an HDF5 file, or a Zarr store with zarr.json)")
+    manifest = read_manifest(path)
+    if not manifest.get("complete"):
+        done = manifest.get("chunks_done", "some")
+        raise DatasetError(f"{p}: an unfinished render ({done} of {manifest['n_chunks']} chunks recorded at the "
+                           "last look); rerun the same command to finish it")
+    import zarr
+
+    try:
+        return zarr.open_group(p, mode="r")
+    except Exception as exc:  # zarr raises its own and JSON errors for a damaged zarr.json
+        raise DatasetError(f"{p}: damaged Zarr store ({type(exc).__name__}: {exc})") from None
+
+
+def _open_store(path: Path):
+    if path.is_dir():
+        return _open_zarr(path)
+    return _open_h5(path)
+
+
 def _open_h5(path: Path) -> h5py.File:
     p = str(path)
     if path.name.endswith(".partial"):
@@ -924,8 +1038,6 @@ def _open_h5(path: Path) -> h5py.File:
                            "then open the file without .partial")
     if not path.exists():
         raise DatasetError(f"{p}: dataset file does not exist")
-    if path.is_dir():
-        raise DatasetError(f"{p}: is a directory, not a dataset file")
     if not h5py.is_hdf5(p):
         raise DatasetError(f"{p}: not an HDF5 file (a dataset of this project is HDF5; is it another format?)")
     try:
@@ -938,7 +1050,8 @@ def _open_h5(path: Path) -> h5py.File:
 
 
 def open_dataset(path: str | Path) -> DatasetReader:
-    """Open a dataset for lazy random access (use as a context manager)::
+    """Open a dataset (an HDF5 file or a Zarr store) for lazy random access (use as a
+    context manager)::
 
         with fs.open_dataset("train.h5") as ds:
             x = ds.rd_db[17, 2]            # one map, (n_doppler, n_range)

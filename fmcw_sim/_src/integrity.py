@@ -131,7 +131,7 @@ def crc32(array: np.ndarray) -> int:
 
 def table_crc32(values) -> int:
     """CRC-32 of a table: a numeric array's bytes, or strings joined by NUL."""
-    if isinstance(values, np.ndarray) and values.dtype.kind not in "OSU":
+    if isinstance(values, np.ndarray) and values.dtype.kind not in "OSUT":  # T: numpy's StringDType (Zarr)
         return crc32(values)
     text = "\0".join(v.decode() if isinstance(v, bytes) else str(v) for v in np.asarray(values).reshape(-1))
     return zlib.crc32(text.encode()) & 0xFFFFFFFF

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import __version__
 from .boxes import frame_rows
-from .dataset import DatasetAttrs, DatasetWriter, open_dataset
+from .dataset import DatasetAttrs, DatasetWriter, job_identity, open_dataset
 from .core.processing import window
 from .fidelity import resolve
 from .labelling import label_paths
@@ -117,28 +117,57 @@ def render_to_file(scene: Scene, out: str | Path, *, with_adc: bool = False, pre
     return path
 
 
+def dataset_attrs(config) -> DatasetAttrs:
+    """The file attributes of a randomised dataset (one file or a store alike)."""
+    probe = config.model_copy(update={"objects": config.objects.model_copy(update={"min": 0, "max": 0})})
+    backend_name = resolve(probe.sequence_scene(0)).backend  # the same for every sequence
+    return DatasetAttrs(
+        source="simulated", radar=config.radar, generator=f"fmcw_sim {__version__} render-dataset",
+        backend=backend_name, fidelity=config.fidelity, seed=config.seed, scene_yaml=config.to_yaml(),
+        precision=config.precision, fidelity_requested=config.fidelity,
+        fidelity_reason="set in the config" if config.fidelity != "auto" else "per sequence (sequence_fidelity)",
+        power_unit="dBm")
+
+
+def _refuse_another_job(out: Path, identity: dict) -> None:
+    """A finished dataset at ``out`` made with another config is not silently replaced."""
+    from .dataset import DatasetReader, identity_difference
+    from .errors import DatasetError
+
+    out = Path(out)
+    if not out.is_file():
+        return
+    try:
+        with DatasetReader(out) as ds:
+            old = job_identity(ds.attrs, ds.shape, adc_shape=None if ds.adc is None else ds.adc.shape[2:],
+                               with_clean=ds.rd_clean_db is not None, sequence_fields=ds.sequence_fields())
+    except DatasetError:
+        raise DatasetError(f"{out}: exists and is not a readable dataset; remove it or pass --overwrite") from None
+    if old != identity:
+        raise DatasetError(f"{out}: holds a dataset made with another config ({identity_difference(old, identity)}); "
+                           "write elsewhere or pass --overwrite to replace it")
+
+
 def render_dataset_to_file(config, out: str | Path, *, with_adc: bool = False, preview: str | Path | None = None,
-                          progress: bool = False, resume: bool = True) -> Path:
+                          progress: bool = False, resume: bool = True, overwrite: bool = False) -> Path:
     """Render a randomised dataset: ``config.n_sequences`` scenes of ``config.frames`` frames.
 
     Sequence s is the scene ``config.sequence_scene(s)``; its noise is seeded by
     (seed, s, frame). Atomic and resumable like :func:`render_to_file`; the YAML of
-    every sequence's scene is stored in the dataset ``sequence_scenes``.
+    every sequence's scene is stored in the dataset ``sequence_scenes``. A finished
+    file of another config at ``out`` is refused (naming the difference) unless
+    ``overwrite``; one of the same config is rendered again. For many workers or a
+    cluster, see :func:`fmcw_sim.render_dataset_parallel` (a Zarr store).
     """
     check_writable(out, preview)
     radar = config.radar
-    probe = config.model_copy(update={"objects": config.objects.model_copy(update={"min": 0, "max": 0})})
-    backend_name = resolve(probe.sequence_scene(0)).backend  # the same for every sequence
-    attrs = DatasetAttrs(
-        source="simulated", radar=radar, generator=f"fmcw_sim {__version__} render-dataset", backend=backend_name,
-        fidelity=config.fidelity, seed=config.seed, scene_yaml=config.to_yaml(), precision=config.precision,
-        fidelity_requested=config.fidelity,
-        fidelity_reason="set in the config" if config.fidelity != "auto" else "per sequence (sequence_fidelity)",
-        power_unit="dBm",
-    )
+    attrs = dataset_attrs(config)
     n_seq, n_frames = config.n_sequences, config.frames
     shape = (n_seq, n_frames, radar.n_doppler, radar.range_bins)
     adc_shape = (radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) if with_adc else None
+    if not overwrite:
+        _refuse_another_job(out, job_identity(attrs, shape, adc_shape=adc_shape,
+                                              sequence_fields=("scene", "fidelity")))
     backend = None  # one, reused over sequences (the ray tracer keeps its compiled scenes)
     with DatasetWriter(out, attrs, shape, adc_shape=adc_shape, sequence_fields=("scene", "fidelity"),
                        resume=resume) as writer:
