@@ -30,6 +30,7 @@ import numpy as np
 from .dataset import cost_device
 from .errors import ConfigError, DatasetError
 from .fidelity import resolve
+from .integrity import OutputLock
 from .jobs import check_writable, dataset_attrs, start_backend, write_preview
 from .render import render_frame
 from .store import StoreLayout, ZarrStore, default_chunk_sequences, is_store_path
@@ -136,8 +137,16 @@ def dask_client(*, workers: int = 1, scheduler: str | None = None, timeout_s: fl
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    import dask
+
+    # Dask's nannies set MALLOC_TRIM_THRESHOLD_ in their workers, which turns off glibc's dynamic mmap
+    # threshold: every large temporary array is then mmap-ed and unmapped again, which made the `sample`
+    # level 25 % slower here (sys time). One thread per worker as Dask sets it (OMP/MKL/OpenBLAS = 1).
+    env = {k: v for k, v in dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}).items()
+           if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
     client = Client(cluster)
     try:
         yield client
@@ -198,19 +207,21 @@ def render_dataset_parallel(config, out: str | Path, *, workers: int = 1, schedu
         with contextlib.suppress(DatasetError, KeyError, TypeError, ValueError):
             chunk_sequences = int(read_manifest(out)["layout"]["chunk_sequences"])
     layout = store_layout(config, with_adc=with_adc, chunk_sequences=chunk_sequences)
-    with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client:
+    with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client, OutputLock(out):
         store = ZarrStore.prepare(out, layout, overwrite=overwrite)
         spec = {"key": _spec_key(layout), "identity": layout.identity(),
                 "config_yaml": config.to_yaml(), "path": str(out.resolve())}
+        spec_on_workers = client.scatter(spec, broadcast=True)  # sent once, not with every task
         recorded = [c for c in range(layout.n_chunks) if store.record_path(c).exists()]
-        ok = client.gather(client.map(check_chunk, [spec] * len(recorded), recorded, pure=False)) if recorded else []
+        ok = client.gather(client.map(check_chunk, [spec_on_workers] * len(recorded), recorded,
+                                      pure=False)) if recorded else []
         todo = sorted((set(range(layout.n_chunks)) - set(recorded)) | {c for c, good in zip(recorded, ok) if not good})
         from .dataset import read_manifest
 
         if todo:
             store.mark_incomplete()
         if todo or not read_manifest(out).get("complete"):
-            _run(client, spec, todo, layout, progress)
+            _run(client, spec, spec_on_workers, todo, layout, progress)
             store.finalize(cost_device=_cluster_device(client))
     if preview is not None:
         write_preview(out, preview)
@@ -223,12 +234,13 @@ def _spec_key(layout: StoreLayout) -> str:
     return identity_key(layout.identity())
 
 
-def _run(client, spec: dict, todo: list[int], layout: StoreLayout, progress: bool) -> None:
+def _run(client, spec: dict, spec_on_workers, todo: list[int], layout: StoreLayout, progress: bool) -> None:
     from dask.distributed import as_completed
 
     n_seq = sum(len(layout.sequences(c)) for c in todo)
-    futures = [client.submit(render_chunk, spec, c, pure=False, key=f"render-chunk-{c}-{spec['key'][:12]}")
-               for c in todo]
+    cost = _chunk_costs(spec, todo, layout)
+    futures = [client.submit(render_chunk, spec_on_workers, c, pure=False, priority=int(cost.get(c, 0)),
+                             key=f"render-chunk-{c}-{spec['key'][:12]}-{time.time_ns()}") for c in todo]
     with _progress(n_seq, progress) as advance:
         try:
             for fut in as_completed(futures):
@@ -236,6 +248,33 @@ def _run(client, spec: dict, todo: list[int], layout: StoreLayout, progress: boo
         except BaseException:
             client.cancel(futures)
             raise
+
+
+#: above this many sequences the client does not draw every scene to order the chunks (0.3 ms each)
+_ORDER_MAX_SEQUENCES = 50_000
+
+
+def _chunk_costs(spec: dict, todo: list[int], layout: StoreLayout) -> dict[int, float]:
+    """A rough cost of each chunk (scatterers of its scenes: a pedestrian has 16, a
+    cyclist's wheels about 15 per spoke), so that the dearest chunks start first and
+    the job does not end waiting on one slow chunk (longest-processing-time-first).
+    Empty for jobs too large to draw every scene on the client."""
+    if sum(len(layout.sequences(c)) for c in todo) > _ORDER_MAX_SEQUENCES:
+        return {}
+    import yaml
+
+    from .randomize import dataset_config_from_dict
+    from .targets import CyclistTarget, PedestrianTarget
+
+    config = dataset_config_from_dict(yaml.safe_load(spec["config_yaml"]))
+
+    def scatterers(t) -> float:
+        if isinstance(t, CyclistTarget):
+            return 15.0 * t.n_spokes
+        return 16.0 if isinstance(t, PedestrianTarget) else 1.0
+
+    return {c: sum(1.0 + sum(scatterers(t) for t in config.sequence_scene(s).targets) for s in layout.sequences(c))
+            for c in todo}
 
 
 @contextlib.contextmanager

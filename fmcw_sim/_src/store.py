@@ -122,6 +122,8 @@ class ZarrStore:
         self.path = Path(path)
         self.layout = layout
         self._group = None
+        self._arrays: dict = {}
+        self._key: str | None = None
 
     # ------------------------------------------------------------------ coordinator side
     @classmethod
@@ -235,6 +237,19 @@ class ZarrStore:
             self._group = zarr.open_group(str(self.path), mode="r+")
         return self._group
 
+    def array(self, name: str):
+        """One array of the store, opened once (its metadata is read at the first use)."""
+        if name not in self._arrays:
+            self._arrays[name] = self.group()[name]
+        return self._arrays[name]
+
+    @property
+    def key(self) -> str:
+        """The job's identity key, as every chunk record carries it."""
+        if self._key is None:
+            self._key = identity_key(self.layout.identity())
+        return self._key
+
     def record_path(self, chunk: int) -> Path:
         return self.path / RECORDS / f"{chunk:08d}.json"
 
@@ -247,7 +262,7 @@ class ZarrStore:
     def chunk_ok(self, chunk: int) -> bool:
         """Whether chunk ``chunk`` is done: its record exists and its content hashes to it."""
         rec = self.read_record(chunk)
-        if rec is None or rec.get("key") != identity_key(self.layout.identity()):
+        if rec is None or rec.get("key") != self.key:
             return False
         try:
             return chunk_digest(self._read_chunk_arrays(chunk), rec) == rec.get("sha256")
@@ -262,10 +277,11 @@ class ZarrStore:
             pass
 
     def _read_chunk_arrays(self, chunk: int) -> dict[str, np.ndarray]:
-        g = self.group()
         seqs = self.layout.sequences(chunk)
         sl = slice(seqs.start, seqs.stop)
-        return {name: np.asarray(g[name][sl]) for name in FRAME_ARRAYS + ("frame_crc",) if name in g}
+        names = ["rd_db", "frame_crc"] + (["rd_clean_db"] if self.layout.with_clean else []) + \
+            (["adc"] if self.layout.adc_shape is not None else [])
+        return {name: np.asarray(self.array(name)[sl]) for name in names}
 
     def write_chunk(self, chunk: int, arrays: Mapping[str, np.ndarray], *, boxes: np.ndarray, targets: np.ndarray,
                     sequences: Mapping[str, list[str]], render_seconds: float, startup_seconds: float = 0.0,
@@ -317,10 +333,9 @@ class ZarrStore:
             raise ValueError(f"chunk {chunk}: per-sequence fields {sorted(sequences)} of {n} each expected "
                              f"({', '.join(lay.sequence_fields)})")
         self.discard(chunk)  # from here on the chunk is not done until its new record lands
-        g = self.group()
         for name, a in data.items():
-            g[name][seqs.start:seqs.stop] = a
-        rec = {"chunk": chunk, "sequences": [seqs.start, seqs.stop], "key": identity_key(lay.identity()),
+            self.array(name)[seqs.start:seqs.stop] = a
+        rec = {"chunk": chunk, "sequences": [seqs.start, seqs.stop], "key": self.key,
                "boxes": boxes.tolist(), "targets": targets.tolist(),
                "sequence_fields": {k: [str(x) for x in v] for k, v in sequences.items()},
                "render_seconds": float(render_seconds), "startup_seconds": float(startup_seconds),
