@@ -48,8 +48,9 @@ def _render_dataset(args) -> int:
         raise ConfigError("--workers", f"must be an integer >= 1, got {args.workers}")
     if args.chunk_sequences is not None and args.chunk_sequences < 1:
         raise ConfigError("--chunk-sequences", f"must be an integer >= 1, got {args.chunk_sequences}")
-    p = Path(args.output)
-    zarr_out = p.suffix.lower() == ".zarr"
+    url = "://" in args.output and not args.output.startswith("file://")
+    p = args.output if url else Path(args.output)  # an fsspec URL (s3://bucket/x.zarr) stays as written
+    zarr_out = args.output.rstrip("/").lower().endswith(".zarr")
     if not zarr_out:
         out = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "-o/--output")
         if args.workers > 1 or args.scheduler:
@@ -82,9 +83,11 @@ def _render_dataset(args) -> int:
 def _convert(args) -> int:
     from ._src.store import convert_dataset
 
+    url = "://" in args.output
     dst = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "OUTPUT") if not args.output.lower().endswith(".zarr") \
-        else Path(args.output)
-    if Path(args.dataset).resolve() == dst.resolve():
+        else (args.output if url else Path(args.output))
+    if args.dataset == args.output or (not url and "://" not in args.dataset
+                                       and Path(args.dataset).resolve() == Path(dst).resolve()):
         raise ConfigError("OUTPUT", "is the input itself; give another path")
     path = convert_dataset(args.dataset, dst, chunk_sequences=args.chunk_sequences, overwrite=args.overwrite)
     print(f"wrote {path}")

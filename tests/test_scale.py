@@ -221,3 +221,33 @@ def test_torch_dataset_reads_files_and_stores_with_two_loader_workers(two_worker
                 w.commit()
         assert RDFrames(fake).fields == ("noisy",)
         RDFrames(fake, fields=("noisy", "clean"))
+
+
+def test_a_store_on_object_storage_through_fsspec(two_workers):
+    """Workers that write to object storage (an fsspec URL; ``memory://`` here, shared by
+    the threads of an in-process cluster, as ``s3://`` is by the machines of a real one):
+    the same chunks, the same bytes, readable and verifiable by URL."""
+    from dask.distributed import LocalCluster
+
+    url = f"memory://fmcw-test-{os.getpid()}/train.zarr"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        assert _render(url, "--scheduler", cluster.scheduler_address) == 0
+        assert _chunks_url(url) == _chunks(two_workers)
+        _same_content(url, two_workers)
+        assert fs.verify_dataset(url).ok
+        # a lost record (a worker that died before its PUT) is found and redone by the rerun
+        import fsspec
+
+        fsys, root = fsspec.core.url_to_fs(url)
+        fsys.rm_file(f"{root}/_chunks/00000004.json")
+        assert not fs.verify_dataset(url).ok
+        assert _render(url, "--scheduler", cluster.scheduler_address) == 0
+        assert _chunks_url(url) == _chunks(two_workers)
+        fsys.rm(root, recursive=True)
+
+
+def _chunks_url(url) -> dict:
+    import fsspec
+
+    fsys, root = fsspec.core.url_to_fs(url)
+    return json.loads(fsys.cat_file(f"{root}/manifest.json"))["chunks"]

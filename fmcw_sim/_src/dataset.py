@@ -54,7 +54,7 @@ from . import __version__
 from .boxes import BOX_COLUMNS, CLASSES, TARGET_COLUMNS, Box, empty_targets, validate_boxes
 from .db import POWER_UNITS
 from .errors import DatasetError
-from .integrity import OutputLock, check_room, crc32, room_left_bytes, table_crc32
+from .integrity import Location, OutputLock, check_room, crc32, is_url, room_left_bytes, table_crc32
 from .radar import RadarConfig, radar_from_dict
 
 #: the layout version this module writes; readers accept it and every older one
@@ -715,7 +715,7 @@ class DatasetReader:
     """
 
     def __init__(self, path: str | Path):
-        self.path = Path(path)
+        self.path = path if is_url(path) else Path(path)  # a Zarr store on object storage keeps its URL
         self._f: h5py.File | None = None
         self._pid = -1
         self._check()
@@ -731,7 +731,7 @@ class DatasetReader:
     @property
     def storage(self) -> str:
         """``"hdf5"`` (one file) or ``"zarr"`` (a sharded store, see :mod:`fmcw_sim._src.store`)."""
-        return "zarr" if self.path.is_dir() else "hdf5"
+        return "zarr" if is_url(self.path) or self.path.is_dir() else "hdf5"
 
     def _read(self, name: str, index) -> np.ndarray:
         if name in _FRAME_ARRAYS and self._has_crc:
@@ -992,15 +992,20 @@ def _frame_index(table: np.ndarray, frames: tuple[int, int]) -> tuple[np.ndarray
 ZARR_MANIFEST = "manifest.json"
 
 
-def read_manifest(path: Path) -> dict:
-    """The manifest of the Zarr store at ``path``; :class:`DatasetError` if there is none
-    or it is not readable JSON."""
-    m = Path(path) / ZARR_MANIFEST
-    if not m.is_file():
-        raise DatasetError(f"{path}: a Zarr store without {ZARR_MANIFEST}: not a dataset of this project, or "
+def read_manifest(path) -> dict:
+    """The manifest of the Zarr store at ``path`` (a local folder or an fsspec URL);
+    :class:`DatasetError` if there is none or it is not readable JSON."""
+    loc = path if isinstance(path, Location) else Location(path)
+    m = f"{loc}/{ZARR_MANIFEST}"
+    try:
+        present = loc.is_file(ZARR_MANIFEST)
+    except OSError as exc:  # object storage that cannot be reached
+        raise DatasetError(f"{loc}: cannot be read ({exc})") from None
+    if not present:
+        raise DatasetError(f"{loc}: a Zarr store without {ZARR_MANIFEST}: not a dataset of this project, or "
                            "one whose render never got past its start")
     try:
-        manifest = json.loads(m.read_text())
+        manifest = json.loads(loc.read_text(ZARR_MANIFEST))
     except (OSError, ValueError) as exc:
         raise DatasetError(f"{m}: unreadable manifest ({exc})") from None
     if not isinstance(manifest, dict) or "identity" not in manifest or "n_chunks" not in manifest:
@@ -1008,9 +1013,9 @@ def read_manifest(path: Path) -> dict:
     return manifest
 
 
-def _open_zarr(path: Path):
+def _open_zarr(path):
     p = str(path)
-    if not (path / "zarr.json").is_file():
+    if not Location(path).is_file("zarr.json"):
         raise DatasetError(f"{p}: is a directory, not a dataset (an HDF5 file, or a Zarr store with zarr.json)")
     manifest = read_manifest(path)
     if not manifest.get("complete"):
@@ -1025,7 +1030,9 @@ def _open_zarr(path: Path):
         raise DatasetError(f"{p}: damaged Zarr store ({type(exc).__name__}: {exc})") from None
 
 
-def _open_store(path: Path):
+def _open_store(path):
+    if is_url(path):
+        return _open_zarr(path)
     if path.is_dir():
         return _open_zarr(path)
     return _open_h5(path)

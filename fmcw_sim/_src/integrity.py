@@ -208,3 +208,103 @@ def check_room(path: str | Path, *, disk_bytes: int, memory_bytes: int, what: st
     if avail is not None and memory_bytes > avail:
         raise DatasetError(f"{path}: {what} needs about {_gib(memory_bytes)} of memory to track its frames but "
                            f"{_gib(avail)} is available; make a smaller job (fewer sequences or frames)")
+
+
+# ------------------------------------------------------------------ where a store lives
+def is_url(path) -> bool:
+    """Whether ``path`` is an fsspec URL (``s3://bucket/x.zarr``, ``gs://``, ``memory://``)
+    rather than a local path."""
+    return isinstance(path, str) and "://" in path and not path.startswith("file://")
+
+
+class Location:
+    """A folder on the local filesystem or behind an fsspec URL (object storage), with
+    the few operations a sharded store needs. ``write_atomic`` is a temporary file
+    renamed into place locally, and one PUT on object storage (where an object appears
+    whole or not at all)."""
+
+    def __init__(self, path):
+        self.remote = is_url(path)
+        if self.remote:
+            import fsspec
+
+            self.url = str(path).rstrip("/")
+            self.fs, self.root = fsspec.core.url_to_fs(self.url)
+        else:
+            self.url = str(path)
+            self.root = Path(path)
+
+    def __str__(self) -> str:
+        return self.url
+
+    def _p(self, rel: str):
+        return f"{self.root}/{rel}" if self.remote else self.root / rel
+
+    def exists(self, rel: str = "") -> bool:
+        if self.remote:
+            return bool(self.fs.exists(self._p(rel) if rel else self.root))
+        return (self._p(rel) if rel else self.root).exists()
+
+    def is_file(self, rel: str) -> bool:
+        return bool(self.fs.isfile(self._p(rel))) if self.remote else self._p(rel).is_file()
+
+    def is_folder(self) -> bool:
+        if self.remote:
+            return bool(self.fs.isdir(self.root))
+        return self.root.is_dir()
+
+    def is_empty(self) -> bool:
+        if self.remote:
+            return not self.fs.exists(self.root) or not self.fs.ls(self.root, detail=False)
+        return not self.root.exists() or not any(self.root.iterdir())
+
+    def read_text(self, rel: str) -> str:
+        if self.remote:
+            return self.fs.cat_file(self._p(rel)).decode()
+        return self._p(rel).read_text()
+
+    def write_atomic(self, rel: str, text: str) -> None:
+        if self.remote:
+            self.fs.pipe_file(self._p(rel), text.encode())
+            return
+        path = self._p(rel)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+
+    def remove(self, rel: str) -> None:
+        try:
+            if self.remote:
+                self.fs.rm_file(self._p(rel))
+            else:
+                self._p(rel).unlink()
+        except FileNotFoundError:
+            pass
+
+    def names(self, rel: str, suffix: str) -> list[str]:
+        """Names of the files directly in ``rel`` that end in ``suffix`` (temporary files excluded)."""
+        if self.remote:
+            try:
+                found = self.fs.ls(self._p(rel), detail=False)
+            except FileNotFoundError:
+                return []
+            names = [str(f).rstrip("/").rsplit("/", 1)[-1] for f in found]
+        else:
+            folder = self._p(rel)
+            names = [p.name for p in folder.iterdir()] if folder.is_dir() else []
+        return sorted(n for n in names if n.endswith(suffix) and not n.startswith("."))
+
+    def make(self) -> None:
+        if not self.remote:
+            self.root.mkdir(parents=True, exist_ok=True)
+
+    def remove_all(self) -> None:
+        if self.remote:
+            if self.fs.exists(self.root):
+                self.fs.rm(self.root, recursive=True)
+        else:
+            shutil.rmtree(self.root)

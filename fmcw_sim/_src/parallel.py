@@ -30,7 +30,8 @@ import numpy as np
 from .dataset import cost_device
 from .errors import ConfigError, DatasetError
 from .fidelity import resolve
-from .integrity import OutputLock
+from .dataset import read_manifest
+from .integrity import OutputLock, is_url
 from .jobs import check_writable, dataset_attrs, start_backend, write_preview
 from .render import render_frame
 from .store import StoreLayout, ZarrStore, default_chunk_sequences, is_store_path
@@ -196,28 +197,29 @@ def render_dataset_parallel(config, out: str | Path, *, workers: int = 1, schedu
         ``out`` holds a dataset of another config (naming the difference), or is not
         writable.
     """
-    out = Path(out)
+    remote = is_url(out)
+    out = out if remote else Path(out)
     if not is_store_path(out):
         raise ConfigError("output", f"{str(out)!r}: parallel rendering writes a Zarr store; give a path ending in "
                           ".zarr (fmcw-sim convert makes a single .h5 file of it)")
-    check_writable(out.with_name(out.name + ".probe"), preview)
-    if chunk_sequences is None and (out / "manifest.json").is_file():  # a rerun keeps the store's chunking
-        from .dataset import read_manifest
-
-        with contextlib.suppress(DatasetError, KeyError, TypeError, ValueError):
+    if not remote:
+        check_writable(out.with_name(out.name + ".probe"), preview)
+    if chunk_sequences is None:  # a rerun keeps the store's chunking
+        with contextlib.suppress(DatasetError, KeyError, TypeError, ValueError, OSError):
             chunk_sequences = int(read_manifest(out)["layout"]["chunk_sequences"])
     layout = store_layout(config, with_adc=with_adc, chunk_sequences=chunk_sequences)
-    with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client, OutputLock(out):
+    # one coordinator per store: a lock file beside a local store (object storage has no locks:
+    # run one job per URL)
+    lock = contextlib.nullcontext() if remote else OutputLock(out)
+    with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client, lock:
         store = ZarrStore.prepare(out, layout, overwrite=overwrite)
         spec = {"key": _spec_key(layout), "identity": layout.identity(),
-                "config_yaml": config.to_yaml(), "path": str(out.resolve())}
+                "config_yaml": config.to_yaml(), "path": out if remote else str(out.resolve())}
         spec_on_workers = client.scatter(spec, broadcast=True)  # sent once, not with every task
-        recorded = [c for c in range(layout.n_chunks) if store.record_path(c).exists()]
+        recorded = sorted(store.recorded())
         ok = client.gather(client.map(check_chunk, [spec_on_workers] * len(recorded), recorded,
                                       pure=False)) if recorded else []
         todo = sorted((set(range(layout.n_chunks)) - set(recorded)) | {c for c, good in zip(recorded, ok) if not good})
-        from .dataset import read_manifest
-
         if todo:
             store.mark_incomplete()
         if todo or not read_manifest(out).get("complete"):

@@ -28,8 +28,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +40,7 @@ from .boxes import BOX_COLUMNS, CLASSES, TARGET_COLUMNS, validate_boxes
 from .dataset import (FORMAT_VERSION, ZARR_MANIFEST, DatasetAttrs, _checked_tables, identity_difference,
                       identity_key, job_identity, read_manifest, sequence_table)
 from .errors import DatasetError
-from .integrity import crc32, table_crc32
+from .integrity import Location, crc32, is_url, table_crc32
 
 #: the arrays with a CRC per frame, in the order of the frame_crc columns (as in .dataset)
 FRAME_ARRAYS = ("rd_db", "rd_clean_db", "adc")
@@ -52,8 +50,9 @@ _TARGET_CHUNK_BYTES = 8 << 20
 
 
 def is_store_path(path: str | Path) -> bool:
-    """Whether an output path names a Zarr store (``.zarr``) rather than an HDF5 file."""
-    return Path(path).suffix.lower() == ".zarr"
+    """Whether an output path names a Zarr store (``.zarr``, a local folder or an fsspec
+    URL such as ``s3://bucket/train.zarr``) rather than an HDF5 file."""
+    return str(path).rstrip("/").lower().endswith(".zarr")
 
 
 def default_chunk_sequences(n_frames: int, map_shape: tuple[int, int], adc_shape=None, with_clean=True) -> int:
@@ -62,15 +61,6 @@ def default_chunk_sequences(n_frames: int, map_shape: tuple[int, int], adc_shape
     if adc_shape is not None:
         per_seq += n_frames * 8 * int(np.prod(adc_shape))
     return max(1, min(64, _TARGET_CHUNK_BYTES // max(per_seq, 1)))
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 @dataclass(frozen=True)
@@ -119,7 +109,8 @@ class ZarrStore:
     :meth:`write_chunk`), gathered and sealed by :meth:`finalize`."""
 
     def __init__(self, path: str | Path, layout: StoreLayout):
-        self.path = Path(path)
+        self.loc = Location(path)
+        self.path = path if is_url(path) else Path(path)
         self.layout = layout
         self._group = None
         self._arrays: dict = {}
@@ -137,15 +128,16 @@ class ZarrStore:
             project) or a store made by another job (config, seed, shapes, chunking),
             naming the difference, unless ``overwrite``.
         """
-        path = Path(path)
+        path = path if is_url(path) else Path(path)
+        loc = Location(path)
         ident = layout.identity()
-        if path.exists() and not path.is_dir():
+        if not loc.remote and path.exists() and not path.is_dir():
             if not overwrite:
                 raise DatasetError(f"{path}: exists and is not a Zarr store; remove it or pass --overwrite")
             path.unlink()
-        if path.is_dir() and any(path.iterdir()):
+        if not loc.is_empty():
             try:
-                manifest = read_manifest(path)
+                manifest = read_manifest(loc)
             except DatasetError:
                 if not overwrite:
                     raise DatasetError(f"{path}: a folder that is not a dataset store of this project; remove "
@@ -161,7 +153,7 @@ class ZarrStore:
                 store = cls(path, layout)
                 store._check_arrays()
                 return store
-            shutil.rmtree(path)
+            loc.remove_all()
         store = cls(path, layout)
         store._create()
         return store
@@ -170,8 +162,8 @@ class ZarrStore:
         import zarr
 
         lay = self.layout
-        self.path.mkdir(parents=True, exist_ok=True)
-        g = zarr.open_group(str(self.path), mode="w")
+        self.loc.make()
+        g = zarr.open_group(self.loc.url, mode="w")
         n_seq, n_frames = lay.shape[:2]
         k = lay.chunk_sequences
         g.create_array("rd_db", shape=lay.shape, dtype="float32", chunks=(k, n_frames) + lay.shape[2:],
@@ -188,7 +180,6 @@ class ZarrStore:
         for name, axis in (("range_m", radar.range_axis_m), ("velocity_mps", radar.velocity_axis_mps)):
             a = g.create_array(name, shape=axis.shape, dtype="float64")
             a[...] = axis
-        (self.path / RECORDS).mkdir(exist_ok=True)
         self._write_manifest(complete=False, chunks={})
         self._group = g
 
@@ -213,12 +204,12 @@ class ZarrStore:
                     "seed": lay.attrs.seed, "n_chunks": lay.n_chunks, "chunks_done": chunks_done,
                     "complete": complete, "chunks": dict(chunks),
                     "written": time.strftime("%Y-%m-%dT%H:%M:%S")}
-        _atomic_write(self.path / ZARR_MANIFEST, json.dumps(manifest, indent=1, sort_keys=True))
+        self.loc.write_atomic(ZARR_MANIFEST, json.dumps(manifest, indent=1, sort_keys=True))
 
     def mark_incomplete(self) -> None:
         """Before chunks of a sealed store are rendered again: readers refuse it until
         :meth:`finalize`."""
-        m = read_manifest(self.path)
+        m = read_manifest(self.loc)
         if m.get("complete"):
             self._write_manifest(complete=False, chunks=m.get("chunks", {}), chunks_done=m.get("chunks_done", 0))
 
@@ -227,14 +218,14 @@ class ZarrStore:
     def open(cls, path: str | Path) -> "ZarrStore":
         """Reopen a prepared store for writing chunks (on a worker): the layout comes from
         its manifest."""
-        m = read_manifest(Path(path))
+        m = read_manifest(path)
         return cls(path, StoreLayout.from_json(m["layout"]))
 
     def group(self):
         if self._group is None:
             import zarr
 
-            self._group = zarr.open_group(str(self.path), mode="r+")
+            self._group = zarr.open_group(self.loc.url, mode="r+")
         return self._group
 
     def array(self, name: str):
@@ -250,12 +241,20 @@ class ZarrStore:
             self._key = identity_key(self.layout.identity())
         return self._key
 
-    def record_path(self, chunk: int) -> Path:
-        return self.path / RECORDS / f"{chunk:08d}.json"
+    @staticmethod
+    def record_name(chunk: int) -> str:
+        return f"{RECORDS}/{chunk:08d}.json"
+
+    def has_record(self, chunk: int) -> bool:
+        return self.loc.is_file(self.record_name(chunk))
+
+    def recorded(self) -> set[int]:
+        """Chunks with a record (one listing, not one request per chunk)."""
+        return {int(n[:-5]) for n in self.loc.names(RECORDS, ".json") if n[:-5].isdigit()}
 
     def read_record(self, chunk: int) -> dict | None:
         try:
-            return json.loads(self.record_path(chunk).read_text())
+            return json.loads(self.loc.read_text(self.record_name(chunk)))
         except (OSError, ValueError):
             return None
 
@@ -271,10 +270,7 @@ class ZarrStore:
 
     def discard(self, chunk: int) -> None:
         """Forget a chunk's record (before it is written again)."""
-        try:
-            self.record_path(chunk).unlink()
-        except FileNotFoundError:
-            pass
+        self.loc.remove(self.record_name(chunk))
 
     def _read_chunk_arrays(self, chunk: int) -> dict[str, np.ndarray]:
         seqs = self.layout.sequences(chunk)
@@ -341,7 +337,7 @@ class ZarrStore:
                "render_seconds": float(render_seconds), "startup_seconds": float(startup_seconds),
                "worker": worker, "written": time.strftime("%Y-%m-%dT%H:%M:%S")}
         rec["sha256"] = chunk_digest(data, rec)
-        _atomic_write(self.record_path(chunk), json.dumps(rec))
+        self.loc.write_atomic(self.record_name(chunk), json.dumps(rec))
         return rec
 
     # ------------------------------------------------------------------ sealing
@@ -394,7 +390,7 @@ class ZarrStore:
 
     def progress(self) -> int:
         """Chunks with a record (done or being checked)."""
-        return sum(1 for _ in (self.path / RECORDS).glob("*.json"))
+        return len(self.recorded())
 
 
 def _rows(rows, width: int, dtype) -> np.ndarray:
@@ -456,8 +452,8 @@ def verify_dataset(path: str | Path) -> VerifyReport:
     """
     from .dataset import open_dataset
 
-    path = Path(path)
-    if path.is_dir():
+    path = path if is_url(path) else Path(path)
+    if is_url(path) or path.is_dir():
         m = read_manifest(path)
         store = ZarrStore(path, StoreLayout.from_json(m["layout"]))
         bad, missing, checked = [], [], 0
@@ -506,7 +502,8 @@ def convert_dataset(src: str | Path, dst: str | Path, *, chunk_sequences: int | 
     label, per-sequence field and attribute as it is (the costs included)."""
     from .dataset import DatasetWriter, open_dataset
 
-    src, dst = Path(src), Path(dst)
+    src = src if is_url(src) else Path(src)
+    dst = dst if is_url(dst) else Path(dst)
     with open_dataset(src) as ds:
         attrs = ds.attrs
         fields = ds.sequence_fields()
@@ -514,7 +511,7 @@ def convert_dataset(src: str | Path, dst: str | Path, *, chunk_sequences: int | 
         with_clean = ds.rd_clean_db is not None
         if is_store_path(dst):
             k = chunk_sequences or default_chunk_sequences(ds.n_frames, ds.map_shape, adc_shape, with_clean)
-            if dst.exists() and not overwrite:
+            if not Location(dst).is_empty() and not overwrite:
                 raise DatasetError(f"{dst}: exists; pass --overwrite to replace it")
             layout = StoreLayout(attrs.replace(render_seconds=0.0, startup_seconds=0.0), ds.shape, k, adc_shape,
                                  with_clean, fields)
