@@ -137,3 +137,24 @@ def test_phase_noise_keeps_power_and_grows_with_range():
         mask = fs.boxes.box_mask(f.boxes, f.rd_db.shape, dilate=2)
         return 10 * np.log10(np.clip(noisy - clean, 0, None)[~mask].sum() / noisy[mask].sum())
     assert spread(8.0) - spread(2.0) == pytest.approx(20 * np.log10(4.0), abs=3.0)
+
+
+@pytest.mark.parametrize("gain_db, phase_deg", [(0.5, 0.0), (0.0, 3.0), (1.0, -5.0), (-0.7, 8.0)])
+def test_iq_imbalance_is_a_q_branch_with_gain_and_lagging_phase(gain_db, phase_deg):
+    """Sample by sample: a tone cos(wt) + j sin(wt) comes out as cos(wt) + j g sin(wt - phi),
+    the Q branch's gain g and phase error phi against I (the module's model; Razavi, RF
+    Microelectronics, 2nd ed., sec. 4.2.3). The image power alone (the test above) cannot
+    tell phi from -phi or the image's sign; this can, to 1e-12."""
+    g, phi = 10 ** (gain_db / 20), np.deg2rad(phase_deg)
+    wt = 2 * np.pi * 0.137 * np.arange(97)
+    x = np.exp(1j * wt)
+    want = np.cos(wt) + 1j * g * np.sin(wt - phi)
+    np.testing.assert_allclose(iq_imbalance(x, gain_db=gain_db, phase_deg=phase_deg), want, rtol=0, atol=1e-12)
+    assert iq_imbalance(x.astype(np.complex64), gain_db=gain_db, phase_deg=phase_deg).dtype == np.complex64
+
+
+def test_a_perfect_iq_receiver_has_infinite_image_rejection_and_no_warning():
+    """g = 1, phi = 0: K2 = 0 exactly, so the rejection is infinite (not a division by zero)."""
+    assert image_rejection_db(0.0, 0.0) == float("inf")
+    x = np.exp(2j * np.pi * 0.1 * np.arange(16))
+    np.testing.assert_array_equal(iq_imbalance(x, gain_db=0.0, phase_deg=0.0), x)

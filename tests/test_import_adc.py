@@ -360,3 +360,133 @@ def test_unknown_radar_names_the_library_argument_and_the_cli_flag(tmp_path, cap
     assert main(["import-adc", str(capture), "--radar", "no-such-radar", "-o", str(tmp_path / "o.h5")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fmcw-sim: error: --radar: 'no-such-radar' is neither a preset")
+
+
+def _xwr(**changes):
+    base = fs.load_preset(PRESET).model_dump()
+    base.update(changes)
+    return fs.radar_from_dict(base)
+
+
+@pytest.mark.parametrize("kwargs, field, words", [
+    ({"codes": "int12"}, "--codes", ["unknown value 'int12'", "allowed: auto, uint16, signed"]),
+    ({"iq_order": "qi"}, "--iq-order", ["unknown value 'qi'", "allowed: iq, iiqq"]),
+    ({"nonfinite": "drop"}, "--nonfinite", ["unknown value 'drop'", "allowed: error, zero"]),
+])
+def test_load_adc_names_the_option_and_what_is_allowed(tmp_path, kwargs, field, words):
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = _xwr()
+    p = tmp_path / "c.npy"
+    np.save(p, np.zeros((radar.chirps_per_frame, radar.n_channels, radar.samples_per_chirp), np.complex64))
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(p, radar, **kwargs)
+    assert info.value.field == field and all(w in info.value.message for w in words), str(info.value)
+
+
+def _capture_errors(tmp_path, monkeypatch):
+    """(file, expected field, words in the message) for every refusal of a capture file."""
+    radar = _xwr()
+    shape = (radar.chirps_per_frame, radar.n_channels, radar.samples_per_chirp)
+    cases = []
+    p = tmp_path / "missing.npy"
+    cases.append((p, "FILE", [f"{str(p)!r} does not exist"]))
+    p = tmp_path / "garbage.npy"
+    p.write_bytes(b"not an npy file at all")
+    cases.append((p, "FILE", [f"{str(p)!r} is not a readable .npy array"]))
+    p = tmp_path / "pickled.npy"  # an object array needs pickle to load: refused, never unpickled
+    np.save(p, np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    cases.append((p, "FILE", [f"{str(p)!r} is not a readable .npy array"]))  # mmap refuses object dtypes too
+    p = tmp_path / "empty.npy"
+    np.save(p, np.zeros((0, 4), np.complex64))
+    cases.append((p, "FILE", ["empty.npy holds an empty array of shape (0, 4): no samples"]))
+    p = tmp_path / "text.npy"
+    np.save(p, np.array(["a", "b"]))
+    cases.append((p, "FILE", ["text.npy holds <U1 values; a capture holds numbers"]))
+    p = tmp_path / "nan.npy"
+    a = np.zeros((2,) + shape, np.complex64)
+    a[1, 0, 0, 3] = np.nan
+    np.save(p, a)
+    cases.append((p, "FILE", ["nan.npy holds 1 NaN or infinite samples (at index 1 of its first axis)",
+                              "--nonfinite zero"]))
+    p = tmp_path / "real.npy"
+    np.save(p, np.zeros(shape, np.float32))
+    cases.append((p, "radar.sampling", ["is 'complex' but the file holds real samples"]))
+    p = tmp_path / "five_d.npy"
+    np.save(p, np.zeros((1, 1) + shape, np.complex64))
+    cases.append((p, "FILE", ["array of shape (1, 1, 128, 8, 256)" if shape == (128, 8, 256) else "array of shape",
+                              "expected (chirps, samples)"]))
+    p = tmp_path / "samples.npy"
+    np.save(p, np.zeros(shape[:2] + (shape[2] + 2,), np.complex64))
+    cases.append((p, "radar.samples_per_chirp", [f"is {shape[2]} but the capture has {shape[2] + 2} samples"]))
+    p = tmp_path / "chirps.npy"
+    np.save(p, np.zeros((shape[0] - 1,) + shape[1:], np.complex64))
+    cases.append((p, "radar.chirps_per_frame", [f"is {shape[0]} but the capture has {shape[0] - 1} chirps"]))
+    p = tmp_path / "channels.npy"
+    np.save(p, np.zeros((shape[0], 3, shape[2]), np.complex64))
+    cases.append((p, "radar.n_rx", [f"n_tx * n_rx = {shape[1]} but the capture has 3 channels"]))
+    p = tmp_path / "c.dat"
+    p.write_bytes(b"\0\0")
+    cases.append((p, "FILE", ["unknown capture format '.dat'; allowed: .npy, .bin"]))
+    p = tmp_path / "empty.bin"
+    p.write_bytes(b"")
+    cases.append((p, "FILE", ["empty.bin is empty: no samples"]))
+    return radar, cases
+
+
+def test_every_capture_refusal_names_its_field_and_reason(tmp_path, monkeypatch):
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar, cases = _capture_errors(tmp_path, monkeypatch)
+    for path, field, words in cases:
+        with pytest.raises(fs.ConfigError) as info:
+            load_adc_counted(path, radar)
+        assert info.value.field == field, (path.name, str(info.value))
+        missing = [w for w in words if w not in info.value.message]
+        assert not missing, (path.name, str(info.value), missing)
+
+
+@pytest.mark.parametrize("suffix", [".npy", ".bin"])
+def test_a_capture_larger_than_half_the_memory_is_refused_before_it_is_read(tmp_path, monkeypatch, suffix):
+    """The budget: complex128 codes plus the cube made of them, 3 x 16 bytes a sample (.npy),
+    3 x 8 bytes per stored byte (.bin), against half the available memory; refused with
+    the figures, before the samples are read."""
+    from fmcw_sim._src import integrity
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = _xwr()
+    n = radar.chirps_per_frame * radar.n_channels * radar.samples_per_chirp
+    p = tmp_path / f"c{suffix}"
+    if suffix == ".npy":
+        np.save(p, np.zeros((radar.chirps_per_frame, radar.n_channels, radar.samples_per_chirp), np.complex64))
+        need = n * 16 * 3
+    else:
+        np.zeros(2 * n, "<i2").tofile(p)
+        need = p.stat().st_size * 8 * 3
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: int(need / 0.5) - 1)  # just too little
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(p, radar)
+    assert info.value.field == "FILE" and "split the capture" in info.value.message
+    assert "more than half of the" in info.value.message
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: int(need / 0.5) + 16)  # just enough
+    cube, zeroed = load_adc_counted(p, radar)
+    assert cube.shape == (1, radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp) and zeroed == 0
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: None)  # unknown: no check
+    assert load_adc_counted(p, radar)[0].shape == cube.shape
+
+
+def test_nonfinite_zero_sets_them_to_zero_and_counts_them(tmp_path):
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = _xwr()
+    shape = (radar.chirps_per_frame, radar.n_channels, radar.samples_per_chirp)
+    a = np.ones((3,) + shape, np.complex64)
+    a[0, 1, 2, 3] = np.nan
+    a[2, 0, 0, 0] = np.inf
+    a[2, 5, 1, 7] = -np.inf + 1j
+    p = tmp_path / "c.npy"
+    np.save(p, a)
+    cube, zeroed = load_adc_counted(p, radar, nonfinite="zero")
+    assert zeroed == 3 and np.isfinite(cube).all()
+    assert cube[0, 2, 1, 3] == 0 and cube[2, 0, 0, 0] == 0 and cube[2, 1, 5, 7] == 0  # (frames, channels, chirps, samples)
+    assert np.count_nonzero(cube == 0) == 3
