@@ -105,3 +105,180 @@ def test_derived_quantities_report_their_closed_forms(preset):
     assert set(got) == set(want)
     for name, value in want.items():
         assert got[name] == pytest.approx(value, rel=1e-12), name
+
+
+# ------------------------------------------------------------------ slow-time STFT
+@pytest.mark.parametrize("window", ["rect", "hann"])
+@pytest.mark.parametrize("k", [0, 3, -5])
+def test_stft_of_tones_reads_their_power_on_their_bins(window, k):
+    """Range-summed, channel-averaged STFT (fmcw_sim._src.core.stft): a slow-time tone on an
+    FFT bin k of the segment length reads its power |A|^2 at index n_fft // 2 + k (positive
+    frequencies above the centre, numpy's fftshift), the window's coherent gain divided
+    out; tones in two range bins add in power, two channels average. Segments start
+    every ``hop`` chirps: floor((N - segment) / hop) + 1 of them."""
+    from fmcw_sim._src.core.stft import slow_time_stft
+
+    n_chirps, segment, hop, n_fft = 50, 16, 7, 16
+    m = np.arange(n_chirps)
+    tone = np.exp(2j * np.pi * k * m / segment)
+    a, b = 0.3, 2.0  # amplitudes in range bins 0 and 2 of channel 0; channel 1 holds a at bin 1 only
+    prof = np.zeros((2, n_chirps, 3), complex)
+    prof[0, :, 0], prof[0, :, 2], prof[1, :, 1] = a * tone, b * tone, a * tone
+    s = slow_time_stft(prof, window_name=window, segment=segment, hop=hop, n_fft=n_fft)
+    assert s.shape == ((n_chirps - segment) // hop + 1, n_fft)
+    want = ((a**2 + b**2) + a**2) / 2  # power summed over range, averaged over the 2 channels
+    np.testing.assert_allclose(s[:, n_fft // 2 + k], want, rtol=1e-12)
+    if window == "rect":  # a rectangular window leaks nothing from an on-bin tone
+        others = np.delete(s, n_fft // 2 + k, axis=1)
+        assert others.max() < 1e-20 * want
+
+
+def test_stft_segments_start_every_hop_and_cover_the_last_full_segment():
+    """A tone that switches on at chirp 30 appears in the segments that contain it and
+    only in them (segment i covers chirps i*hop .. i*hop + segment - 1)."""
+    from fmcw_sim._src.core.stft import slow_time_stft
+
+    n_chirps, segment, hop = 40, 8, 4
+    prof = np.zeros((1, n_chirps, 1), complex)
+    prof[0, 30:, 0] = 1.0
+    s = slow_time_stft(prof, window_name="rect", segment=segment, hop=hop, n_fft=segment)
+    assert s.shape[0] == (n_chirps - segment) // hop + 1 == 9
+    starts = np.arange(s.shape[0]) * hop
+    covered = starts + segment > 30
+    assert (s[covered].sum(axis=1) > 0).all() and (s[~covered].sum(axis=1) == 0).all()
+    assert s[-1, segment // 2] == pytest.approx(1.0, rel=1e-12)  # the last segment (chirps 32..39) is all tone
+
+
+# ------------------------------------------------------------------ phase noise
+PN = dict(dbc_hz_at_100khz=-80.0, slope_db_per_decade=-20.0, floor_dbc_hz=-300.0)
+
+
+def test_phase_noise_psd_is_the_power_law_through_100_khz():
+    """L(f) = L(100 kHz) + slope log10(f / 100 kHz), never below the floor; at f -> 0 it
+    stays finite (f clamped at 1e-12 Hz). Exact at 100 kHz and a decade either side."""
+    from fmcw_sim._src.core.impairments import phase_noise_psd
+
+    f = np.array([1e4, 1e5, 1e6, 0.5, 2.0])
+    want = -80.0 - 20.0 * np.log10(f / 1e5)
+    np.testing.assert_allclose(phase_noise_psd(f, **PN), want, rtol=0, atol=1e-12)
+    assert phase_noise_psd(np.array([1e5]), **PN)[0] == -80.0
+    assert phase_noise_psd(np.array([0.0]), **PN)[0] == pytest.approx(-80.0 - 20.0 * np.log10(1e-12 / 1e5))
+    assert phase_noise_psd(np.array([1e12]), **{**PN, "floor_dbc_hz": -150.0})[0] == -150.0
+
+
+@pytest.mark.parametrize("n", [64, 65])
+def test_phase_noise_spectrum_has_no_dc_and_no_lone_nyquist_bin(n):
+    """The phase process is real and zero-mean: its rfft spectrum has bin 0 = 0 and, for
+    even n, the unpaired Nyquist bin = 0 too (odd n has none: its last bin is an ordinary
+    one). Bins 1 .. have complex Gaussian values with E|X_k|^2 = 2 S_phi(f_k) df N^2 / 2."""
+    from fmcw_sim._src.core.impairments import phase_noise_psd, phase_noise_spectrum
+
+    fs_hz = 1e6
+    x, f = phase_noise_spectrum(n, fs_hz, np.random.default_rng(0), **PN)
+    np.testing.assert_allclose(f, np.fft.rfftfreq(n, 1 / fs_hz))
+    assert x[0] == 0
+    assert (x[-1] == 0) == (n % 2 == 0)
+    assert np.all(x[1:len(x) - (n % 2 == 0)] != 0)  # every other bin carries noise
+    draws = np.array([np.abs(phase_noise_spectrum(n, fs_hz, np.random.default_rng(s), **PN)[0]) ** 2
+                      for s in range(2000)]).mean(axis=0)
+    s_phi = 2 * 10 ** (phase_noise_psd(f, **PN) / 10)
+    want = 2 * s_phi * (fs_hz / n) * n**2 / 4  # two unit-variance Gaussians times sigma^2 = S df N^2 / 4
+    k = slice(1, -1)
+    np.testing.assert_allclose(draws[k] / want[k], 1.0, atol=0.15)  # 2000 draws: 1/sqrt(2000) ~ 2 % per bin
+
+
+@pytest.mark.parametrize("n", [64, 63])
+def test_residual_phase_is_the_lo_phase_minus_its_delayed_copy(n):
+    """phi(t) - phi(t - tau) for each delay: with tau a whole number d of samples the
+    delayed copy of the (periodic, FFT-built) process is phi rolled by d, exactly; one row
+    per delay, in order; odd and even n."""
+    from fmcw_sim._src.core.impairments import phase_noise_spectrum, residual_phase
+
+    fs_hz = 2e6
+    x, f = phase_noise_spectrum(n, fs_hz, np.random.default_rng(1), **{**PN, "dbc_hz_at_100khz": -40.0})
+    phi = np.fft.irfft(x, n=n)
+    delays = np.array([3, 0, 10]) / fs_hz
+    out = residual_phase(x, f, n, delays)
+    assert out.shape == (3, n)
+    for row, d in zip(out, (3, 0, 10)):
+        np.testing.assert_allclose(row, phi - np.roll(phi, d), rtol=0, atol=1e-12 * np.abs(phi).max())
+    single = residual_phase(x, f, n, 5 / fs_hz)
+    assert single.shape == (1, n)
+    np.testing.assert_allclose(single[0], phi - np.roll(phi, 5), rtol=0, atol=1e-12 * np.abs(phi).max())
+
+
+# ------------------------------------------------------------------ ADC codes of a capture
+@pytest.mark.parametrize("values, complex_, want", [
+    ([0, 100, 32768, 65535], False, [0, 100, -32768, -1]),          # unsigned codes: two's complement
+    ([0, 100, 32767], False, [0, 100, 32767]),                       # all fit int16: taken as signed
+    ([-5, 3, 40000], False, [-5, 3, 40000]),                         # a negative code: signed (and as is)
+    ([0.5, 40000.0], False, [0.5, 40000.0]),                         # not integral: not codes
+    ([0, 70000], False, [0, 70000]),                                 # past 65535: not uint16
+    ([1 + 40000j, 32768 + 2j], True, [1 - 25536j, -32768 + 2j]),     # I and Q each as uint16
+    ([3 + 4j, -1 + 32767j], True, [3 + 4j, -1 + 32767j]),
+])
+def test_auto_codes_detect_unsigned_adc_words(values, complex_, want):
+    """TI captures store 16-bit ADC words, either signed or as their unsigned bit pattern.
+    ``auto`` reads them as unsigned (and maps them to two's complement: 65535 -> -1,
+    32768 -> -32768) only when every I and Q value is an integer in [0, 65535] and one
+    exceeds 32767 (else no unsigned reading is needed, or none is possible)."""
+    from fmcw_sim._src.measured import _codes
+
+    a = np.array(values, dtype=complex if complex_ else float)
+    got = _codes(a, "auto")
+    assert got.dtype == (np.complex128 if complex_ else np.float64)
+    np.testing.assert_array_equal(got, np.array(want, dtype=got.dtype))
+    np.testing.assert_array_equal(_codes(a, "signed"), a.astype(got.dtype))
+
+
+# ------------------------------------------------------------------ the front end in signal order
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_front_end_impairments_apply_in_signal_order(preset):
+    """fidelity.impair: leakage and DC add at the mixer, IQ imbalance acts on the analogue
+    I/Q paths, the ADC quantises last. Each stage against its own definition: DC of power
+    P (real: d = sqrt(P); complex: d = sqrt(P / 2) (1 + j), |d|^2 = P), leakage a tone of
+    power P at the beat frequency S 2 R / c, the IQ model of the kernel test, a
+    quantiser of full scale A = sqrt(2 P_fs)."""
+    from fmcw_sim._src.core.impairments import iq_imbalance, quantize
+    from fmcw_sim._src.fidelity import impair
+
+    radar = fs.load_preset(preset)
+    complex_ = radar.sampling == "complex"
+    rng = np.random.default_rng(0)
+    shape = (radar.n_channels, 3, radar.samples_per_chirp)
+    x = rng.standard_normal(shape) * 1e-5
+    if complex_:
+        x = x + 1j * rng.standard_normal(shape) * 1e-5
+
+    def sc(**imp):
+        return fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1, "fidelity": "chirp", "impairments": imp})
+
+    p = 10 ** ((-40.0 - 30) / 10)
+    d = np.sqrt(p / 2) * (1 + 1j) if complex_ else np.sqrt(p)
+    np.testing.assert_allclose(impair(sc(dc_offset_dbm=-40.0), x), x + d, rtol=1e-12)
+    assert abs(d) ** 2 == pytest.approx(p, rel=1e-12)
+
+    leak = impair(sc(leakage={"power_dbm": -30.0, "range_m": 0.4}), np.zeros(shape, x.dtype))
+    beat_hz = radar.slope_hz_per_s * 2 * 0.4 / constants.c
+    t = np.arange(radar.samples_per_chirp) / radar.sample_rate_hz
+    fit = np.exp(-2j * np.pi * beat_hz * t)  # project each chirp onto the beat tone
+    if complex_:
+        amp = np.abs((leak * fit).mean(axis=-1))
+        np.testing.assert_allclose(amp, np.sqrt(10 ** ((-30.0 - 30) / 10)), rtol=0.02)
+    else:  # a real tone of power P: amplitude sqrt(2 P), its positive-frequency half sqrt(2 P) / 2
+        amp = np.abs((leak * fit).mean(axis=-1))
+        np.testing.assert_allclose(amp, np.sqrt(2 * 10 ** ((-30.0 - 30) / 10)) / 2, rtol=0.05)
+    assert np.ptp(amp) < 1e-9 * amp.max()  # the same on every channel and chirp
+
+    if complex_:
+        iq = {"gain_db": 0.8, "phase_deg": 4.0}
+        np.testing.assert_allclose(impair(sc(iq_imbalance=iq), x), iq_imbalance(x, **iq), rtol=1e-12)
+    adc = {"bits": 10, "full_scale_dbm": -20.0}
+    a_fs = np.sqrt(2 * 10 ** ((-20.0 - 30) / 10))
+    np.testing.assert_array_equal(impair(sc(adc=adc), x), quantize(x, bits=10, full_scale=a_fs))
+    # all at once, in order: DC before the quantiser (a DC of a tenth of a step survives only so)
+    both = impair(sc(dc_offset_dbm=-40.0, adc=adc), x)
+    np.testing.assert_array_equal(both, quantize(x + d, bits=10, full_scale=a_fs))
+    if complex_:
+        allq = impair(sc(dc_offset_dbm=-40.0, iq_imbalance=iq, adc=adc), x)
+        np.testing.assert_array_equal(allq, quantize(iq_imbalance(x + d, **iq), bits=10, full_scale=a_fs))
