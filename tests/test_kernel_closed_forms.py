@@ -282,3 +282,66 @@ def test_front_end_impairments_apply_in_signal_order(preset):
     if complex_:
         allq = impair(sc(dc_offset_dbm=-40.0, iq_imbalance=iq, adc=adc), x)
         np.testing.assert_array_equal(allq, quantize(iq_imbalance(x + d, **iq), bits=10, full_scale=a_fs))
+
+
+# ------------------------------------------------------------------ the walker's label point
+@pytest.mark.parametrize("height_m, speed_mps, arms_swing", [(1.75, 1.4, True), (1.55, 0.6, False), (1.95, 2.2, True)])
+def test_torso_centre_is_the_middle_of_the_full_models_torso_segment(height_m, speed_mps, arms_swing):
+    """The label reference point (core.walker.torso_centre, the trunk alone) is the middle
+    of the torso segment pelvis -> neck of the full 17-joint Boulic model
+    (walker_joints), at every phase, phases outside [0, 1) included (the gait is
+    periodic): to 1e-12 m. Its mean height lies within 0.67-0.73 H (Winter, Biomechanics
+    and Motor Control of Human Movement, 4th ed., Table 4.1: trunk between the greater
+    trochanter at 0.530 H and the shoulder at 0.818 H)."""
+    from fmcw_sim._src.core import walker as w
+
+    phase = np.concatenate([np.linspace(0, 1, 48, endpoint=False), [1.25, -0.4, 7.9]])
+    j = w.walker_joints(height_m, speed_mps, phase, arms_swing=arms_swing)
+    mid = 0.5 * (j[:, w.JOINTS.index("pelvis")] + j[:, w.JOINTS.index("neck")])
+    got = w.torso_centre(height_m, speed_mps, phase, arms_swing=arms_swing)
+    np.testing.assert_allclose(got, mid, rtol=0, atol=1e-12)
+    assert 0.67 < got[:48, 2].mean() / height_m < 0.73
+
+
+def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase():
+    """fidelity.phase_noise_delta against the two models it joins, each pinned above by
+    closed forms: every path's IF as the shared synthesis makes it (synthesize_if, one path
+    at a time) times e^{j dphi_p(t)} - 1, with dphi_p = phi(t) - phi(t - tau_p) of one LO
+    phase process over the frame (residual_phase, tau_p at the middle chirp), sampled at
+    each chirp's own start time. Complex sampling, two moving paths, 3 chirps' spacing;
+    to 1e-9 of the delta's scale (the IF frequency or phase being off by a fraction of a
+    cycle is a difference of order 1)."""
+    from fmcw_sim._src.core.impairments import phase_noise_spectrum, residual_phase
+    from fmcw_sim._src.core.paths import Paths
+    from fmcw_sim._src.core.synthesis import synthesize_if
+    from fmcw_sim._src.fidelity import phase_noise_delta
+    from fmcw_sim._src.timing import chirp_offsets_s
+
+    pn = {"dbc_hz_at_100khz": -60.0, "slope_db_per_decade": -20.0, "floor_dbc_hz": -120.0}
+    sc = fs.scene_from_dict({"radar": {"preset": "openradar-xwr"}, "frames": 1, "fidelity": "chirp",
+                             "impairments": {"phase_noise": pn}})
+    radar = sc.radar
+    n_ch, n_c, n_s = radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp
+    chirp = np.arange(n_c)[None, :, None]
+    delay = np.broadcast_to(np.array([40e-9, 75e-9])[None, None, :] - 2 * 3.0 / constants.c * radar.chirp_interval_s
+                            * chirp, (n_ch, n_c, 2)).copy()
+    doppler = np.broadcast_to(np.array([2 * 3.0 / radar.wavelength_m, -900.0])[None, None, :], (n_ch, n_c, 2)).copy()
+    amp = np.broadcast_to(np.array([1e-4, 3e-5])[None, None, :], (n_ch, n_c, 2)).copy()
+    paths = Paths(amp, delay, doppler)
+    got = phase_noise_delta(sc, paths, np.random.default_rng(11))
+
+    dt = chirp_offsets_s(radar)
+    idx = np.rint(dt * radar.sample_rate_hz).astype(np.int64)[..., None] + np.arange(n_s)
+    n = 1 << int(np.ceil(np.log2(idx.max() + 1)))
+    spectrum, f = phase_noise_spectrum(n, radar.sample_rate_hz, np.random.default_rng(11), **pn)
+    want = np.zeros((n_ch, n_c, n_s), complex)
+    tx = np.arange(n_ch) // radar.n_rx
+    for p in range(2):
+        x = synthesize_if(amp[..., p:p + 1], delay[..., p:p + 1], doppler[..., p:p + 1], n_samples=n_s,
+                          carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+                          sample_rate_hz=radar.sample_rate_hz, sampling="complex")
+        dphi = residual_phase(spectrum, f, n, delay[0, n_c // 2, p])[0]
+        want += x * (np.exp(1j * dphi[idx[tx]]) - 1.0)
+    scale = np.abs(want).max()
+    assert scale > 0
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale)
