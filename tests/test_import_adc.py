@@ -490,3 +490,55 @@ def test_nonfinite_zero_sets_them_to_zero_and_counts_them(tmp_path):
     assert zeroed == 3 and np.isfinite(cube).all()
     assert cube[0, 2, 1, 3] == 0 and cube[2, 0, 0, 0] == 0 and cube[2, 1, 5, 7] == 0  # (frames, channels, chirps, samples)
     assert np.count_nonzero(cube == 0) == 3
+
+
+def test_capture_refusals_carry_their_figures(tmp_path, monkeypatch):
+    """The numbers in the messages are the ones that decide: the memory budget in GiB,
+    the first NaN rows (five, then ' ...'), the kind of samples the file holds, and the
+    exact boundary (a capture needing exactly half the memory is accepted)."""
+    from fmcw_sim._src import integrity
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = _xwr()
+    shape = (radar.chirps_per_frame, radar.n_channels, radar.samples_per_chirp)
+    p = tmp_path / "c.npy"
+    np.save(p, np.zeros(shape, np.complex64))
+    need = int(np.prod(shape)) * 16 * 3
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: need)  # half of it is too little
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(p, radar)
+    assert f"needs about {need / 2**30:.3g} GiB" in info.value.message
+    assert f"half of the {need / 2**30:.3g} GiB available" in info.value.message
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: 2 * need)  # exactly enough
+    assert load_adc_counted(p, radar)[1] == 0
+    b = tmp_path / "c.bin"
+    np.zeros(2 * int(np.prod(shape)), "<i2").tofile(b)
+    need_bin = b.stat().st_size * 8 * 3
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: 2 * need_bin)  # exactly enough for a .bin
+    assert load_adc_counted(b, radar)[0].shape[0] == 1
+    monkeypatch.setattr(integrity, "available_memory_bytes", lambda: None)
+
+    many = np.zeros((8,) + shape, np.complex64)
+    many[:, 0, 0, 0] = np.nan
+    np.save(p, many)
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(p, radar)
+    assert "holds 8 NaN or infinite samples (at index 0, 1, 2, 3, 4 ... of its first axis)" in info.value.message
+
+    real = _xwr(sampling="real", range_bins=radar.samples_per_chirp // 2)
+    np.save(p, np.zeros(shape, np.complex64))
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(p, real)
+    assert info.value.field == "radar.sampling" and "is 'real' but the file holds complex samples" in info.value.message
+
+
+def test_iiqq_capture_of_a_broken_group_is_refused_naming_the_file(tmp_path):
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = _xwr()
+    b = tmp_path / "c.bin"
+    np.zeros(6, "<i2").tofile(b)  # 3 I/Q pairs: not whole I0 I1 Q0 Q1 groups
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(b, radar, iq_order="iiqq")
+    assert info.value.field == "FILE" and "6 int16 values is not a whole number of I0 I1 Q0 Q1 groups" in \
+        info.value.message

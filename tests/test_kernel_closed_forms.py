@@ -15,6 +15,8 @@ import fmcw_sim as fs
 from fmcw_sim._src.core.impairments import quantize
 from fmcw_sim._src.core.rd_direct import dirichlet
 
+from conftest import on_boresight, point_scene
+
 
 @pytest.mark.parametrize("n", [1, 2, 7, 16, 128, 129])
 def test_dirichlet_kernel_is_the_sum_of_phasors(n):
@@ -345,3 +347,40 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase():
     scale = np.abs(want).max()
     assert scale > 0
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale)
+
+
+# ------------------------------------------------------------------ every window, rd-direct and chirp
+@pytest.mark.parametrize("window", ["rect", "hamming", "blackman"])
+@pytest.mark.parametrize("level", ["rd-direct", "chirp"])
+def test_a_bin_centred_target_reads_the_radar_equation_with_every_window(window, level):
+    """P_r = P_t G^2 lambda^2 sigma / ((4 pi)^3 R^4) (Skolnik, Radar Handbook, eq. 1.1) at
+    the target's bin, whatever the window: the maps divide each window's coherent gain
+    (sum w = c0 N for a cosine-sum window) out. Hann's c0 = c1 = 1/2 hides a c1 for c0;
+    Hamming (0.54, 0.46) and Blackman (0.42, 0.5, 0.08) do not. Complex sampling (no
+    mirror image); a stationary target on a range bin: to 0.01 dB."""
+    radar = fs.load_preset("openradar-xwr")
+    r = 23 * radar.range_resolution_m
+    sc = point_scene("openradar-xwr", [on_boresight(radar, r, 0.0, rcs_dbsm=0.0)], window=window)
+    sc = sc.with_overrides(fidelity=level)
+    rd = fs.render_frame(sc, 0).rd_clean_db
+    rr = sc.radar
+    p_r = rr.tx_power_w * rr.antenna_gain_linear**2 * rr.wavelength_m**2 / ((4 * np.pi) ** 3 * r**4)
+    assert rd.max() == pytest.approx(10 * np.log10(p_r) + 30, abs=0.01)
+
+
+@pytest.mark.parametrize("window", ["hann", "hamming", "blackman"])
+def test_noise_floor_of_every_window_at_rd_direct(window):
+    """White noise of power sigma^2 = k T0 F f_s per complex sample reads, per map bin,
+    sigma^2 sum(w_r^2) sum(w_d^2) / (sum(w_r) sum(w_d))^2 (each FFT's noise gain over its
+    coherent gain squared; Harris, Proc. IEEE 66(1), 1978, eq. 13), averaged over the
+    channels (a mean of C independent powers: same mean). rd-direct draws this noise in
+    the spectral domain: its mean over 2 x 256 x 128 bins x 1 frame, to 0.1 dB."""
+    from fmcw_sim._src.core.processing import window as win
+
+    sc = point_scene("openradar-xwr", [], thermal=True, window=window).with_overrides(fidelity="rd-direct")
+    rr = sc.radar
+    sigma2 = constants.k * 290.0 * 10 ** (rr.noise_figure_db / 10) * rr.sample_rate_hz
+    wr, wd = win(window, rr.samples_per_chirp), win(window, rr.chirps_per_frame)
+    want = sigma2 * (wr**2).sum() * (wd**2).sum() / (wr.sum() * wd.sum()) ** 2
+    noise = np.mean(10 ** ((fs.render_frame(sc, 0).rd_db - 30) / 10))
+    assert 10 * np.log10(noise / want) == pytest.approx(0.0, abs=0.1)
