@@ -305,7 +305,8 @@ def test_torso_centre_is_the_middle_of_the_full_models_torso_segment(height_m, s
     assert 0.67 < got[:48, 2].mean() / height_m < 0.73
 
 
-def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase():
+@pytest.mark.parametrize("n_paths, chirps", [(2, None), (40, 16)])  # 40 paths: more than the chirps, 3 blocks
+def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, chirps):
     """fidelity.phase_noise_delta against the two models it joins, each pinned above by
     closed forms: every path's IF as the shared synthesis makes it (synthesize_if, one path
     at a time) times e^{j dphi_p(t)} - 1, with dphi_p = phi(t) - phi(t - tau_p) of one LO
@@ -320,15 +321,18 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase():
     from fmcw_sim._src.timing import chirp_offsets_s
 
     pn = {"dbc_hz_at_100khz": -60.0, "slope_db_per_decade": -20.0, "floor_dbc_hz": -120.0}
-    sc = fs.scene_from_dict({"radar": {"preset": "openradar-xwr"}, "frames": 1, "fidelity": "chirp",
+    extra = {} if chirps is None else {"chirps_per_frame": chirps}
+    sc = fs.scene_from_dict({"radar": {"preset": "openradar-xwr", **extra}, "frames": 1, "fidelity": "chirp",
                              "impairments": {"phase_noise": pn}})
     radar = sc.radar
     n_ch, n_c, n_s = radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp
     chirp = np.arange(n_c)[None, :, None]
-    delay = np.broadcast_to(np.array([40e-9, 75e-9])[None, None, :] - 2 * 3.0 / constants.c * radar.chirp_interval_s
-                            * chirp, (n_ch, n_c, 2)).copy()
-    doppler = np.broadcast_to(np.array([2 * 3.0 / radar.wavelength_m, -900.0])[None, None, :], (n_ch, n_c, 2)).copy()
-    amp = np.broadcast_to(np.array([1e-4, 3e-5])[None, None, :], (n_ch, n_c, 2)).copy()
+    tau0 = np.linspace(40e-9, 75e-9, n_paths)
+    delay = np.broadcast_to(tau0[None, None, :] - 2 * 3.0 / constants.c * radar.chirp_interval_s * chirp,
+                            (n_ch, n_c, n_paths)).copy()
+    fd0 = np.linspace(2 * 3.0 / radar.wavelength_m, -900.0, n_paths)
+    doppler = np.broadcast_to(fd0[None, None, :], (n_ch, n_c, n_paths)).copy()
+    amp = np.broadcast_to(np.linspace(1e-4, 3e-5, n_paths)[None, None, :], (n_ch, n_c, n_paths)).copy()
     paths = Paths(amp, delay, doppler)
     got = phase_noise_delta(sc, paths, np.random.default_rng(11))
 
@@ -338,7 +342,7 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase():
     spectrum, f = phase_noise_spectrum(n, radar.sample_rate_hz, np.random.default_rng(11), **pn)
     want = np.zeros((n_ch, n_c, n_s), complex)
     tx = np.arange(n_ch) // radar.n_rx
-    for p in range(2):
+    for p in range(n_paths):
         x = synthesize_if(amp[..., p:p + 1], delay[..., p:p + 1], doppler[..., p:p + 1], n_samples=n_s,
                           carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
                           sample_rate_hz=radar.sample_rate_hz, sampling="complex")
