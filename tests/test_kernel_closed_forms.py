@@ -316,7 +316,7 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
     cycle is a difference of order 1)."""
     from fmcw_sim._src.core.impairments import phase_noise_spectrum, residual_phase
     from fmcw_sim._src.core.paths import Paths
-    from fmcw_sim._src.core.synthesis import synthesize_if
+    from fmcw_sim._src.core.synthesis import if_lowpass, synthesize_if
     from fmcw_sim._src.fidelity import phase_noise_delta
     from fmcw_sim._src.timing import chirp_offsets_s
 
@@ -327,7 +327,7 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
     radar = sc.radar
     n_ch, n_c, n_s = radar.n_channels, radar.chirps_per_frame, radar.samples_per_chirp
     chirp = np.arange(n_c)[None, :, None]
-    tau0 = np.linspace(40e-9, 75e-9, n_paths)
+    tau0 = np.linspace(8e-9, 35e-9, n_paths)  # 1.2 .. 5.2 m: inside the 6.2 m unambiguous range
     delay = np.broadcast_to(tau0[None, None, :] - 2 * 3.0 / constants.c * radar.chirp_interval_s * chirp,
                             (n_ch, n_c, n_paths)).copy()
     fd0 = np.linspace(2 * 3.0 / radar.wavelength_m, -900.0, n_paths)
@@ -351,6 +351,9 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
     scale = np.abs(want).max()
     assert scale > 0
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale)
+    # every path is inside the IF band and contributes (none is filtered away)
+    assert (if_lowpass(amp, delay, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
+                       sampling="complex") > 0).all()
 
 
 # ------------------------------------------------------------------ every window, rd-direct and chirp
