@@ -79,21 +79,24 @@ def report(results: dict[str, str], sampled: list[str]) -> None:
         print(f"| `{mod.replace('fmcw_sim._src.', '')}` | {sizes[mod]} | {done} | {killed} | {c['survived']} | "
               f"{killed / done:.0%} ({lo:.0%}-{hi:.0%}) |" if done else f"| `{mod}` | {sizes[mod]} | 0 | | | |")
     for label, pattern in groups.items():
-        mods = [m for m in counts if pattern.search(m)]
+        def done_of(m):
+            c = counts[m]
+            return c["killed"] + c["timeout"] + c["survived"]
+
+        mods = [m for m in counts if pattern.search(m) and done_of(m)]
+        missing = sorted(m for m in sizes if pattern.search(m) and m not in mods)
         total = sum(sizes[m] for m in mods)
         rate = var = 0.0
         for m in mods:
             c = counts[m]
-            killed = c["killed"] + c["timeout"]
-            done = killed + c["survived"]
-            if not done:
-                continue
+            killed, done = c["killed"] + c["timeout"], done_of(m)
             p, w = killed / done, sizes[m] / total
             rate += w * p
             var += w * w * p * (1 - p) / done * (1 - done / sizes[m])  # finite-population correction
         half = 1.96 * math.sqrt(var)
-        print(f"| **{label}** (stratified, weighted by module size) | {total} | | | | "
-              f"**{rate:.1%}** (+-{half:.1%}) |")
+        note = f"; no sampled mutant of {', '.join(missing)} finished" if missing else ""
+        print(f"| **{label}** (stratified over {len(mods)} modules, weighted by size{note}) | {total} | "
+              f"{sum(done_of(m) for m in mods)} | | | **{rate:.1%}** (+-{half:.1%}) |")
     surv = sorted(n for n in sampled if results.get(n) == "survived")
     print(f"\nsurvivors ({len(surv)}):")
     for n in surv:

@@ -1,0 +1,83 @@
+"""Re-run survivors of a mutmut run against today's tests, one at a time.
+
+    python benchmarks/mutation_recheck.py NAME [NAME ...]     # or --from-results
+
+For each mutant: its diff (``mutmut show NAME``) is applied to a copy of the package
+and the test files that pin its module run on that copy in a fresh interpreter
+(``pytest -x``). Prints, per mutant, ``killed`` (a test fails) or ``survived``.
+For survivors of a run that started before the tests that kill them were written;
+the same mechanism as ``tests/test_mutants.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the test files that pin each configured module
+TESTS = {
+    "measured": ["tests/test_import_adc.py", "tests/test_kernel_closed_forms.py"],
+    "fidelity": ["tests/test_kernel_closed_forms.py", "tests/test_impairments.py", "tests/test_fidelity.py"],
+    "core.rd_direct": ["tests/test_kernel_closed_forms.py", "tests/test_fidelity.py", "tests/test_closed_forms.py"],
+    "core.walker": ["tests/test_kernel_closed_forms.py", "tests/test_targets.py"],
+    "core.impairments": ["tests/test_kernel_closed_forms.py", "tests/test_impairments.py"],
+}
+DEFAULT = ["tests/test_kernel_closed_forms.py", "tests/test_radar_model.py", "tests/test_closed_forms.py",
+           "tests/test_label_kernels.py", "tests/test_part_rcs.py", "tests/test_antenna.py"]
+
+
+_BASELINE: dict[tuple[str, ...], bool] = {}
+
+
+def _pytest(tree: Path, tests: list[str]) -> int:
+    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONDONTWRITEBYTECODE="1")
+    return subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests], cwd=tree,
+                          env=env, capture_output=True, text=True).returncode
+
+
+def recheck(name: str, tree: Path) -> str:
+    diff = subprocess.run(["mutmut", "show", name], cwd=ROOT, capture_output=True, text=True).stdout
+    diff = "\n".join(line for line in diff.splitlines() if not line.startswith("#")) + "\n"
+    module = re.sub(r"\.x[_ǁ].*$", "", name).replace("fmcw_sim._src.", "")
+    tests = TESTS.get(module, DEFAULT)
+    if tuple(tests) not in _BASELINE:  # the tests must pass on the unmutated copy, or a "kill" means nothing
+        _BASELINE[tuple(tests)] = _pytest(tree, tests) == 0
+    if not _BASELINE[tuple(tests)]:
+        return "unjudged (the tests fail on the unmutated copy)"
+    res = subprocess.run(["patch", "-p0", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True, text=True)
+    if res.returncode:
+        return f"not applied ({res.stdout.strip() or res.stderr.strip()})"
+    try:
+        rc = _pytest(tree, tests)
+        return "killed" if rc == 1 else ("survived" if rc == 0 else f"error {rc}")
+    finally:
+        subprocess.run(["patch", "-p0", "-R", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True, text=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*")
+    ap.add_argument("--from-results", action="store_true", help="every survivor in mutmut's results")
+    args = ap.parse_args()
+    names = list(args.names)
+    if args.from_results:
+        out = subprocess.run(["mutmut", "results"], cwd=ROOT, capture_output=True, text=True).stdout
+        names += [ln.split(":")[0].strip() for ln in out.splitlines() if ln.strip().endswith("survived")]
+    with tempfile.TemporaryDirectory() as d:
+        tree = Path(d)
+        for part in ("fmcw_sim", "tests", "scenes", "benchmarks"):
+            shutil.copytree(ROOT / part, tree / part, ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copy(ROOT / "pyproject.toml", tree / "pyproject.toml")
+        for name in names:
+            print(f"{name}: {recheck(name, tree)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
