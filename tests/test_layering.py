@@ -55,8 +55,16 @@ def test_import_loads_no_torch_cv2_sionna_or_heavy_scipy():
     no torch, cv2, sionna, mitsuba, drjit, matplotlib, trimesh, and not scipy.signal or
     scipy.interpolate (75 MB and 30 MB resident: they load when a map or a walker is made)."""
     heavy = ("torch", "cv2", "sionna", "mitsuba", "drjit", "matplotlib", "trimesh", "scipy.signal",
-             "scipy.interpolate")
+             "scipy.interpolate", "dask", "distributed", "zarr")
     assert loaded_after("import fmcw_sim", heavy) == []
+
+
+def test_reading_an_hdf5_dataset_loads_no_dask_or_zarr(tmp_path):
+    """Dask loads for parallel rendering only, zarr for a store only."""
+    code = ("import sys, fmcw_sim as fs\n"
+            "p = fs.render_to_file(fs.load_scene('scenes/point_targets.yaml').with_overrides(frames=1), sys.argv[1])\n"
+            "with fs.open_dataset(p) as ds: ds.rd_db[0, 0]")
+    assert loaded_after(code, ("dask", "distributed", "zarr", "fsspec"), str(tmp_path / "a.h5")) == []
 
 
 def test_the_public_modules_neural_gen_uses_load_no_torch():
