@@ -48,8 +48,9 @@ def _render_dataset(args) -> int:
         raise ConfigError("--workers", f"must be an integer >= 1, got {args.workers}")
     if args.chunk_sequences is not None and args.chunk_sequences < 1:
         raise ConfigError("--chunk-sequences", f"must be an integer >= 1, got {args.chunk_sequences}")
-    url = "://" in args.output and not args.output.startswith("file://")
-    p = args.output if url else Path(args.output)  # an fsspec URL (s3://bucket/x.zarr) stays as written
+    from ._src.integrity import is_url
+
+    p = args.output if is_url(args.output) else Path(args.output)  # an fsspec URL (s3://bucket/x.zarr) stays as written
     zarr_out = args.output.rstrip("/").lower().endswith(".zarr")
     if not zarr_out:
         out = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "-o/--output")
@@ -83,10 +84,12 @@ def _render_dataset(args) -> int:
 def _convert(args) -> int:
     from ._src.store import convert_dataset
 
-    url = "://" in args.output
+    from ._src.integrity import is_url
+
+    url = is_url(args.output)
     dst = _out_path(args.output, (".h5", ".hdf5", ".zarr"), "OUTPUT") if not args.output.lower().endswith(".zarr") \
         else (args.output if url else Path(args.output))
-    if args.dataset == args.output or (not url and "://" not in args.dataset
+    if args.dataset == args.output or (not url and not is_url(args.dataset)
                                        and Path(args.dataset).resolve() == Path(dst).resolve()):
         raise ConfigError("OUTPUT", "is the input itself; give another path")
     path = convert_dataset(args.dataset, dst, chunk_sequences=args.chunk_sequences, overwrite=args.overwrite)

@@ -213,7 +213,7 @@ def render_dataset_parallel(config, out: str | Path, *, workers: int = 1, schedu
     lock = contextlib.nullcontext() if remote else OutputLock(out)
     with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client, lock:
         store = ZarrStore.prepare(out, layout, overwrite=overwrite)
-        spec = {"key": _spec_key(layout), "identity": layout.identity(),
+        spec = {"key": store.key, "identity": layout.identity(),
                 "config_yaml": config.to_yaml(), "path": out if remote else str(out.resolve())}
         spec_on_workers = client.scatter(spec, broadcast=True)  # sent once, not with every task
         recorded = sorted(store.recorded())
@@ -223,24 +223,18 @@ def render_dataset_parallel(config, out: str | Path, *, workers: int = 1, schedu
         if todo:
             store.mark_incomplete()
         if todo or not read_manifest(out).get("complete"):
-            _run(client, spec, spec_on_workers, todo, layout, progress)
+            _run(client, spec, spec_on_workers, todo, layout, config, progress)
             store.finalize(cost_device=_cluster_device(client))
     if preview is not None:
         write_preview(out, preview)
     return out
 
 
-def _spec_key(layout: StoreLayout) -> str:
-    from .dataset import identity_key
-
-    return identity_key(layout.identity())
-
-
-def _run(client, spec: dict, spec_on_workers, todo: list[int], layout: StoreLayout, progress: bool) -> None:
+def _run(client, spec: dict, spec_on_workers, todo: list[int], layout: StoreLayout, config, progress: bool) -> None:
     from dask.distributed import as_completed
 
     n_seq = sum(len(layout.sequences(c)) for c in todo)
-    cost = _chunk_costs(spec, todo, layout)
+    cost = _chunk_costs(config, todo, layout)
     futures = [client.submit(render_chunk, spec_on_workers, c, pure=False, priority=int(cost.get(c, 0)),
                              key=f"render-chunk-{c}-{spec['key'][:12]}-{time.time_ns()}") for c in todo]
     with _progress(n_seq, progress) as advance:
@@ -256,19 +250,14 @@ def _run(client, spec: dict, spec_on_workers, todo: list[int], layout: StoreLayo
 _ORDER_MAX_SEQUENCES = 50_000
 
 
-def _chunk_costs(spec: dict, todo: list[int], layout: StoreLayout) -> dict[int, float]:
+def _chunk_costs(config, todo: list[int], layout: StoreLayout) -> dict[int, float]:
     """A rough cost of each chunk (scatterers of its scenes: a pedestrian has 16, a
     cyclist's wheels about 15 per spoke), so that the dearest chunks start first and
     the job does not end waiting on one slow chunk (longest-processing-time-first).
     Empty for jobs too large to draw every scene on the client."""
     if sum(len(layout.sequences(c)) for c in todo) > _ORDER_MAX_SEQUENCES:
         return {}
-    import yaml
-
-    from .randomize import dataset_config_from_dict
     from .targets import CyclistTarget, PedestrianTarget
-
-    config = dataset_config_from_dict(yaml.safe_load(spec["config_yaml"]))
 
     def scatterers(t) -> float:
         if isinstance(t, CyclistTarget):

@@ -37,13 +37,12 @@ import numpy as np
 
 from . import __version__
 from .boxes import BOX_COLUMNS, CLASSES, TARGET_COLUMNS, validate_boxes
-from .dataset import (FORMAT_VERSION, ZARR_MANIFEST, DatasetAttrs, _checked_tables, identity_difference,
+from .dataset import (_FRAME_ARRAYS as FRAME_ARRAYS, FORMAT_VERSION, ZARR_MANIFEST, DatasetAttrs, _checked_tables,
+                      identity_difference,
                       identity_key, job_identity, read_manifest, sequence_table)
 from .errors import DatasetError
 from .integrity import Location, crc32, is_url, table_crc32
 
-#: the arrays with a CRC per frame, in the order of the frame_crc columns (as in .dataset)
-FRAME_ARRAYS = ("rd_db", "rd_clean_db", "adc")
 RECORDS = "_chunks"
 #: sequences per chunk when none is given: chunks of about this many bytes of maps
 _TARGET_CHUNK_BYTES = 8 << 20
@@ -245,9 +244,6 @@ class ZarrStore:
     def record_name(chunk: int) -> str:
         return f"{RECORDS}/{chunk:08d}.json"
 
-    def has_record(self, chunk: int) -> bool:
-        return self.loc.is_file(self.record_name(chunk))
-
     def recorded(self) -> set[int]:
         """Chunks with a record (one listing, not one request per chunk)."""
         return {int(n[:-5]) for n in self.loc.names(RECORDS, ".json") if n[:-5].isdigit()}
@@ -258,9 +254,10 @@ class ZarrStore:
         except (OSError, ValueError):
             return None
 
-    def chunk_ok(self, chunk: int) -> bool:
-        """Whether chunk ``chunk`` is done: its record exists and its content hashes to it."""
-        rec = self.read_record(chunk)
+    def chunk_ok(self, chunk: int, record: dict | None = None) -> bool:
+        """Whether chunk ``chunk`` is done: its record (read here unless given) exists and its
+        content hashes to it."""
+        rec = self.read_record(chunk) if record is None else record
         if rec is None or rec.get("key") != self.key:
             return False
         try:
@@ -388,10 +385,6 @@ class ZarrStore:
         self._write_manifest(complete=True, chunks=chunks, chunks_done=len(records))
         return self.path
 
-    def progress(self) -> int:
-        """Chunks with a record (done or being checked)."""
-        return len(self.recorded())
-
 
 def _rows(rows, width: int, dtype) -> np.ndarray:
     if rows is None or not len(rows):
@@ -468,7 +461,7 @@ def verify_dataset(path: str | Path) -> VerifyReport:
                     missing.append(c)
                 continue
             checked += 1
-            if not store.chunk_ok(c):
+            if not store.chunk_ok(c, rec):
                 bad.append(f"{where}: content does not match its checksum")
             elif m.get("complete") and m["chunks"].get(str(c), {}).get("sha256") != rec["sha256"]:
                 bad.append(f"{where}: its record disagrees with the manifest")
