@@ -17,7 +17,9 @@ frames are compared with the simulator's true clean frames t .. t+4:
   power-weighted range centroid, generated against simulated and against the
   Doppler velocity's v T_frame / dr;
 * memorisation (with ``train``): each generated frame's nearest-neighbour RMS
-  distance to the training frames, against that of the held-out simulated frames.
+  distance to training frames over that to as many unseen held-out frames
+  (:func:`neural_gen.metrics.copying_ratio`; ~1 unless the networks copy their
+  training data), beside the same ratio of the simulator's held-out frames.
 
 Metrics are pure functions of arrays (below); :func:`evaluate` runs them and writes
 ``report.md``, ``metrics.json`` and example PNGs.
@@ -32,8 +34,8 @@ import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
 from .conditioning import box_directions
-from .metrics import (DILATE_BINS, box_energy_fraction, drift_bins_per_frame, extents, nearest_rms, psnr_db,
-                      range_centroid, ssim)
+from .metrics import (DILATE_BINS, box_energy_fraction, copying_ratio, drift_bins_per_frame, extents, nearest_rms,
+                      psnr_db, range_centroid, ssim)
 from .sample import clean_frames, load_system
 
 class EvaluateError(ValueError):
@@ -67,13 +69,12 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
         raise EvaluateError(f"--data: {Path(heldout).name} has no sequence with boxes in its first frame")
     boxes = [ds.frame_boxes(s, 0) for s in seqs]
     dirs = [box_directions(b, ds.frame_targets(s, 0)) for s, b in zip(seqs, boxes)]
-    bank = None
+    banks = None
     if train is not None:
         tr = open_dataset(train)
         if tr.rd_clean_db is None:
             raise EvaluateError(f"--train: {Path(train).name} holds no clean maps")
-        idx = np.linspace(0, tr.n_sequences * tr.n_frames - 1, min(2000, tr.n_sequences * tr.n_frames)).astype(int)
-        bank = np.stack([np.asarray(tr.rd_clean_db[i // tr.n_frames, i % tr.n_frames]) for i in idx])
+        banks = _memorisation_banks(tr, ds, log)
     results = {}
     for ck in checkpoints:
         gen, config, dr = generate_for(ck, boxes, dirs, device=device)
@@ -117,10 +118,20 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
                                      if ok.any() else None,
                                      "expected_from_doppler_median_abs": float(np.median(np.abs(d[ok, 2])))
                                      if ok.any() else None}
-        if bank is not None:
-            bu = dr.to_unit(bank)
-            r["memorisation"] = {"generated_nn_rms": float(np.median(nearest_rms(gu[:, 0], bu))),
-                                 "heldout_nn_rms": float(np.median(nearest_rms(su[:, 0], bu)))}
+        if banks is not None:
+            train_sets, held, held_group = banks
+            tu = [dr.to_unit(b) for b in train_sets]
+            hu = dr.to_unit(held)
+            group = np.asarray(seqs)
+            m = {}
+            for key, maps in (("generated", gu[:, 0]), ("simulated", su[:, 0])):
+                ratio = copying_ratio(maps, group, tu, hu, held_group)
+                m[key] = {"nn_rms_train": float(np.median([nearest_rms(maps, b) for b in tu])),
+                          "ratio_median": float(np.median(ratio)),
+                          "ratio_below_0.5": float(np.mean(ratio < 0.5))}
+            m["bank_frames"] = int(len(train_sets[0]))
+            m["train_draws"] = len(train_sets)
+            r["memorisation"] = m
         results[str(ck)] = r
         _figure(out, Path(ck), boxes, gen, sim, config, dr)
         log(f"{ck}: PSNR t {r['psnr_db'][0]:.2f} dB, box energy {r['box_energy_generated']:.3f}")
@@ -128,6 +139,32 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
     (out / "metrics.json").write_text(json.dumps(results, indent=1) + "\n")
     (out / "report.md").write_text(_report(results, Path(heldout).name))
     return results
+
+
+#: training-bank draws averaged by the memorisation check, and their seed
+MEMORISATION_DRAWS = 8
+MEMORISATION_SEED = 0
+
+
+def _memorisation_banks(tr, ds, log):
+    """(training subsets, held-out bank, its sequence per frame) for :func:`copying_ratio`:
+    every held-out sequence's frames, and ``MEMORISATION_DRAWS`` random sets of as many
+    whole training sequences as the held-out bank keeps after leaving one out; None
+    (logged) when the training set is too small or there is one held-out sequence."""
+    frames = min(tr.n_frames, ds.n_frames)
+    n_seq = ds.n_sequences - 1
+    if n_seq < 1 or tr.n_sequences < n_seq:
+        log(f"memorisation check skipped: it needs >= 2 held-out sequences and at least as many training "
+            f"sequences as held-out ones less one ({tr.n_sequences} training, {ds.n_sequences} held-out)")
+        return None
+    rng = np.random.default_rng(MEMORISATION_SEED)
+    held = np.stack([np.asarray(ds.rd_clean_db[s, :frames]) for s in range(ds.n_sequences)])
+    held_group = np.repeat(np.arange(ds.n_sequences), frames)
+    sets = []
+    for _ in range(MEMORISATION_DRAWS):
+        pick = np.sort(rng.choice(tr.n_sequences, n_seq, replace=False))
+        sets.append(np.concatenate([np.asarray(tr.rd_clean_db[int(s), :frames]) for s in pick]))
+    return sets, held.reshape(-1, *held.shape[2:]), held_group
 
 
 def _figure(out: Path, ck: Path, boxes, gen, sim, config, dr) -> None:
@@ -185,8 +222,15 @@ def _report(results: dict, heldout: str) -> str:
                           f"|v T / dr| from the boxes' Doppler {d['expected_from_doppler_median_abs']:.3f}."]
         if "memorisation" in r:
             m = r["memorisation"]
-            lines += ["", f"Memorisation (median RMS distance to the nearest training frame, [0, 1] units): generated "
-                          f"{m['generated_nn_rms']:.4f}, held-out simulated {m['heldout_nn_rms']:.4f}."]
+            g, s_ = m["generated"], m["simulated"]
+            lines += ["", f"Memorisation: nearest-neighbour RMS distance ([0, 1] units) to {m['bank_frames']} training "
+                          f"frames over that to as many held-out frames (whole sequences, the map's own sequence "
+                          f"left out; training bank drawn {m['train_draws']} times, ratios over maps and draws): ~1 when "
+                          "nothing is copied, near 0 in the draws that hold a copied frame.",
+                      "", "| maps | nearest training RMS | ratio (median) | share of ratios < 0.5 |", "|---|---|---|---|",
+                      f"| generated | {g['nn_rms_train']:.4f} | {g['ratio_median']:.3f} | {g['ratio_below_0.5']:.2f} |",
+                      f"| simulated (held-out t+0) | {s_['nn_rms_train']:.4f} | {s_['ratio_median']:.3f} | "
+                      f"{s_['ratio_below_0.5']:.2f} |"]
         lines.append("")
     return "\n".join(lines)
 

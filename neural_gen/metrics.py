@@ -79,9 +79,52 @@ def drift_bins_per_frame(centroids: np.ndarray) -> float:
     return float(np.polyfit(np.arange(len(c))[ok], c[ok], 1)[0])
 
 
-def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
-    """For each map in ``x`` (n, D, R), the RMS distance to its nearest map in ``bank`` (m, D, R)."""
+def _rms_distances(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
+    """(n, m) RMS distances between the maps of ``x`` (n, D, R) and of ``bank`` (m, D, R)."""
     xf = x.reshape(len(x), -1).astype(np.float64)
     bf = bank.reshape(len(bank), -1).astype(np.float64)
     d2 = (xf**2).sum(1)[:, None] + (bf**2).sum(1)[None] - 2.0 * xf @ bf.T
-    return np.sqrt(np.maximum(d2.min(axis=1), 0.0) / xf.shape[1])
+    return np.sqrt(np.maximum(d2, 0.0) / xf.shape[1])
+
+
+def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
+    """For each map in ``x`` (n, D, R), the RMS distance to its nearest map in ``bank`` (m, D, R)."""
+    return _rms_distances(x, bank).min(axis=1)
+
+
+def copying_ratio(x: np.ndarray, x_group: np.ndarray, train_banks, heldout: np.ndarray,
+                  heldout_group: np.ndarray) -> np.ndarray:
+    """(n, K): per map of ``x`` and training draw, its nearest-neighbour RMS distance to
+    the training frames over that to held-out frames of the same distribution, banks of
+    equal size.
+
+    A distance to the nearest training frame alone cannot tell copying from fainter
+    maps (a map with less energy is nearer every mostly-empty frame). Against a second
+    bank drawn like the training one but never trained on, that cancels: a generator
+    that does not copy its training data is as near the held-out bank as the training
+    bank (ratio ~1), one that copies is nearer the training bank (ratio < 1); the
+    data-copying test of Meehan, Chaudhuri & Dasgupta (AISTATS 2020) compares the same
+    two distances.
+
+    ``train_banks`` is a sequence of K (m, D, R) training subsets (random draws, so that
+    the whole training set is looked at; a copied frame is in about m / M of the draws
+    and scores ~0 in each of them); ``heldout`` (m + k, D, R) with
+    ``heldout_group`` its sequence per frame: each map's own group (``x_group``, the
+    held-out sequence whose boxes it was drawn for, or -1) is left out of the held-out
+    bank, because frames of one sequence are near copies of each other. Every bank must
+    keep the same number of frames after that exclusion (the caller draws whole
+    sequences), else the ratio compares banks of different densities.
+    """
+    x_group = np.asarray(x_group)
+    heldout_group = np.asarray(heldout_group)
+    dh = _rms_distances(x, heldout)
+    own = x_group[:, None] == heldout_group[None, :]
+    sizes = len(heldout) - own.sum(axis=1)
+    for bank in train_banks:
+        if np.any(sizes != len(bank)):
+            raise ValueError(f"banks of unequal size: held-out {sorted(set(sizes.tolist()))} frames after "
+                             f"leaving out each map's own sequence, training {len(bank)}")
+    dh = np.where(own, np.inf, dh).min(axis=1)
+    dt = np.stack([nearest_rms(x, bank) for bank in train_banks], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return dt / dh[:, None]

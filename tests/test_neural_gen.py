@@ -301,6 +301,35 @@ def test_cross_check_metrics_on_maps_with_known_answers():
     assert ev.nearest_rms(bank[:3], bank) == pytest.approx(np.zeros(3))
 
 
+def test_copying_ratio_tells_copies_from_fainter_maps():
+    """The memorisation check's ratio (nearest training frame over nearest of as many
+    unseen frames of the same distribution; Meehan et al., AISTATS 2020): copies of
+    training frames score 0; unseen draws of the distribution ~1; the same draws at
+    half amplitude ~1 as well, although their distance to the nearest training frame
+    drops by half (what the plain nearest-neighbour distance cannot tell from copying);
+    a map's own sequence is left out of the held-out bank."""
+    from neural_gen.metrics import copying_ratio
+
+    rng = np.random.default_rng(0)
+    dist = lambda n: rng.standard_normal((n, 4, 4))  # noqa: E731
+    train = [dist(300) for _ in range(4)]
+    held = dist(301)
+    group = np.arange(301)  # each frame its own sequence: 300 left after the exclusion
+    copies = copying_ratio(train[0][:50], np.full(50, -1), train, held[:300], group[:300])
+    assert copies.shape == (50, 4) and copies[:, 0] == pytest.approx(np.zeros(50), abs=1e-6)  # the draw that holds them
+    assert np.all(copies[:, 1:] > 0.3)
+    fresh = dist(400)
+    ratio = copying_ratio(fresh, np.full(400, -1), train, held[:300], group[:300])
+    assert np.median(ratio) == pytest.approx(1.0, abs=0.05)
+    faint = copying_ratio(0.5 * fresh, np.full(400, -1), train, held[:300], group[:300])
+    assert np.median(faint) == pytest.approx(1.0, abs=0.05)
+    assert np.median(ev.nearest_rms(0.5 * fresh, train[0])) < 0.8 * np.median(ev.nearest_rms(fresh, train[0]))
+    own = copying_ratio(held[:10], group[:10], train, held, group)  # not 0: own frame left out
+    assert np.all(own > 0.3)
+    with pytest.raises(ValueError, match="unequal size"):
+        copying_ratio(fresh[:3], np.full(3, -1), train, held, group)
+
+
 def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
     r = ev.evaluate([checkpoint], tiny, tmp_path / "ev", train=tiny, log=lambda *_: None)
     (res,) = r.values()
