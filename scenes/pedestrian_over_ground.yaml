@@ -3,7 +3,7 @@
 # (radar -> ground -> limb -> radar and the reverse), so the return fades and
 # recovers with range as the two-ray model predicts. The ground also returns a
 # static, zero-Doppler line at the radar's height (the specular return straight
-# below an isotropic antenna).
+# below the radar, 48 dB down the preset antenna's lobe).
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 21

@@ -29,28 +29,39 @@ GOLDEN = Path(__file__).resolve().parent / "data" / "golden_checksums.json"
 
 #: an override key that sets every pedestrian's and cyclist's rcs_model
 RCS = "targets.rcs_model"
+#: the isotropic antennas the presets had until 0.7.0 (cases recorded before keep them)
+ISO = {"radar": {"antenna_pattern": "isotropic", "azimuth_beamwidth_deg": None, "elevation_beamwidth_deg": None}}
 #: (name, scene file, overrides); every case renders to a dataset file through the public API
 SCENE_CASES = [
-    ("points_rd_direct", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "rd-direct"}),
-    ("points_frame", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "frame"}),
-    ("points_chirp", "scenes/point_targets.yaml", {"frames": 2, "fidelity": "chirp"}),
-    ("points_sample", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "sample"}),
-    ("points_chirp_f32", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "chirp", "precision": "float32"}),
+    ("points_rd_direct", "scenes/point_targets.yaml", {**ISO, "frames": 2, "fidelity": "rd-direct"}),
+    ("points_frame", "scenes/point_targets.yaml", {**ISO, "frames": 2, "fidelity": "frame"}),
+    ("points_chirp", "scenes/point_targets.yaml", {**ISO, "frames": 2, "fidelity": "chirp"}),
+    ("points_sample", "scenes/point_targets.yaml", {**ISO, "frames": 1, "fidelity": "sample"}),
+    ("points_chirp_f32", "scenes/point_targets.yaml",
+     {**ISO, "frames": 1, "fidelity": "chirp", "precision": "float32"}),
     # the parts' own RCS (rcs_model: chen-ellipsoid), as recorded before the refactor
-    ("pedestrian_chirp", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
-    ("pedestrian_rd_direct", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "rd-direct",
+    ("pedestrian_chirp", "scenes/pedestrian_towards.yaml",
+     {**ISO, "frames": 2, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
+    ("pedestrian_rd_direct", "scenes/pedestrian_towards.yaml", {**ISO, "frames": 2, "fidelity": "rd-direct",
                                                                 RCS: "chen-ellipsoid"}),
-    ("cyclist_chirp", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
-    ("cyclist_frame", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "frame", RCS: "chen-ellipsoid"}),
+    ("cyclist_chirp", "scenes/cyclist_towards.yaml",
+     {**ISO, "frames": 1, "fidelity": "chirp", RCS: "chen-ellipsoid"}),
+    ("cyclist_frame", "scenes/cyclist_towards.yaml",
+     {**ISO, "frames": 1, "fidelity": "frame", RCS: "chen-ellipsoid"}),
     # the calibrated default (issue 11), recorded when it became the default
-    ("pedestrian_chirp_calibrated", "scenes/pedestrian_towards.yaml", {"frames": 2, "fidelity": "chirp"}),
-    ("cyclist_chirp_calibrated", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "chirp"}),
+    ("pedestrian_chirp_calibrated", "scenes/pedestrian_towards.yaml", {**ISO, "frames": 2, "fidelity": "chirp"}),
+    ("cyclist_chirp_calibrated", "scenes/cyclist_towards.yaml", {**ISO, "frames": 1, "fidelity": "chirp"}),
+    # the presets' Gaussian antenna patterns (0.7.0), recorded when they became the default
+    ("points_chirp_preset_pattern", "scenes/point_targets.yaml", {"frames": 1, "fidelity": "chirp"}),
+    ("pedestrian_chirp_preset_pattern", "scenes/pedestrian_towards.yaml", {"frames": 1, "fidelity": "chirp"}),
+    ("cyclist_rd_direct_preset_pattern", "scenes/cyclist_towards.yaml", {"frames": 1, "fidelity": "rd-direct"}),
 ]
 #: ray traced at every chirp, re-traced every 32 chirps (set explicitly: defaults may change)
 RAYTRACE_CASE = ("pedestrian_over_ground_raytrace", "scenes/pedestrian_over_ground.yaml",
-                 {"frames": 1, "fidelity": "chirp", "raytrace": {"retrace_every_chirps": 32}, RCS: "chen-ellipsoid"})
+                 {**ISO, "frames": 1, "fidelity": "chirp", "raytrace": {"retrace_every_chirps": 32},
+                  RCS: "chen-ellipsoid"})
 DATASET_CASE = ("paper_dataset_3x2", "scenes/paper_dataset.yaml",
-                {"n_sequences": 3, "frames": 2, "pedestrian": {"rcs_model": "chen-ellipsoid"},
+                {**ISO, "n_sequences": 3, "frames": 2, "pedestrian": {"rcs_model": "chen-ellipsoid"},
                  "cyclist": {"rcs_model": "chen-ellipsoid"}})
 ARRAYS = ("rd_db", "rd_clean_db", "boxes", "targets")
 #: Sionna RT on the CPU is not bit-reproducible (float32 traces, thread order): two runs of

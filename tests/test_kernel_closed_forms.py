@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import constants
+from scipy import constants, integrate
 
 import fmcw_sim as fs
 from fmcw_sim._src.core.impairments import quantize
@@ -102,6 +102,11 @@ def test_derived_quantities_report_their_closed_forms(preset):
         "frame_period_s": 1 / r.frame_rate_hz,
         "noise_power_dbm": 10 * np.log10(constants.k * 290.0 * 10 ** (r.noise_figure_db / 10) * bn) + 30,
         "n_channels": r.n_tx * r.n_rx,
+        # 4 pi over the pattern integrated over the sphere, by quadrature (the code uses erf)
+        "antenna_directivity_dbi": 10 * np.log10(4 * np.pi / integrate.dblquad(
+            lambda el, az: np.exp(-4 * np.log(2) * ((az / np.radians(r.azimuth_beamwidth_deg)) ** 2
+                                                    + (el / np.radians(r.elevation_beamwidth_deg)) ** 2)) * np.cos(el),
+            -np.pi, np.pi, -np.pi / 2, np.pi / 2, epsabs=1e-12, epsrel=1e-12)[0]),
     }
     got = r.derived()
     assert set(got) == set(want)

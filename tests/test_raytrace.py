@@ -87,18 +87,31 @@ def two_ray_paths(scene, target_pos, ground_z, material):
     the half-space Fresnel coefficient of the ground at the grazing angle
     (Rappaport, *Wireless Communications*, 2nd ed., sec. 4.6, two-ray model; radar
     form: Skolnik, *Radar Handbook*, 3rd ed., ch. 26, multipath propagation factor).
+    Each leg carries the antennas' field pattern toward its end at the radar: the
+    target for a direct leg, the target's mirror image in the ground for a bounce leg
+    (Skolnik's pattern factor f(theta)); the Gaussian lobe is written out here from the
+    radar's beamwidths.
     """
     r = scene.radar
     lam = r.wavelength_m
     radar = np.asarray(r.position_m)
     p = np.asarray(target_pos, dtype=float)
     image = radar * [1, 1, -1] + [0, 0, 2 * ground_z]  # radar mirrored in the ground plane
+    p_image = p * [1, 1, -1] + [0, 0, 2 * ground_z]  # target mirrored: where a bounce leg leaves the radar
     d_dir = np.linalg.norm(p - radar)
     d_gnd = np.linalg.norm(p - image)
     grazing = np.arcsin(((radar[2] - ground_z) + (p[2] - ground_z)) / d_gnd)
     eps = material_properties(material, r.carrier_frequency_hz).complex_permittivity(r.carrier_frequency_hz)
     gamma = fresnel_reflection(eps, grazing, "V")
-    legs = [(d_dir, 1.0), (d_gnd, gamma)]
+
+    def field(v):  # one-way field pattern, sqrt of the Gaussian power lobe
+        if r.antenna_pattern == "isotropic":
+            return 1.0
+        az, el = np.arctan2(v[1], v[0]), np.arctan2(v[2], np.hypot(v[0], v[1]))
+        a, e = np.radians(r.azimuth_beamwidth_deg), np.radians(r.elevation_beamwidth_deg)
+        return np.exp(-2 * np.log(2) * ((az / a) ** 2 + (el / e) ** 2))
+
+    legs = [(d_dir, field(p - radar)), (d_gnd, gamma * field(p_image - radar))]
     scale = np.sqrt(r.tx_power_w) * r.antenna_gain_linear * lam / (4 * np.pi) ** 1.5  # sigma = 1 m^2
     amp, delay = [], []
     for d1, g1 in legs:
@@ -286,7 +299,10 @@ def test_diffuse_ground_clutter_is_static_and_spread_over_range():
     cols = [int(np.argmin(np.abs(radar.range_axis_m - r))) for r in (2.0, 4.0, 6.0, 8.0)]
     assert np.all(m1[zero, cols] > m0[zero, cols] + 30.0)
     assert m1[zero, cols[0]] > m1[zero, cols[-1]]  # weaker with range
-    np.testing.assert_allclose(m1[zero], m1_next[zero], atol=0.05)  # static (the target moves on)
+    # static (the target moves on; its own range bins, where its sidelobes cross the
+    # zero-Doppler row and move with it, are left out)
+    away = np.abs(radar.range_axis_m - 6.0) > 0.5
+    np.testing.assert_allclose(m1[zero, away], m1_next[zero, away], atol=0.05)
     i = np.unravel_index(np.argmax(m0), m0.shape)
     assert abs(m1[i] - m0[i]) < 0.1  # the target's peak is untouched
 

@@ -19,8 +19,10 @@ import numpy as np
 from .fidelity import clean_map_db
 from .scene import scene_from_dict
 
-#: the radar height and the range of the published measurements' geometry
-_RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0]}
+#: the radar height and the range of the published measurements' geometry; isotropic
+#: antennas, because an RCS is the target's own, defined under uniform illumination (the
+#: presets' lobe would take 0.1 dB off a walker's feet and head at 8 m)
+_RADAR = {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 1.0], "antenna_pattern": "isotropic"}
 
 
 def _total_power(target: dict) -> float:

@@ -128,6 +128,17 @@ class RadarConfig(BaseModel):
         return gaussian_pattern(directions, azimuth_beamwidth_deg=self.azimuth_beamwidth_deg,
                                 elevation_beamwidth_deg=self.elevation_beamwidth_deg)
 
+    @property
+    def pattern_directivity(self) -> float:
+        """Directivity (linear) of the antenna pattern: 1 for ``isotropic``; the peak gain
+        a lossless antenna of this pattern would have (compare ``antenna_gain_dbi``)."""
+        if self.antenna_pattern == "isotropic":
+            return 1.0
+        from .core.antenna import gaussian_directivity
+
+        return gaussian_directivity(azimuth_beamwidth_deg=self.azimuth_beamwidth_deg,
+                                    elevation_beamwidth_deg=self.elevation_beamwidth_deg)
+
     @model_validator(mode="after")
     def _consistent(self) -> "RadarConfig":
         if self.adc_duration_s > self.chirp_interval_s / self.n_tx * (1 + 1e-12):
@@ -285,6 +296,7 @@ class RadarConfig(BaseModel):
             "frame_period_s": self.frame_period_s,
             "noise_power_dbm": 10.0 * math.log10(self.noise_power_w) + 30.0,
             "n_channels": self.n_channels,
+            "antenna_directivity_dbi": 10.0 * math.log10(self.pattern_directivity),
         }
 
     def to_json(self) -> str:
@@ -304,6 +316,15 @@ class RadarConfig(BaseModel):
 # start puts the sampled sweep's centre at 77.42 + 3.072 / 2 = 78.956 GHz.
 # Frame rate, power, gain and NF are not documented: 10 frames/s, 12 dBm, 9 dBi and
 # 15 dB (xWR1443 data sheet) are assumed.
+#
+# Antenna patterns: neither source names its antenna (the paper gives none, the
+# openradar README only the chip class), so no datasheet beamwidth is known. Both
+# presets take a Gaussian main lobe (core.antenna) whose directivity equals their peak
+# gain, i.e. a lossless antenna, with equal azimuth and elevation widths: 63.8 deg for
+# 10 dBi and 72.8 deg for 9 dBi (core.antenna.gaussian_directivity; tests/test_antenna.py).
+# An isotropic pattern at a gain above 0 dBi would radiate more power than it is fed and
+# keep the full gain toward the ground under the radar. ``antenna_pattern: isotropic``
+# (or other widths) in a scene overrides this.
 PRESETS: dict[str, dict[str, Any]] = {
     "tef810x-paper": dict(
         carrier_frequency_hz=77e9,
@@ -321,6 +342,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         n_tx=1,
         range_bins=128,
         window="hann",
+        antenna_pattern="gaussian",
+        azimuth_beamwidth_deg=63.8,
+        elevation_beamwidth_deg=63.8,
     ),
     "openradar-xwr": dict(
         carrier_frequency_hz=78.956e9,
@@ -338,8 +362,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         n_tx=2,
         range_bins=128,
         window="hann",
+        antenna_pattern="gaussian",
+        azimuth_beamwidth_deg=72.8,
+        elevation_beamwidth_deg=72.8,
     ),
 }
+
+_WIDTHS = ("azimuth_beamwidth_deg", "elevation_beamwidth_deg")
 
 # (field, lower, upper, likely mistake) for load-time warnings about units.
 _UNIT_HINTS = (
@@ -371,6 +400,10 @@ def radar_from_dict(data: Any, *, prefix: str = "radar") -> RadarConfig:
         if not isinstance(name, str) or name not in PRESETS:
             raise ConfigError(f"{prefix}.preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
         merged.update(PRESETS[name])
+        if data.get("antenna_pattern", merged.get("antenna_pattern")) != "gaussian":
+            # a scene that asks for another pattern drops the preset's widths (its own stay, and are refused)
+            for k in _WIDTHS:
+                merged.pop(k, None)
     merged.update(data)
     try:
         radar = RadarConfig.model_validate(merged)

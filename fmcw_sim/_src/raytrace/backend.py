@@ -270,11 +270,14 @@ class _Legs:
     w: np.ndarray  # (n, 3) u_in + u_out at the scattering point
     dep: np.ndarray  # (n, 3) departure direction at the radar (transmit leg)
     arr: np.ndarray  # (n, 3) direction from the radar to the last vertex (receive leg)
+    dep_direct: np.ndarray  # (n,) bool: the transmit leg goes straight to the scatterer
+    arr_direct: np.ndarray  # (n,) bool: the receive leg comes straight from the scatterer
 
     @staticmethod
     def empty() -> "_Legs":
         z3 = np.zeros((0, 3))
-        return _Legs(np.zeros(0, np.int64), np.zeros(0, complex), np.zeros(0), z3, z3, z3)
+        no = np.zeros(0, bool)
+        return _Legs(np.zeros(0, np.int64), np.zeros(0, complex), np.zeros(0), z3, z3, z3, no, no)
 
     def select(self, keep: np.ndarray) -> "_Legs":
         return _Legs(*(getattr(self, f.name)[keep] for f in fields(self)))
@@ -282,6 +285,18 @@ class _Legs:
     @staticmethod
     def concatenate(parts: list["_Legs"]) -> "_Legs":
         return _Legs(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(_Legs)))
+
+
+def _leg_gains(radar, legs: _Legs, positions: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Two-way pattern gain (..., n) of each path at the scatterers' ``positions``
+    (..., n, 3): transmit along the departure direction, receive along the arrival
+    direction. Between traces a path keeps its vertices, so a leg straight to or from
+    its scatterer turns with it and one via a bounce keeps its direction; a scatterer
+    that sweeps across the lobe between traces then keeps its gain exact."""
+    los = positions - origin
+    dep = np.where(legs.dep_direct[:, None], los, legs.dep)
+    arr = np.where(legs.arr_direct[:, None], los, legs.arr)
+    return radar.pattern_gain(dep) * radar.pattern_gain(arr)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -463,7 +478,7 @@ class _World:
         prev = chain[j, cols]  # vertex before the scattering point (radar when j == 0)
         nxt = np.where((j + 1 < n_int)[:, None], vert[np.minimum(j + 1, depth - 1), cols], self.radar_pos)
         w = _unit(sp - prev) + _unit(sp - nxt)
-        return _Legs(point, coef, length, w, dep, arr)
+        return _Legs(point, coef, length, w, dep, arr, j == 0, j == n_int - 1)
 
     # ------------------------------------------------------------------ clutter
     def clutter(self):
@@ -568,9 +583,8 @@ class RaytraceBackend:
             tau = (legs.length_m + dL) / c  # (n_tx, nb, n)
             r = rcs[:, :, k] if whole else rcs[:, cols][:, :, k]
             amp = scale * legs.coef * np.sqrt(np.maximum(r, 0.0))
-            g_dep, g_arr = radar.pattern_gain(legs.dep), radar.pattern_gain(legs.arr)
-            if g_dep is not None:  # transmit along the departure, receive along the arrival direction
-                amp = amp * np.sqrt(g_dep * g_arr)
+            if radar.antenna_pattern != "isotropic":
+                amp = amp * np.sqrt(_leg_gains(radar, legs, P, world.radar_pos))
             # channel k*n_rx + m: plane-wave offsets of each antenna along the path's end directions
             off_tx = -(d_tx @ legs.dep.T) / c  # (n_tx, n)
             off_rx = -(d_rx @ legs.arr.T) / c  # (n_rx, n)
