@@ -12,7 +12,7 @@ Nothing here guesses a dynamic range: every metric on dB maps that needs one tak
 * radar statistics: :func:`range_profile_db`, :func:`doppler_profile_db`,
   :func:`profile_distance_db` (marginal spectra), :func:`floor_distance_db` (the
   noise floor's histogram), :func:`envelope_curve` (micro-Doppler envelope);
-  :func:`box_energy_fraction` and :func:`nearest_rms` (memorisation) are
+  :func:`box_energy_fraction`, :func:`nearest_rms` and :func:`copying_ratio` (memorisation) are
   :mod:`neural_gen.metrics`' own, so that both packages compute the same numbers;
 * distributions of features: :func:`frechet_distance`, :func:`kid`;
 * :class:`Bracketed`: a distance with its floor (two halves of the reference) and its
@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.db import DynamicRange
-from neural_gen.metrics import above_floor_power, box_energy_fraction, dilated_mask, nearest_rms
+from neural_gen.metrics import above_floor_power, box_energy_fraction, copying_ratio, dilated_mask, nearest_rms
 
-__all__ = ["Bracketed", "DetectionCounts", "FrameMatch", "MATCH_RULES", "above_floor_power", "box_energy_fraction", "box_iou",
-           "dilated_mask", "doppler_profile_db", "envelope_curve", "floor_distance_db", "frechet_distance", "kid",
+__all__ = ["Bracketed", "DetectionCounts", "FrameMatch", "MATCH_RULES", "above_floor_power", "box_energy_fraction",
+           "box_iou", "copying_ratio", "dilated_mask", "doppler_profile_db", "envelope_curve", "floor_distance_db", "frechet_distance", "kid",
            "match_frame", "nearest_rms", "profile_distance_db", "psnr_db", "range_profile_db", "ssim"]
 
 #: micro-Doppler envelope levels below the peak (dB), as in benchmarks/limb_balance.py

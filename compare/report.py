@@ -27,9 +27,9 @@ the same radar rendered by ``fmcw_sim`` for absolute power units; the test maps 
 their objects removed for ADC-code units): range and Doppler marginal spectra, the
 noise floor's histogram, Frechet distance and KID on the features of
 :mod:`compare.features`; plus box energy, the pedestrian micro-Doppler envelope and
-memorisation (each source's median nearest-neighbour RMS distance to the test
-source's training maps, beside the held-out maps' own: a source much closer than
-the held-out maps copies its training data).
+memorisation (the data-copying ratio: each source's nearest-neighbour RMS distance
+to the test source's training maps over that to as many of its held-out maps; ~1
+unless a source copies the training part, the held-out maps' own ratio beside it).
 """
 
 from __future__ import annotations
@@ -247,13 +247,9 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
 
     f_a, f_b, f_noise = feats(frames(half_a)), feats(frames(half_b)), feats(noise)
 
-    # memorisation: nearest-neighbour RMS distance (in [0, 1] of the range) of a source's
-    # maps to the reference's training maps, against that of the held-out reference maps
-    def sample(maps, n):
-        return maps if len(maps) <= n else maps[np.random.default_rng(3).choice(len(maps), n, replace=False)]
-
-    bank = dr.to_unit(sample(tr_frames, 2000))
-    held_out_nn = float(np.median(M.nearest_rms(dr.to_unit(sample(frames(test), 300)), bank)))
+    # memorisation: the data-copying ratio (neural_gen.metrics.copying_ratio)
+    copying = _copying_banks(test, test_train, dr)
+    held_out_ratio = float(np.median(_copying_ratio(copying, dr.to_unit(frames(test)), own=True)))
 
     def bracket(fn, x_of, name):
         return M.Bracketed(fn(x_of("src")), fn(x_of("A")), fn(x_of("noise")))
@@ -280,13 +276,50 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
              "kid": bracket(lambda x: M.kid(x, f_b, subset_size=min(100, len(f_b))), fe.get, "kid").to_dict()}
         r["box_energy"] = _box_energy(src, dr)
         r["envelope"] = _envelope(src)
-        r["nearest_training_rms"] = {"value": float(np.median(M.nearest_rms(dr.to_unit(sample(frames(src), 300)),
-                                                                            bank))),
-                                     "held_out": held_out_nn}
+        r["copying_ratio"] = {"value": float(np.median(_copying_ratio(copying, dr.to_unit(frames(src))))),
+                              "held_out": held_out_ratio, "bank_maps": int(len(copying[0][0]))}
         out["sources"][name] = r
         log(f"realism of {name}: FD {r['frechet']['value']:.3g} (floor {r['frechet']['floor']:.3g}, ceiling "
             f"{r['frechet']['ceiling']:.3g})")
     return out
+
+
+#: sequences of the test source in the memorisation check's held-out bank, training draws,
+#: maps per source it scores
+COPYING_SEQUENCES, COPYING_DRAWS, COPYING_MAPS = 100, 4, 300
+
+
+def _copying_banks(test: Source, test_train: Source, dr: DynamicRange):
+    """(training draws, held-out bank, its sequence per map) for the data-copying ratio:
+    whole sequences of the test source's held-out part, and draws of one sequence fewer
+    of its training part, the same frames per sequence (every map's held-out bank
+    leaves out one sequence, so that all banks hold as many maps)."""
+    rng = np.random.default_rng(11)
+    frames = min(test.noisy.shape[1], test_train.noisy.shape[1])
+    n = min(test.n_sequences, test_train.n_sequences + 1, COPYING_SEQUENCES)
+    seqs = np.sort(rng.choice(test.n_sequences, n, replace=False))
+    held = dr.to_unit(test.noisy[seqs, :frames].reshape(-1, *test.map_shape))
+    group = np.repeat(seqs, frames)
+    draws = []
+    for _ in range(COPYING_DRAWS):
+        pick = np.sort(rng.choice(test_train.n_sequences, n - 1, replace=False))
+        draws.append(dr.to_unit(test_train.noisy[pick, :frames].reshape(-1, *test.map_shape)))
+    return draws, held, group, seqs, frames
+
+
+def _copying_ratio(banks, maps: np.ndarray, *, own: bool = False) -> np.ndarray:
+    """Ratios (maps x draws) of up to COPYING_MAPS of ``maps`` (unit scale, (n, D, R)):
+    the held-out bank's own maps (``own``, each leaving out its own sequence) or another
+    source's (each leaving out a random held-out sequence)."""
+    draws, held, group, seqs, frames = banks
+    rng = np.random.default_rng(12)
+    if own:
+        idx = rng.choice(len(held), min(COPYING_MAPS, len(held)), replace=False)
+        return M.copying_ratio(held[idx], group[idx], draws, held, group)
+    if len(seqs) < 2:
+        return np.full((0, len(draws)), np.nan)
+    idx = rng.choice(len(maps), min(COPYING_MAPS, len(maps)), replace=False)
+    return M.copying_ratio(maps[idx], rng.choice(seqs, len(idx)), draws, held, group)
 
 
 def _box_energy(src: Source, dr: DynamicRange) -> float | None:
@@ -588,11 +621,11 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
             row.append(f"{_f(v['value'], '.3g')} / {_f(v['floor'], '.3g')} / {_f(v['ceiling'], '.3g')} "
                        f"({_f(v['relative'], '.2f')})")
         row.append(_f(m["box_energy"]))
-        nn = m.get("nearest_training_rms")
-        row.append(f"{_f(nn['value'], '.4f')} (held out {_f(nn['held_out'], '.4f')})" if nn else "")
+        nn = m.get("copying_ratio")
+        row.append(f"{_f(nn['value'], '.3f')} (held out {_f(nn['held_out'], '.3f')})" if nn else "")
         rows.append(row)
     b.append(("table", ["source", "range spectrum RMS (dB)", "Doppler spectrum RMS (dB)", "floor histogram W1 (dB)",
-                        "Frechet distance", "KID", "box energy", "nearest training map RMS"], rows))
+                        "Frechet distance", "KID", "box energy", "copying ratio"], rows))
     b.append(("img", figs["examples"], "One frame of every source (noisy, clean, and denoised by its detector)."))
     b.append(("img", figs["marginals"], "Marginal spectra of the noisy maps."))
     if "envelope" in figs:

@@ -168,6 +168,10 @@ def test_quick_report_end_to_end(quick_report):
     assert "It is not a measurement" in md
     numbers = re.findall(r"\| (\d+\.\d+) \+- (\d+\.\d+)", md)
     assert len(numbers) > 10
+    # the data-copying ratio: no source here was trained on the test source's training part
+    # (the reference's own held-out maps neither), so each is near 1 (copies would be near 0)
+    for name, r in res["realism"]["sources"].items():
+        assert 0.6 < r["copying_ratio"]["value"] < 1.6 and 0.6 < r["copying_ratio"]["held_out"] < 1.6, name
 
 
 def _chromium() -> str | None:
