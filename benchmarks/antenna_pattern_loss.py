@@ -1,6 +1,6 @@
 """What the presets' antenna patterns (0.7.0) take off a walker's and a cyclist's return.
 
-    python benchmarks/antenna_pattern_loss.py [--preset tef810x-paper]
+    python benchmarks/antenna_pattern_loss.py [--preset tef810x-paper] [--speed]
 
 Total power of a noise-free rd-direct frame (all bins) of a pedestrian (1.75 m,
 1.4 m/s) and a cyclist (4 m/s) coming at the radar along boresight, 0.4 m to the
@@ -8,11 +8,18 @@ side, radar 1 m above the ground, with the preset's Gaussian lobe against
 ``antenna_pattern: isotropic``, by range. Close in, the body spans tens of degrees of
 elevation below the radar and the lobe takes the feet and the wheels' lower halves;
 far out everything is within a few degrees of boresight.
+
+``--speed``: what the lobe costs: ms per frame (noise on, as a user renders) of the
+pedestrian and the cyclist of ``scenes/*_towards.yaml`` at every analytic level, with
+the preset's lobe and isotropic, runs alternating, medians of ``--repeats``.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -32,10 +39,38 @@ def frame_power_db(preset: str, pattern: dict, x: float, kind: str) -> float:
     return float(10 * np.log10((10 ** (m / 10)).sum()))
 
 
+def speed(repeats: int) -> None:
+    root = Path(__file__).resolve().parents[1] / "scenes"
+    print("| scene | level | ms per frame, lobe | ms per frame, isotropic | ratio |")
+    print("|---|---|---|---|---|")
+    for name in ("pedestrian_towards", "cyclist_towards"):
+        base = fs.load_scene(root / f"{name}.yaml")
+        for level in ("rd-direct", "frame", "chirp"):
+            scenes = {k: base.with_overrides(frames=1, fidelity=level, radar=r) for k, r in
+                      (("lobe", base.radar.model_dump(mode="json")),
+                       ("iso", {**base.radar.model_dump(mode="json"), "antenna_pattern": "isotropic",
+                                "azimuth_beamwidth_deg": None, "elevation_beamwidth_deg": None}))}
+            for sc in scenes.values():  # warm-up: caches, first allocations
+                fs.render_frame(sc, 0)
+            times = {"lobe": [], "iso": []}
+            for _ in range(repeats):
+                for k, sc in scenes.items():
+                    t0 = time.perf_counter()
+                    fs.render_frame(sc, 0)
+                    times[k].append(1e3 * (time.perf_counter() - t0))
+            a, b = statistics.median(times["lobe"]), statistics.median(times["iso"])
+            print(f"| {name} | {level} | {a:.2f} | {b:.2f} | {a / b:.3f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="tef810x-paper")
+    ap.add_argument("--speed", action="store_true")
+    ap.add_argument("--repeats", type=int, default=15)
     a = ap.parse_args()
+    if a.speed:
+        speed(a.repeats)
+        return
     r = fs.load_preset(a.preset)
     print(f"{a.preset}: Gaussian lobe {r.azimuth_beamwidth_deg:g} x {r.elevation_beamwidth_deg:g} deg, directivity "
           f"{r.derived()['antenna_directivity_dbi']:.2f} dBi, peak gain {r.antenna_gain_dbi:g} dBi")
