@@ -339,3 +339,22 @@ def test_static_returns_are_added_once(level):
                      _WithReflector(point_scene("tef810x-paper", [still])))[0]
     want = frame_cube(both, 0, level, AnalyticBackend())[0]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
+
+
+def test_error_region_leaves_out_targets_below_the_dynamic_range():
+    """map_errors scores the targets a map shows: a box whose peak is more than the
+    dynamic range under the map's peak (a target behind the antenna lobe, 170 dB
+    down two-way) holds other targets' skirts and rounding, and is not scored; within
+    the range it is, bins within region_db of its own peak."""
+    ref = np.full((16, 16), -150.0)
+    ref[4, 4], ref[4, 5] = -60.0, -75.0  # target 0: peak and a bin 15 dB down
+    ref[10, 10] = -200.0  # target 1: nothing over the -150 dB background, 90 dB under the map's peak
+    boxes = np.array([[0, 0, 0, 1, 3, 5, 3, 6], [0, 0, 1, 1, 9, 11, 9, 11]], np.int32)
+    test = ref.copy()
+    test[4, 5] += 1.0  # 1 dB off on target 0's second bin
+    test[10, 11] += 30.0  # far off inside target 1's box
+    e = map_errors(ref, test, boxes, region_db=20.0, dynamic_range_db=60.0)
+    assert e["max_db"] == pytest.approx(1.0) and e["mean_db"] == pytest.approx(0.5)
+    assert e["peak_bins"] == 0.0
+    wide = map_errors(ref, test, boxes, region_db=20.0, dynamic_range_db=150.0)  # now target 1 counts
+    assert wide["max_db"] == pytest.approx(30.0)

@@ -9,9 +9,14 @@ from .core.labels import Box, box_mask
 from .db import DynamicRange
 
 
-def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: float) -> np.ndarray:
+def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: float,
+                  floor_db: float = -np.inf) -> np.ndarray:
     """Mask of the bins inside the label boxes whose reference power is within
     ``region_db`` of the strongest bin of their box (where a target is visible).
+
+    A box whose strongest bin is below ``floor_db`` adds nothing: its target is not
+    visible at that dynamic range (behind the radar's antenna lobe, say, 100 dB or more
+    down), and its bins hold other targets' skirts or rounding, not its own return.
 
     Parameters
     ----------
@@ -22,7 +27,7 @@ def target_region(reference_db: np.ndarray, boxes: np.ndarray, *, region_db: flo
     mask = np.zeros(reference_db.shape, bool)
     for target in np.unique(boxes[:, Box.TARGET]) if len(boxes) else []:
         m = box_mask(boxes[boxes[:, Box.TARGET] == target], reference_db.shape)
-        if m.any():
+        if m.any() and reference_db[m].max() >= floor_db:
             mask |= m & (reference_db >= reference_db[m].max() - region_db)
     return mask
 
@@ -35,12 +40,14 @@ def map_errors(reference_db: np.ndarray, test_db: np.ndarray, boxes: np.ndarray,
     -------
     dict
         ``max_db``, ``mean_db``: largest and mean |difference| over the target region
-        (:func:`target_region` with ``region_db``); ``peak_bins``: largest distance
-        (Doppler circular) between the strongest bins of each target's box in the two
-        maps; ``psnr_db``: 20 log10(dynamic_range_db / RMSE) over the whole map with
-        both maps clipped to [reference max - dynamic_range_db, reference max].
+        (:func:`target_region` with ``region_db``, of the targets whose box peak is
+        within ``dynamic_range_db`` of the map's peak); ``peak_bins``: largest distance
+        (Doppler circular) between the strongest bins of each of those targets' boxes
+        in the two maps; ``psnr_db``: 20 log10(dynamic_range_db / RMSE) over the whole
+        map with both maps clipped to [reference max - dynamic_range_db, reference max].
     """
-    region = target_region(reference_db, boxes, region_db=region_db)
+    floor = float(np.max(reference_db)) - dynamic_range_db
+    region = target_region(reference_db, boxes, region_db=region_db, floor_db=floor)
     diff = np.abs(test_db.astype(np.float64) - reference_db.astype(np.float64))
     out = {"max_db": float(diff[region].max()) if region.any() else 0.0,
            "mean_db": float(diff[region].mean()) if region.any() else 0.0}
@@ -48,6 +55,8 @@ def map_errors(reference_db: np.ndarray, test_db: np.ndarray, boxes: np.ndarray,
     peak = 0.0
     for target in np.unique(boxes[:, Box.TARGET]) if len(boxes) else []:
         m = box_mask(boxes[boxes[:, Box.TARGET] == target], reference_db.shape)
+        if not m.any() or reference_db[m].max() < floor:
+            continue
         ia = np.unravel_index(np.argmax(np.where(m, reference_db, -np.inf)), m.shape)
         ib = np.unravel_index(np.argmax(np.where(m, test_db, -np.inf)), m.shape)
         dd = abs(ia[0] - ib[0])
