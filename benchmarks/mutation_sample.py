@@ -3,6 +3,8 @@
     pip install -e '.[test,mutation]'
     python benchmarks/mutation_sample.py [--fraction 0.16] [--min-per-module 30] [--seed 20261215]
     python benchmarks/mutation_sample.py --report-only      # the table of the recorded sample
+    python benchmarks/mutation_sample.py --full             # per module, what a full ``mutmut run`` decided
+    python benchmarks/mutation_sample.py --reset-survivors  # before a final full run: survivors run again
 
 A full ``mutmut run`` of everything configured in ``pyproject.toml`` (about 5 000
 mutants) takes hours on 2 cores; this runs a seeded sample of each module (``fraction``
@@ -169,6 +171,56 @@ def survivors_table(rows: dict[str, dict[str, str]]) -> None:
         print(f"| `{_short(n)}` | {cell(old)} | {cell(new)} | {verdict} |")
 
 
+def full_report(rows: dict[str, dict[str, str]]) -> None:
+    """Per module, every mutant's status as mutmut recorded it (a full ``mutmut run``,
+    or as far as it has got), and how many of the survivors the sample's triage covers."""
+    res = _results()
+    by_mod: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    for name, status in res.items():
+        by_mod[module_of(name)][status] += 1
+    print("| module | mutants | killed | timeout | survived | no tests | not checked | kill rate (as run) |"
+          " survivors triaged in the sample: killed by later tests / equivalent / cosmetic |")
+    print("|---|---|---|---|---|---|---|---|---|")
+
+    def line(label: str, mods: list[str]) -> None:
+        c = sum((by_mod[m] for m in mods), collections.Counter())
+        dead = c["killed"] + c["timeout"]
+        decided = dead + c["survived"]
+        rate = f"{100 * dead / decided:.1f} %" if decided else ""
+        tri = collections.Counter(rows[n]["verdict"] for n, st in res.items()
+                                  if module_of(n) in mods and st == "survived" and n in rows)
+        print(f"| {label} | {sum(c.values())} | {c['killed']} | {c['timeout']} | {c['survived']} | {c['no tests']} | "
+              f"{c['not checked']} | {rate} | {tri['killed']} / {tri['equivalent']} / {tri['cosmetic']} |")
+
+    mods = sorted(by_mod)
+    for m in mods:
+        line(_short(m), [m])
+    line("**core/ + radar**", [m for m in mods if CORE_AND_RADAR.match(m)])
+    line("**everything configured**", mods)
+
+
+def reset_survivors() -> int:
+    """Mark every survivor in mutmut's cache (``mutants/**/*.meta``) as not checked, so that
+    the next ``mutmut run`` runs it against today's tests. mutmut keeps a mutant's result
+    until its function changes, not when tests are added: a survivor of an earlier run
+    that a later test kills stays "survived" in the cache (the sample's triage found 34)."""
+    import json
+
+    n = 0
+    for meta in (ROOT / "mutants").rglob("*.meta"):
+        d = json.loads(meta.read_text())
+        codes = d.get("exit_code_by_key", {})
+        stale = [k for k, v in codes.items() if v == 0]
+        for k in stale:
+            codes[k] = None
+        if stale:
+            tmp = meta.with_suffix(".meta.tmp")
+            tmp.write_text(json.dumps(d))
+            tmp.replace(meta)
+            n += len(stale)
+    return n
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fraction", type=float, default=0.16)
@@ -179,8 +231,17 @@ def main() -> None:
     ap.add_argument("--rerun", action="store_true", help="run every recorded mutant again against today's tests")
     ap.add_argument("--report-only", action="store_true", help="print the table of the recorded sample")
     ap.add_argument("--survivors", action="store_true", help="print every survivor with its triage (Markdown)")
+    ap.add_argument("--full", action="store_true", help="per module, what a full mutmut run decided")
+    ap.add_argument("--reset-survivors", action="store_true",
+                    help="mark mutmut's cached survivors not checked (rerun against today's tests)")
     args = ap.parse_args()
+    if args.reset_survivors:
+        print(f"{reset_survivors()} survivors marked not checked in mutants/")
+        return
     rows, sizes = read_record()
+    if args.full:
+        full_report(rows)
+        return
     if args.survivors:
         survivors_table(rows)
         return
