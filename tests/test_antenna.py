@@ -127,3 +127,15 @@ def test_ray_traced_pattern_matches_the_analytic_one_and_quiets_the_nadir_ground
     beam = fs.clean_map_db(scene(PATTERN, (8.0, 0.0, 1.0), backend="raytrace", **ground), 0, "chirp")
     n0 = radar.n_doppler // 2
     assert iso[n0, k] - beam[n0, k] > 60.0  # a 20 deg beam is 4 ln2 (90/20)^2 x 4.34 = 243 dB down two-way
+
+
+def test_gaussian_directivity_takes_any_positive_width_and_refuses_zero():
+    """Sub-degree beams are valid (a 0.5 x 0.5 deg lobe: 16 ln 2 / theta^2, the narrow-beam
+    limit, 51.6 dBi); a zero width on either axis is refused, naming what is allowed."""
+    from fmcw_sim._src.core.antenna import gaussian_directivity
+
+    d = gaussian_directivity(azimuth_beamwidth_deg=0.5, elevation_beamwidth_deg=0.5)
+    assert d == pytest.approx(16 * math.log(2) / math.radians(0.5) ** 2, rel=2e-5)  # next term ~1 of 1.5e5
+    for az, el in ((0.0, 10.0), (10.0, 0.0), (-1.0, 10.0)):
+        with pytest.raises(ValueError, match=r"^beamwidths must be > 0 deg$"):
+            gaussian_directivity(azimuth_beamwidth_deg=az, elevation_beamwidth_deg=el)
