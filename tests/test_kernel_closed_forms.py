@@ -565,6 +565,24 @@ def test_residual_phase_variance_is_the_closed_form_and_the_realised_variance():
     np.testing.assert_allclose(acc, v, rtol=0.04)
 
 
+def test_residual_phase_variance_of_a_flat_spectrum_at_long_delays():
+    """Where f tau is not small the integrand oscillates: for a flat S_phi = 2 10^(L/10)
+    (slope 0, floor = L) the integral is 2 S [(f2 - f1) - (sin 2 pi f2 tau - sin 2 pi f1 tau)
+    / (2 pi tau)] over f1 = f_s / n .. f2 = f_s / 2, at 0.2-3 us (30-450 m; up to 8 cycles
+    of sin^2 over the band): within 1e-4 (the quadrature's 2048 log-spaced points give
+    3e-5 at 3 us)."""
+    from fmcw_sim._src.core.impairments import residual_phase_variance
+
+    fs_hz, n, level = 5.12e6, 512, -90.0
+    f1, f2, s_phi = fs_hz / n, fs_hz / 2, 2 * 10 ** (level / 10)
+    taus = np.array([2e-7, 1e-6, 3e-6])
+    closed = 2 * s_phi * ((f2 - f1) - (np.sin(2 * np.pi * f2 * taus) - np.sin(2 * np.pi * f1 * taus))
+                          / (2 * np.pi * taus))
+    v = residual_phase_variance(taus, fs_hz=fs_hz, n=n, dbc_hz_at_100khz=level, slope_db_per_decade=0.0,
+                                floor_dbc_hz=level)
+    np.testing.assert_allclose(v, closed, rtol=1e-4)
+
+
 @pytest.mark.parametrize("thermal", [True, False])
 def test_phase_noise_leaves_out_only_what_stays_below_a_thousandth_of_the_noise(thermal, monkeypatch):
     """With thermal noise on, the weakest paths' phase-noise terms are left out while they
