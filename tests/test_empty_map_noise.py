@@ -147,3 +147,15 @@ def test_the_pixel_pool_limit_is_the_pools_bytes(tmp_path, monkeypatch):
     with pytest.raises(fs.ConfigError) as info:
         fs.render_frame(scene_with(tmp_path, {"thermal": False, "empty_maps": "over.h5"}), 0)
     assert info.value.field == "noise.empty_maps"
+
+
+def test_empty_maps_in_dbw_are_converted_to_dbm(tmp_path):
+    """An absolute unit other than the maps' dBm is converted, not refused: empty maps
+    stored at -150 dBW are the -120 dBm of the same maps in dBm (1 W = 30 dBm), so the
+    noisy frames come out identical."""
+    write_empty(tmp_path / "dbm.h5", level=-120.0)
+    write_empty(tmp_path / "dbw.h5", unit="dBW", level=-150.0)
+    a = fs.render_frame(scene_with(tmp_path, {"thermal": False, "empty_maps": "dbm.h5"}), 1)
+    b = fs.render_frame(scene_with(tmp_path, {"thermal": False, "empty_maps": "dbw.h5"}), 1)
+    np.testing.assert_allclose(b.rd_db, a.rd_db, atol=1e-4)
+    assert a.rd_db[60, 100] == pytest.approx(-120.0, abs=1e-3)
