@@ -542,3 +542,16 @@ def test_iiqq_capture_of_a_broken_group_is_refused_naming_the_file(tmp_path):
         load_adc_counted(b, radar, iq_order="iiqq")
     assert info.value.field == "FILE" and "6 int16 values is not a whole number of I0 I1 Q0 Q1 groups" in \
         info.value.message
+
+
+def test_a_single_channel_frame_as_a_2d_array(tmp_path):
+    """The smallest layout, one frame of one channel as (chirps, samples), reads as the
+    4-D cube (frames, channels, chirps, samples) = (1, 1, chirps, samples), unchanged."""
+    radar = fs.load_preset(PRESET, n_tx=1, n_rx=1)
+    rng = np.random.default_rng(5)
+    shape = (radar.chirps_per_frame, radar.samples_per_chirp)
+    codes = (rng.integers(-2000, 2000, shape) + 1j * rng.integers(-2000, 2000, shape)).astype(np.complex64)
+    np.save(tmp_path / "one.npy", codes)
+    cube = fs.load_adc(tmp_path / "one.npy", radar, codes="signed")
+    assert cube.shape == (1, 1) + shape
+    np.testing.assert_array_equal(cube[0, 0], codes)
