@@ -287,3 +287,24 @@ def test_detection_scores_use_the_documented_names():
     c.add(M.match_frame(np.array([[10, 19, 20, 29]]), np.array([row(0, 10, 19, 20, 29)]), 0.25))
     assert {"detection_rate", "false_alarms_per_frame", "precision", "f1", "objects", "frames"} <= set(c.scores())
     assert c.scores()["frames"] == 1 and c.scores()["objects"] == 1
+
+
+def test_matching_takes_candidates_by_decreasing_iou():
+    """Greedy by IoU, as documented: d1 overlaps B with IoU 90/100 = 0.9 and A with
+    50/140 = 0.357; d2 overlaps only B, 40/100 = 0.4 (inclusive bins, threshold 0.3,
+    rule iou). d1 takes B first; d2's only candidate is then taken and d1 cannot take
+    A: one object of two detected, one false alarm, whatever order the detections come
+    in (listed d2 first here, so that taking pairs in index order would differ). A
+    threshold of exactly 1 is allowed (identical boxes match); above 1 it is refused."""
+    from compare.metrics import match_frame
+
+    truth = np.array([[0, 0, 0, 1, 0, 9, 4, 13],   # A
+                      [0, 0, 1, 1, 0, 9, 0, 9]])   # B
+    d1, d2 = [0, 9, 0, 8], [0, 9, 0, 3]
+    for det in (np.array([d2, d1]), np.array([d1, d2])):
+        m = match_frame(det, truth, 0.3, rule="iou")
+        assert (m.objects, m.detected, m.detections, m.true_positives, m.false_alarms) == (2, 1, 2, 1, 1)
+    exact = match_frame(np.array([[0, 9, 0, 9]]), truth[1:], 1.0, rule="iou")
+    assert (exact.detected, exact.true_positives) == (1, 1)
+    with pytest.raises(ValueError, match=r"iou_threshold must lie in \(0, 1\], got 1.5"):
+        match_frame(np.array([d1]), truth, 1.5)
