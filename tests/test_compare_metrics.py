@@ -308,3 +308,20 @@ def test_matching_takes_candidates_by_decreasing_iou():
     assert (exact.detected, exact.true_positives) == (1, 1)
     with pytest.raises(ValueError, match=r"iou_threshold must lie in \(0, 1\], got 1.5"):
         match_frame(np.array([d1]), truth, 1.5)
+
+
+def test_envelope_curve_edges_of_the_levels_and_the_box():
+    """The profile sums the box's range bins up to and including range_hi, and a
+    velocity counts when its power is at least 10^(-X/10) of the peak, equality
+    included: body at 1 m/s (0 dB, in the box's last range bin), lines at 2 m/s
+    exactly -10 dB, 3 m/s -20 dB, 4 m/s exactly -30 dB and 5 m/s -30.46 dB. Envelope
+    at X = 10, 20, 30: 2, 3, 4 (the 5 m/s line is 0.46 dB past the last level)."""
+    v = np.linspace(-5, 5, 11)            # 1 m/s bins; index 6 is +1 m/s
+    m = np.full((11, 6), -300.0)
+    box = row(0, 0, 10, 1, 3)             # range bins 1..3
+    for k, db in ((6, 0.0), (7, -10.0), (8, -20.0), (9, -30.0), (10, 10 * np.log10(9e-4))):
+        m[k, 3] = db                      # the box's last range bin
+    m[5, 4] = 20.0                        # outside the box: ignored
+    env = M.envelope_curve(m, box, v, 1.0, levels_db=(10, 20, 30))
+    assert env == pytest.approx([2.0, 3.0, 4.0])
+    assert np.isnan(M.envelope_curve(m, box, v, 0.0, levels_db=(10,))).all()  # a body at rest
