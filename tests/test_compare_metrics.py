@@ -325,3 +325,19 @@ def test_envelope_curve_edges_of_the_levels_and_the_box():
     env = M.envelope_curve(m, box, v, 1.0, levels_db=(10, 20, 30))
     assert env == pytest.approx([2.0, 3.0, 4.0])
     assert np.isnan(M.envelope_curve(m, box, v, 0.0, levels_db=(10,))).all()  # a body at rest
+
+
+@pytest.mark.parametrize("fn", [M.frechet_distance, M.kid])
+def test_feature_distances_need_two_features_on_each_side(fn):
+    """A covariance (Frechet) and an unbiased MMD (KID) need two samples per set: one
+    on either side is refused, two on each are enough. Two identical sets of two:
+    Frechet 0 (one feature, 0 and 1: a covariance of 0.5, up to its 1e-10
+    regularisation); KID with x1 = (0, 1), x2 = (1, 0), d = 2: the unbiased MMD^2 with
+    k = (x.y / 2 + 1)^3 (k(x, x) = 3.375, k(x1, x2) = 1) is
+    1 + 1 - 2 (2 * 3.375 + 2 * 1) / 4 = -2.375 (an unbiased estimate can be negative)."""
+    two = np.array([[0.0], [1.0]]) if fn is M.frechet_distance else np.array([[0.0, 1.0], [1.0, 0.0]])
+    for a, b in ((two[:1], two), (two, two[:1])):
+        with pytest.raises(ValueError, match="2"):
+            fn(a, b)
+    want = 0.0 if fn is M.frechet_distance else -2.375
+    assert fn(two, two) == pytest.approx(want, abs=1e-8)
