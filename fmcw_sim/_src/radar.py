@@ -35,6 +35,10 @@ WINDOWS = ("hann", "hamming", "blackman", "rect")
 MAINLOBE_HALF_WIDTH_BINS = {"rect": 1.0, "hann": 2.0, "hamming": 2.0, "blackman": 3.0}
 
 
+#: the Gaussian pattern's fields, which only it takes
+_WIDTHS = ("azimuth_beamwidth_deg", "elevation_beamwidth_deg")
+
+
 class RadarConfig(BaseModel):
     """An FMCW radar, frozen and validated.
 
@@ -106,8 +110,7 @@ class RadarConfig(BaseModel):
 
     @model_validator(mode="after")
     def _pattern(self) -> "RadarConfig":
-        widths = {"azimuth_beamwidth_deg": self.azimuth_beamwidth_deg,
-                  "elevation_beamwidth_deg": self.elevation_beamwidth_deg}
+        widths = {k: getattr(self, k) for k in _WIDTHS}
         if self.antenna_pattern == "gaussian":
             for name, v in widths.items():
                 if v is None:
@@ -367,8 +370,6 @@ PRESETS: dict[str, dict[str, Any]] = {
         elevation_beamwidth_deg=72.8,
     ),
 }
-
-_WIDTHS = ("azimuth_beamwidth_deg", "elevation_beamwidth_deg")
 
 # (field, lower, upper, likely mistake) for load-time warnings about units.
 _UNIT_HINTS = (
