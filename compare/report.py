@@ -249,7 +249,7 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
 
     # memorisation: the data-copying ratio (neural_gen.metrics.copying_ratio)
     copying = _copying_banks(test, test_train, dr)
-    held_out_ratio = float(np.median(_copying_ratio(copying, dr.to_unit(frames(test)), own=True)))
+    held_out_ratio = _median(_copying_ratio(copying, dr.to_unit(frames(test)), own=True))
 
     def bracket(fn, x_of, name):
         return M.Bracketed(fn(x_of("src")), fn(x_of("A")), fn(x_of("noise")))
@@ -276,8 +276,8 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
              "kid": bracket(lambda x: M.kid(x, f_b, subset_size=min(100, len(f_b))), fe.get, "kid").to_dict()}
         r["box_energy"] = _box_energy(src, dr)
         r["envelope"] = _envelope(src)
-        r["copying_ratio"] = {"value": float(np.median(_copying_ratio(copying, dr.to_unit(frames(src))))),
-                              "held_out": held_out_ratio, "bank_maps": int(len(copying[0][0]))}
+        r["copying_ratio"] = {"value": _median(_copying_ratio(copying, dr.to_unit(frames(src)))),
+                              "held_out": held_out_ratio, "bank_maps": int(len(copying[0][0])) if copying[0] else 0}
         out["sources"][name] = r
         log(f"realism of {name}: FD {r['frechet']['value']:.3g} (floor {r['frechet']['floor']:.3g}, ceiling "
             f"{r['frechet']['ceiling']:.3g})")
@@ -290,36 +290,38 @@ COPYING_SEQUENCES, COPYING_DRAWS, COPYING_MAPS = 100, 4, 300
 
 
 def _copying_banks(test: Source, test_train: Source, dr: DynamicRange):
-    """(training draws, held-out bank, its sequence per map) for the data-copying ratio:
-    whole sequences of the test source's held-out part, and draws of one sequence fewer
-    of its training part, the same frames per sequence (every map's held-out bank
-    leaves out one sequence, so that all banks hold as many maps)."""
+    """(training draws, held-out bank, its sequence per map) for the data-copying ratio
+    (:func:`neural_gen.metrics.copying_banks`): up to COPYING_SEQUENCES whole sequences
+    of the test source's held-out part, and draws of one sequence fewer of its training
+    part, the same frames per sequence, on the unit scale."""
     rng = np.random.default_rng(11)
     frames = min(test.noisy.shape[1], test_train.noisy.shape[1])
     n = min(test.n_sequences, test_train.n_sequences + 1, COPYING_SEQUENCES)
     seqs = np.sort(rng.choice(test.n_sequences, n, replace=False))
-    held = dr.to_unit(test.noisy[seqs, :frames].reshape(-1, *test.map_shape))
-    group = np.repeat(seqs, frames)
-    draws = []
-    for _ in range(COPYING_DRAWS):
-        pick = np.sort(rng.choice(test_train.n_sequences, n - 1, replace=False))
-        draws.append(dr.to_unit(test_train.noisy[pick, :frames].reshape(-1, *test.map_shape)))
-    return draws, held, group, seqs, frames
+    if n < 2:
+        return [], None, None
+    return M.copying_banks(dr.to_unit(test.noisy[seqs, :frames]), test_train.n_sequences,
+                           lambda pick: dr.to_unit(test_train.noisy[pick, :frames]), draws=COPYING_DRAWS, rng=rng)
 
 
 def _copying_ratio(banks, maps: np.ndarray, *, own: bool = False) -> np.ndarray:
     """Ratios (maps x draws) of up to COPYING_MAPS of ``maps`` (unit scale, (n, D, R)):
     the held-out bank's own maps (``own``, each leaving out its own sequence) or another
-    source's (each leaving out a random held-out sequence)."""
-    draws, held, group, seqs, frames = banks
+    source's (each leaving out a random held-out sequence); none when the held-out bank
+    has fewer than two sequences."""
+    draws, held, group = banks
+    if held is None:
+        return np.full((0, 0), np.nan)
     rng = np.random.default_rng(12)
     if own:
         idx = rng.choice(len(held), min(COPYING_MAPS, len(held)), replace=False)
         return M.copying_ratio(held[idx], group[idx], draws, held, group)
-    if len(seqs) < 2:
-        return np.full((0, len(draws)), np.nan)
     idx = rng.choice(len(maps), min(COPYING_MAPS, len(maps)), replace=False)
-    return M.copying_ratio(maps[idx], rng.choice(seqs, len(idx)), draws, held, group)
+    return M.copying_ratio(maps[idx], rng.choice(group.max() + 1, len(idx)), draws, held, group)
+
+
+def _median(x: np.ndarray) -> float:
+    return float(np.median(x)) if x.size else float("nan")
 
 
 def _box_energy(src: Source, dr: DynamicRange) -> float | None:

@@ -34,8 +34,8 @@ import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
 from .conditioning import box_directions
-from .metrics import (DILATE_BINS, box_energy_fraction, copying_ratio, drift_bins_per_frame, extents, nearest_rms,
-                      psnr_db, range_centroid, ssim)
+from .metrics import (DILATE_BINS, box_energy_fraction, copying_banks, copying_distances, drift_bins_per_frame,
+                      extents, psnr_db, range_centroid, ssim)
 from .sample import clean_frames, load_system
 
 class EvaluateError(ValueError):
@@ -125,8 +125,10 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
             group = np.asarray(seqs)
             m = {}
             for key, maps in (("generated", gu[:, 0]), ("simulated", su[:, 0])):
-                ratio = copying_ratio(maps, group, tu, hu, held_group)
-                m[key] = {"nn_rms_train": float(np.median([nearest_rms(maps, b) for b in tu])),
+                dt, dh = copying_distances(maps, group, tu, hu, held_group)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ratio = dt / dh[:, None]
+                m[key] = {"nn_rms_train": float(np.median(dt)),
                           "ratio_median": float(np.median(ratio)),
                           "ratio_below_0.5": float(np.mean(ratio < 0.5))}
             m["bank_frames"] = int(len(train_sets[0]))
@@ -147,24 +149,18 @@ MEMORISATION_SEED = 0
 
 
 def _memorisation_banks(tr, ds, log):
-    """(training subsets, held-out bank, its sequence per frame) for :func:`copying_ratio`:
-    every held-out sequence's frames, and ``MEMORISATION_DRAWS`` random sets of as many
-    whole training sequences as the held-out bank keeps after leaving one out; None
-    (logged) when the training set is too small or there is one held-out sequence."""
+    """(training subsets, held-out bank, its sequence per frame) for :func:`copying_ratio`
+    (:func:`neural_gen.metrics.copying_banks` over every held-out sequence); None (logged)
+    when the training set is too small or there is one held-out sequence."""
     frames = min(tr.n_frames, ds.n_frames)
-    n_seq = ds.n_sequences - 1
-    if n_seq < 1 or tr.n_sequences < n_seq:
+    if ds.n_sequences < 2 or tr.n_sequences < ds.n_sequences - 1:
         log(f"memorisation check skipped: it needs >= 2 held-out sequences and at least as many training "
             f"sequences as held-out ones less one ({tr.n_sequences} training, {ds.n_sequences} held-out)")
         return None
-    rng = np.random.default_rng(MEMORISATION_SEED)
     held = np.stack([np.asarray(ds.rd_clean_db[s, :frames]) for s in range(ds.n_sequences)])
-    held_group = np.repeat(np.arange(ds.n_sequences), frames)
-    sets = []
-    for _ in range(MEMORISATION_DRAWS):
-        pick = np.sort(rng.choice(tr.n_sequences, n_seq, replace=False))
-        sets.append(np.concatenate([np.asarray(tr.rd_clean_db[int(s), :frames]) for s in pick]))
-    return sets, held.reshape(-1, *held.shape[2:]), held_group
+    return copying_banks(held, tr.n_sequences,
+                         lambda pick: np.stack([np.asarray(tr.rd_clean_db[int(s), :frames]) for s in pick]),
+                         draws=MEMORISATION_DRAWS, rng=np.random.default_rng(MEMORISATION_SEED))
 
 
 def _figure(out: Path, ck: Path, boxes, gen, sim, config, dr) -> None:

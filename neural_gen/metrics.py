@@ -92,6 +92,25 @@ def nearest_rms(x: np.ndarray, bank: np.ndarray) -> np.ndarray:
     return _rms_distances(x, bank).min(axis=1)
 
 
+def copying_distances(x: np.ndarray, x_group: np.ndarray, train_banks, heldout: np.ndarray,
+                      heldout_group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(dt, dh): per map of ``x``, its nearest-neighbour RMS distance to each training
+    bank, (n, K), and to the held-out bank without its own sequence, (n,). The two
+    halves of :func:`copying_ratio` (arguments as there)."""
+    x_group = np.asarray(x_group)
+    heldout_group = np.asarray(heldout_group)
+    dh = _rms_distances(x, heldout)
+    own = x_group[:, None] == heldout_group[None, :]
+    sizes = len(heldout) - own.sum(axis=1)
+    for bank in train_banks:
+        if np.any(sizes != len(bank)):
+            raise ValueError(f"banks of unequal size: held-out {sorted(set(sizes.tolist()))} frames after "
+                             f"leaving out each map's own sequence, training {len(bank)}")
+    dh = np.where(own, np.inf, dh).min(axis=1)
+    dt = np.stack([nearest_rms(x, bank) for bank in train_banks], axis=1)
+    return dt, dh
+
+
 def copying_ratio(x: np.ndarray, x_group: np.ndarray, train_banks, heldout: np.ndarray,
                   heldout_group: np.ndarray) -> np.ndarray:
     """(n, K): per map of ``x`` and training draw, its nearest-neighbour RMS distance to
@@ -115,16 +134,35 @@ def copying_ratio(x: np.ndarray, x_group: np.ndarray, train_banks, heldout: np.n
     keep the same number of frames after that exclusion (the caller draws whole
     sequences), else the ratio compares banks of different densities.
     """
-    x_group = np.asarray(x_group)
-    heldout_group = np.asarray(heldout_group)
-    dh = _rms_distances(x, heldout)
-    own = x_group[:, None] == heldout_group[None, :]
-    sizes = len(heldout) - own.sum(axis=1)
-    for bank in train_banks:
-        if np.any(sizes != len(bank)):
-            raise ValueError(f"banks of unequal size: held-out {sorted(set(sizes.tolist()))} frames after "
-                             f"leaving out each map's own sequence, training {len(bank)}")
-    dh = np.where(own, np.inf, dh).min(axis=1)
-    dt = np.stack([nearest_rms(x, bank) for bank in train_banks], axis=1)
+    dt, dh = copying_distances(x, x_group, train_banks, heldout, heldout_group)
     with np.errstate(divide="ignore", invalid="ignore"):
         return dt / dh[:, None]
+
+
+def copying_banks(heldout: np.ndarray, n_train: int, read_train, *, draws: int,
+                  rng: np.random.Generator) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The banks of :func:`copying_ratio` from whole sequences: (training banks, held-out
+    bank, its sequence per frame).
+
+    ``heldout`` (S, F, D, R) holds S whole held-out sequences of F frames; each of the
+    ``draws`` training banks is S - 1 whole training sequences drawn without replacement
+    from ``n_train`` with ``rng`` and read by ``read_train(indices)`` (sorted indices ->
+    (S - 1, F, D, R)), so that every bank holds as many frames as the held-out bank keeps
+    after leaving out a map's own sequence. The group of held-out frame ``s F + f`` is
+    ``s`` (an index into ``heldout``).
+    """
+    heldout = np.asarray(heldout)
+    if heldout.ndim != 4:
+        raise ValueError(f"heldout must be (sequences, frames, D, R), not {heldout.shape}")
+    s, f = heldout.shape[:2]
+    if s < 2 or n_train < s - 1:
+        raise ValueError(f"the copying ratio needs >= 2 held-out sequences and at least as many training "
+                         f"sequences as held-out ones less one ({n_train} training, {s} held-out)")
+    banks = []
+    for _ in range(draws):
+        pick = np.sort(rng.choice(n_train, s - 1, replace=False))
+        bank = np.asarray(read_train(pick))
+        if bank.shape[:2] != (s - 1, f) or bank.shape[2:] != heldout.shape[2:]:
+            raise ValueError(f"read_train gave {bank.shape}, expected {(s - 1, f, *heldout.shape[2:])}")
+        banks.append(bank.reshape(-1, *heldout.shape[2:]))
+    return banks, heldout.reshape(-1, *heldout.shape[2:]), np.repeat(np.arange(s), f)

@@ -271,6 +271,7 @@ def test_cli_trains_and_samples(tiny, tmp_path):
 
 # -------------------------------------------------------------------- evaluate
 from neural_gen import evaluate as ev  # noqa: E402
+from neural_gen.metrics import nearest_rms  # noqa: E402
 
 
 def test_cross_check_metrics_on_maps_with_known_answers():
@@ -298,7 +299,7 @@ def test_cross_check_metrics_on_maps_with_known_answers():
         frames.append(ev.range_centroid(f, np.array([0, 0, 0, 1, 10, 12, 9, 11]), floor))
     assert ev.drift_bins_per_frame(frames) == pytest.approx(1.0)
     bank = rng.random((10, 4, 4))
-    assert ev.nearest_rms(bank[:3], bank) == pytest.approx(np.zeros(3))
+    assert nearest_rms(bank[:3], bank) == pytest.approx(np.zeros(3))
 
 
 def test_copying_ratio_tells_copies_from_fainter_maps():
@@ -323,11 +324,49 @@ def test_copying_ratio_tells_copies_from_fainter_maps():
     assert np.median(ratio) == pytest.approx(1.0, abs=0.05)
     faint = copying_ratio(0.5 * fresh, np.full(400, -1), train, held[:300], group[:300])
     assert np.median(faint) == pytest.approx(1.0, abs=0.05)
-    assert np.median(ev.nearest_rms(0.5 * fresh, train[0])) < 0.8 * np.median(ev.nearest_rms(fresh, train[0]))
+    assert np.median(nearest_rms(0.5 * fresh, train[0])) < 0.8 * np.median(nearest_rms(fresh, train[0]))
     own = copying_ratio(held[:10], group[:10], train, held, group)  # not 0: own frame left out
     assert np.all(own > 0.3)
     with pytest.raises(ValueError, match="unequal size"):
         copying_ratio(fresh[:3], np.full(3, -1), train, held, group)
+
+
+def test_copying_banks_hold_whole_sequences_of_equal_size():
+    """The banks the copying ratio needs (used by neural-gen evaluate and compare report):
+    S held-out sequences of F frames, and training draws of S - 1 whole sequences each,
+    so that every bank holds (S - 1) F frames once a map's own sequence is left out;
+    each frame's group is its held-out sequence; draws without replacement; refusals
+    for too few sequences and a reader that returns the wrong shape."""
+    from neural_gen.metrics import copying_banks, copying_ratio
+
+    rng = np.random.default_rng(3)
+    s_, f_, n_train = 5, 3, 12
+    held = rng.standard_normal((s_, f_, 4, 4))
+    train = rng.standard_normal((n_train, f_, 4, 4))
+    picked = []
+
+    def read(pick):
+        picked.append(pick)
+        return train[pick]
+
+    banks, bank, group = copying_banks(held, n_train, read, draws=6, rng=np.random.default_rng(0))
+    assert len(banks) == 6 and all(b.shape == ((s_ - 1) * f_, 4, 4) for b in banks)
+    assert bank.shape == (s_ * f_, 4, 4) and np.array_equal(bank[f_ * 2 + 1], held[2, 1])
+    assert np.array_equal(group, np.repeat(np.arange(s_), f_))
+    for pick, b in zip(picked, banks):
+        assert len(set(pick.tolist())) == s_ - 1 and np.all(np.diff(pick) > 0)  # whole, distinct, sorted
+        assert np.array_equal(b[f_:2 * f_], train[pick[1]])
+    assert len({tuple(p) for p in picked}) > 1  # the draws differ
+    ratio = copying_ratio(bank[:4], group[:4], banks, bank, group)  # equal sizes: accepted
+    assert ratio.shape == (4, 6) and np.all(np.isfinite(ratio))
+    with pytest.raises(ValueError, match=">= 2 held-out"):
+        copying_banks(held[:1], n_train, read, draws=1, rng=rng)
+    with pytest.raises(ValueError, match="training sequences"):
+        copying_banks(held, s_ - 2, read, draws=1, rng=rng)
+    with pytest.raises(ValueError, match="read_train gave"):
+        copying_banks(held, n_train, lambda pick: train[pick][:, :2], draws=1, rng=rng)
+    with pytest.raises(ValueError, match="sequences, frames"):
+        copying_banks(held[0], n_train, read, draws=1, rng=rng)
 
 
 def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
