@@ -341,3 +341,86 @@ def test_feature_distances_need_two_features_on_each_side(fn):
             fn(a, b)
     want = 0.0 if fn is M.frechet_distance else -2.375
     assert fn(two, two) == pytest.approx(want, abs=1e-8)
+
+
+# ------------------------------------------------------------------ survivors of the full mutation run
+def test_iou_of_boxes_apart_on_one_axis_only_and_of_single_bins():
+    """Inclusive bins: boxes that share their range bins but lie apart in Doppler (or
+    the other way round) do not overlap, IoU 0, as do boxes apart on both axes (where
+    the two negative overlaps must not multiply to a positive area); a single-bin box
+    against itself has IoU 1 (union 1 bin). Floats are truncated to bins, boxes may come
+    as one flat row."""
+    assert M.box_iou([[0, 1, 0, 9]], [[5, 6, 0, 9]])[0, 0] == 0.0       # apart in Doppler only
+    assert M.box_iou([[0, 9, 0, 1]], [[0, 9, 5, 6]])[0, 0] == 0.0       # apart in range only
+    assert M.box_iou([[0, 0, 0, 0]], [[2, 2, 2, 2]])[0, 0] == 0.0       # apart on both: (-1) x (-1) bins
+    assert M.box_iou([[4, 4, 7, 7]], [[4, 4, 7, 7]])[0, 0] == 1.0       # one bin, union 1
+    assert M.box_iou([[3, 3, 2, 2]], [[3, 3, 2, 3]])[0, 0] == pytest.approx(0.5)  # 1 bin of a 2-bin union
+    flt, ints = np.array([0.9, 1.9, 0.2, 1.7]), np.array([0, 1, 0, 1])
+    np.testing.assert_array_equal(M.box_iou(flt, ints), [[1.0]])
+    np.testing.assert_array_equal(M.box_iou(ints, flt), [[1.0]])
+
+
+def test_matching_goes_on_past_a_taken_pair_and_counts_every_object_and_duplicate():
+    """Greedy matching skips a pair whose detection or box is taken and goes on to the
+    next candidate: d0 is box A itself (IoU 1) and overlaps B (80/120 = 0.667); d1
+    overlaps B (60/100 = 0.6) and A (40/120 = 0.333): d0 takes A, (d0, B) is skipped,
+    d1 takes B: both objects detected. Objects detected are counted per target (two
+    here, not one); two unmatched fragments centred inside boxes are two duplicates."""
+    truth = np.stack([row(0, 0, 9, 0, 9), row(1, 0, 9, 2, 11)])     # A, B
+    d0, d1 = [0, 9, 0, 9], [0, 9, 6, 11]
+    np.testing.assert_allclose(M.box_iou([d0, d1], truth[:, 4:]), [[1.0, 80 / 120], [40 / 120, 0.6]])
+    m = M.match_frame(np.array([d0, d1]), truth, 0.1, rule="iou")
+    assert (m.objects, m.detected, m.true_positives, m.false_alarms) == (2, 2, 2, 0)
+    truth = np.stack([row(0, 0, 9, 0, 9), row(1, 0, 9, 8, 17)])
+    frags = [[0, 9, 0, 9], [0, 9, 8, 17], [4, 5, 4, 5], [4, 5, 13, 14]]  # two hits, one fragment in each box
+    m = M.match_frame(np.array(frags), truth, 0.5)
+    assert (m.detected, m.true_positives, m.duplicates, m.false_alarms) == (2, 2, 2, 0)
+
+
+def test_duplicates_per_frame_of_no_frames_is_nan():
+    """No frames scored: the duplicate rate is undefined (nan), not a division error."""
+    s = M.DetectionCounts().scores()
+    assert math.isnan(s["duplicates_per_frame"]) and s["frames"] == 0
+
+
+def test_psnr_of_maps_at_the_two_ends_of_the_range_and_of_identical_maps_without_warnings():
+    """Maps at the floor and at the ceiling of the stated range differ by 1 on the unit
+    scale: MSE 1, PSNR 0 dB exactly (not the infinity of identical maps); identical maps
+    give infinity without a divide-by-zero warning."""
+    import warnings
+
+    lo, hi = np.full((4, 4), DR.floor_db), np.full((4, 4), DR.ceiling_db)
+    assert M.psnr_db(lo, hi, DR) == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert M.psnr_db(hi, hi, DR) == math.inf
+
+
+def test_profile_distance_is_the_rms_of_the_difference():
+    """Equal non-zero profiles are 0 dB apart (the RMS of a - b, not of a + b); profiles
+    of different lengths are refused with both shapes named."""
+    assert M.profile_distance_db([-40.0, -70.0], [-40.0, -70.0]) == 0.0
+    assert M.profile_distance_db([1.0, 2.0], [2.0, 4.0]) == pytest.approx(math.sqrt(2.5))
+    with pytest.raises(ValueError, match=r"profiles differ in length: \(2,\) vs \(3,\)"):
+        M.profile_distance_db([1.0, 2.0], [1.0, 2.0, 3.0])
+
+
+def test_envelope_curve_of_a_box_row_and_of_a_box_without_power():
+    """A box given as a (1, 8) row (one frame's boxes table) works as a flat row; a box
+    whose range bins hold no power at all (-inf dB) has no envelope (nan), not the
+    whole velocity axis."""
+    v = np.linspace(-5, 5, 11)
+    m = np.full((11, 4), -300.0)
+    m[7, 1], m[9, 1] = 0.0, -20.0
+    env = M.envelope_curve(m, row(0, 0, 10, 0, 3)[None], v, 2.0, levels_db=(10, 25))
+    assert env == pytest.approx([1.0, 2.0])
+    dead = np.full((11, 4), -np.inf)
+    assert np.isnan(M.envelope_curve(dead, row(0, 0, 10, 0, 3), v, 2.0, levels_db=(10,))).all()
+
+
+def test_refusals_name_what_is_allowed():
+    """The matching rule's refusal lists the rules; the PSNR's names both shapes."""
+    with pytest.raises(ValueError, match=r"rule 'area' is not known \(allowed: iou-or-centre, iou\)"):
+        M.match_frame(np.zeros((1, 4)), np.zeros((1, 8)), 0.5, rule="area")
+    with pytest.raises(ValueError, match=r"psnr_db: shapes differ, \(2, 2\) vs \(3, 3\)"):
+        M.psnr_db(np.zeros((2, 2)), np.zeros((3, 3)), DR)
