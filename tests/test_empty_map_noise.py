@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -159,3 +161,65 @@ def test_empty_maps_in_dbw_are_converted_to_dbm(tmp_path):
     b = fs.render_frame(scene_with(tmp_path, {"thermal": False, "empty_maps": "dbw.h5"}), 1)
     np.testing.assert_allclose(b.rd_db, a.rd_db, atol=1e-4)
     assert a.rd_db[60, 100] == pytest.approx(-120.0, abs=1e-3)
+
+
+# ------------------------------------------------------------------ survivors of the full mutation run
+def test_pixel_noise_refuses_what_is_not_a_stack_of_maps():
+    """pixel_noise needs (n_maps >= 1, D, R): one 2-D map, or a stack of none, is refused
+    with the shape it got (the map count is axis 0; a stack of maps with no Doppler rows
+    is not refused for want of maps)."""
+    rng = np.random.default_rng(0)
+    for bad in (np.zeros((4, 5)), np.zeros((0, 4, 5))):
+        with pytest.raises(ValueError, match=re.escape(f"empty maps must be (n_maps >= 1, n_doppler, n_range), "
+                                                       f"got shape {bad.shape}")):
+            fs.pixel_noise(bad, rng)
+    assert fs.pixel_noise(np.zeros((2, 0, 5)), rng).shape == (0, 5)
+    assert fs.pixel_noise(np.zeros((2, 3, 5), np.float64), rng).dtype == np.float32  # documented float32
+
+
+def test_empty_maps_draw_modes_and_offsets(tmp_path):
+    """EmptyMaps.draw: the default mode is the paper's pixel draw; ``map`` returns one
+    whole stored map plus the offset to dBm (here -160 dB on ADC-code maps at 40 dB:
+    -120 dBm, the marker 30 dB above it); an unknown mode is refused naming the modes."""
+    from fmcw_sim._src.noise import EmptyMaps
+
+    shape = (RADAR.n_doppler, RADAR.range_bins)
+    stored = write_empty(tmp_path / "codes.h5", unit="dB re 1 ADC code^2", level=40.0)
+    em = EmptyMaps(tmp_path / "codes.h5", shape, offset_db=-160.0)
+    whole = em.draw(np.random.default_rng(1), "map")
+    assert whole.dtype == np.float32
+    k = int(np.argmax(whole[0, :3]))  # which map: its marker bin
+    np.testing.assert_allclose(whole, stored[k] - 160.0, atol=1e-4)
+    assert whole[0, k] == pytest.approx(-90.0, abs=1e-4) and whole[5, 50] == pytest.approx(-120.0, abs=1e-4)
+    px = em.draw(np.random.default_rng(2))  # default: pixels
+    np.testing.assert_array_equal(px, fs.pixel_noise(em.all_maps(), np.random.default_rng(2)))
+    with pytest.raises(ValueError, match="unknown draw mode 'texture'; allowed: pixels, map"):
+        em.draw(np.random.default_rng(1), "texture")
+
+
+def test_empty_map_refusals_carry_their_reason(tmp_path):
+    """A file that is not a dataset is refused naming the field and why; maps without an
+    absolute calibration list the units that have one; the pixel pool's refusal says
+    how many maps and the way out."""
+    from fmcw_sim._src import noise
+    from fmcw_sim._src.noise import EmptyMaps
+
+    shape = (RADAR.n_doppler, RADAR.range_bins)
+    (tmp_path / "junk.h5").write_bytes(b"not hdf5")
+    with pytest.raises(fs.ConfigError) as info:
+        EmptyMaps(tmp_path / "junk.h5", shape, field="noise.empty_maps")
+    assert info.value.field == "noise.empty_maps" and "junk.h5" in str(info.value)
+    write_empty(tmp_path / "codes.h5", unit="dB re 1 ADC code^2", level=40.0)
+    with pytest.raises(fs.ConfigError, match="units with one: dBm, dBW$"):
+        EmptyMaps(tmp_path / "codes.h5", shape)
+    write_empty(tmp_path / "e.h5", n=20)  # 20 maps of 128 x 128 float32: 1.25 MiB
+    em = EmptyMaps(tmp_path / "e.h5", shape)
+    old = noise._PIXEL_POOL_BYTES
+    try:
+        noise._PIXEL_POOL_BYTES = 2**20
+        with pytest.raises(fs.ConfigError, match=r"e.h5 holds 20 maps, more than the pixel draw keeps in memory "
+                                                 r"\(1 MiB\); use fewer \(the paper uses 50\) or "
+                                                 r"noise.empty_maps_draw: map"):
+            em.all_maps()
+    finally:
+        noise._PIXEL_POOL_BYTES = old

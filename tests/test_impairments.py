@@ -158,3 +158,27 @@ def test_a_perfect_iq_receiver_has_infinite_image_rejection_and_no_warning():
     assert image_rejection_db(0.0, 0.0) == float("inf")
     x = np.exp(2j * np.pi * 0.1 * np.arange(16))
     np.testing.assert_array_equal(iq_imbalance(x, gain_db=0.0, phase_deg=0.0), x)
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_leakage_is_the_if_of_a_static_return_at_its_range(preset):
+    """TX-to-RX leakage is a static return at its range (its phase set by the delay, as
+    any return's): its IF cube is a positive multiple of a stationary point target's
+    at the same range along boresight (one channel, so that both have the same delay),
+    sample by sample, to 1e-5 of the fit. A leakage added with the opposite sign would
+    be the negative multiple, and it would add to the DC offset or a near target with
+    the wrong phase."""
+    radar = fs.load_preset(preset)
+    r = 4 * radar.range_resolution_m
+    one = {"preset": preset, "n_tx": 1, "n_rx": 1, "position_m": [0.0, 0.0, 1.0], "antenna_pattern": "isotropic"}
+
+    def cube(targets, **imp):
+        sc = fs.scene_from_dict({"radar": one, "frames": 1, "fidelity": "chirp", "noise": {"thermal": False},
+                                 "targets": targets, "impairments": imp})
+        return fs.render_frame(sc, 0, with_adc=True).adc.astype(np.complex128).ravel()
+
+    leak = cube([], leakage={"power_dbm": -50.0, "range_m": r})
+    point = cube([{"type": "point", "position_m": [r, 0.0, 1.0]}])
+    k = np.vdot(point, leak) / np.vdot(point, point)
+    assert abs(k.imag) < 1e-5 * abs(k) and k.real > 0
+    assert np.abs(leak - k * point).max() < 1e-5 * np.abs(leak).max()

@@ -555,3 +555,97 @@ def test_a_single_channel_frame_as_a_2d_array(tmp_path):
     cube = fs.load_adc(tmp_path / "one.npy", radar, codes="signed")
     assert cube.shape == (1, 1) + shape
     np.testing.assert_array_equal(cube[0, 0], codes)
+
+
+# ------------------------------------------------------------------ survivors of the full mutation run
+@pytest.mark.parametrize("peak, reads_as", [(32767, 32767), (32768, -32768), (65535, -1), (65536, 65536)])
+def test_auto_codes_switch_to_uint16_exactly_past_the_int16_range(tmp_path, peak, reads_as):
+    """``codes: auto`` reads whole-number codes as TI's unsigned 16-bit ones when they
+    all lie in [0, 65535] and some exceed the int16 maximum 32767: then 32768 is
+    -32768 and 65535 is -1 (two's complement); 32767 is still a signed code, and 65536
+    fits no 16-bit code, so the array is taken as signed numbers, unchanged."""
+    radar = fs.load_preset(PRESET, n_tx=1, n_rx=1)
+    a = np.full((radar.chirps_per_frame, radar.samples_per_chirp), 7.0 + 3.0j)
+    a[5, 9] = peak + 0.0j
+    np.save(tmp_path / "c.npy", a)
+    cube = fs.load_adc(tmp_path / "c.npy", radar)
+    assert cube[0, 0, 5, 9] == reads_as and cube[0, 0, 0, 0] == 7.0 + 3.0j
+
+
+def test_load_adc_passes_its_options_on(tmp_path):
+    """load_adc is load_adc_counted's cube: the I/Q order (a DCA1000 .bin read as I0 I1
+    Q0 Q1 groups differs from I Q pairs) and the non-finite policy reach it."""
+    radar = fs.load_preset(PRESET, n_tx=1, n_rx=1)
+    n = radar.chirps_per_frame * radar.samples_per_chirp
+    b = tmp_path / "c.bin"
+    np.arange(2 * n, dtype="<i2").tofile(b)
+    from fmcw_sim._src.measured import load_adc_counted
+
+    iiqq = fs.load_adc(b, radar, iq_order="iiqq")
+    np.testing.assert_array_equal(iiqq, load_adc_counted(b, radar, iq_order="iiqq")[0])
+    assert iiqq[0, 0, 0, :2].tolist() == [0 + 2j, 1 + 3j]  # I0 I1 Q0 Q1 = 0 1 2 3
+    a = np.ones((radar.chirps_per_frame, radar.samples_per_chirp), np.complex64)
+    a[1, 2] = np.nan
+    np.save(tmp_path / "nan.npy", a)
+    cube = fs.load_adc(tmp_path / "nan.npy", radar, nonfinite="zero")
+    assert cube[0, 0, 1, 2] == 0 and cube[0, 0, 1, 3] == 1
+
+
+def test_integer_npy_and_real_bin_captures_read_as_their_codes(tmp_path):
+    """An int16 .npy (no NaN possible) and a real-sampled DCA1000 .bin (one int16 per
+    sample) read as the codes themselves."""
+    radar = fs.load_preset(PRESET, n_tx=1, n_rx=1, sampling="real", range_bins=64)
+    shape = (radar.chirps_per_frame, radar.samples_per_chirp)
+    codes = np.random.default_rng(2).integers(-3000, 3000, shape).astype(np.int16)
+    np.save(tmp_path / "c.npy", codes)
+    np.testing.assert_array_equal(fs.load_adc(tmp_path / "c.npy", radar)[0, 0], codes)
+    codes.astype("<i2").tofile(tmp_path / "c.bin")
+    cube = fs.load_adc(tmp_path / "c.bin", radar)
+    assert cube.dtype == np.float64 and cube.shape == (1, 1) + shape
+    np.testing.assert_array_equal(cube[0, 0], codes)
+
+
+def test_bin_of_a_frame_and_two_chirps_is_refused(tmp_path):
+    """One frame of openradar-xwr (128 chirps x 8 channels x 128 samples) plus two
+    chirps of all channels (2 048 complex samples) is not a whole number of frames:
+    refused naming the radar, although 2 048 is a multiple of every factor alone."""
+    from fmcw_sim._src.measured import load_adc_counted
+
+    b = tmp_path / "c.bin"
+    np.zeros(2 * (_one_frame_samples() + 2 * 8 * 128), "<i2").tofile(b)
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(b, fs.load_preset(PRESET))
+    assert info.value.field == "radar" and "not a whole number of frames" in info.value.message
+
+
+@pytest.mark.parametrize("channels, ok", [(1, True), (2, False), (8, True)])
+def test_a_capture_holds_one_channel_or_all_of_them(tmp_path, channels, ok):
+    """openradar-xwr has n_tx n_rx = 8 channels: a capture of one channel (a single
+    antenna's) or of all 8 is read; 2 is refused naming radar.n_rx."""
+    radar = fs.load_preset(PRESET)
+    np.save(tmp_path / "c.npy", np.ones((radar.chirps_per_frame, channels, radar.samples_per_chirp), np.complex64))
+    if ok:
+        assert fs.load_adc(tmp_path / "c.npy", radar).shape[1] == channels
+    else:
+        with pytest.raises(fs.ConfigError) as info:
+            fs.load_adc(tmp_path / "c.npy", radar)
+        assert info.value.field == "radar.n_rx" and "8 but the capture has 2 channels" in info.value.message
+
+
+def test_truncated_bin_refusals_name_the_file_and_why(tmp_path):
+    """An odd byte count and an odd int16 count of a complex capture: field FILE, with
+    the count and the likely cause."""
+    from fmcw_sim._src.measured import load_adc_counted
+
+    radar = fs.load_preset(PRESET)
+    b = tmp_path / "c.bin"
+    b.write_bytes(b"\x00" * 7)
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(b, radar)
+    assert info.value.field == "FILE" and "c.bin has 7 bytes, not a whole number of int16 values (truncated?)" \
+        in info.value.message
+    np.zeros(3, "<i2").tofile(b)
+    with pytest.raises(fs.ConfigError) as info:
+        load_adc_counted(b, radar)
+    assert info.value.field == "FILE" and "3 int16 values is not a whole number of I/Q pairs (truncated?)" \
+        in info.value.message

@@ -361,6 +361,44 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
                        sampling="complex") > 0).all()
 
 
+@pytest.mark.parametrize("interval_samples", [None, 513])  # 513: the frame's last sample index is 1024 = 2^10
+def test_phase_noise_delta_of_a_real_adc_is_root_two_times_the_real_part_inside_its_band(interval_samples):
+    """A real ADC samples sqrt(2) Re of the complex IF (synthesize_if's convention: the
+    same power per tone as complex sampling), and its IF band ends at f_s / 2 (half the
+    complex band): the phase-noise delta of a real-sampled tef810x-paper radar is
+    sqrt(2) Re of the complex-sampled delta of the paths inside f_s / 2 only (a path
+    at 0.75 of the complex range, past the real edge, adds nothing). Also with a chirp
+    interval of 513 samples and 2 chirps, where the frame's last sample index, 1024,
+    is a power of two: the phase process must be drawn on a grid of at least 1025
+    samples."""
+    from fmcw_sim._src.core.paths import Paths
+    from fmcw_sim._src.fidelity import phase_noise_delta
+
+    pn = {"dbc_hz_at_100khz": -60.0, "slope_db_per_decade": -20.0, "floor_dbc_hz": -120.0}
+    base = fs.load_preset("tef810x-paper")
+    extra = {} if interval_samples is None else {"chirps_per_frame": 2,
+                                                 "chirp_interval_s": interval_samples / base.sample_rate_hz}
+
+    def delta(sampling, keep):
+        radar = {"preset": "tef810x-paper", "sampling": sampling, **extra}
+        if sampling == "real":
+            radar["range_bins"] = base.samples_per_chirp // 2
+        sc = fs.scene_from_dict({"radar": radar, "frames": 1, "fidelity": "chirp", "noise": {"thermal": False},
+                                 "impairments": {"phase_noise": pn}})
+        r = sc.radar
+        f_edge = r.sample_rate_hz  # complex band
+        tau = np.array([0.2, 0.4, 0.75])[keep] * f_edge / r.slope_hz_per_s
+        n_ch, n_c = r.n_channels, r.chirps_per_frame
+        sh = (n_ch, n_c, len(tau))
+        paths = Paths(np.full(sh, 1e-4), np.broadcast_to(tau, sh).copy(), np.full(sh, 300.0))
+        return phase_noise_delta(sc, paths, np.random.default_rng(4))
+
+    real = delta("real", slice(None))
+    inside = delta("complex", slice(0, 2))  # 0.2 and 0.4 of f_s: inside the real band's 0.5
+    assert np.isrealobj(real) and np.abs(inside).max() > 0
+    np.testing.assert_allclose(real, np.sqrt(2.0) * inside.real, rtol=0, atol=1e-9 * np.abs(inside).max())
+
+
 # ------------------------------------------------------------------ every window, rd-direct and chirp
 @pytest.mark.parametrize("window", ["rect", "hamming", "blackman"])
 @pytest.mark.parametrize("level", ["rd-direct", "chirp"])

@@ -125,6 +125,27 @@ def test_data_pairs_sequences_and_the_stored_dynamic_range(tiny):
     assert next(iter(loader))[0].shape == (4, 2, 32, 32)
 
 
+def test_predictor_windows_are_mirrored_by_a_draw_of_seed_index_and_epoch(tiny):
+    """With mirroring on, a window is Doppler-mirrored (every frame alike) when the first
+    uniform draw of a generator seeded by (seed, index, epoch) is below 1/2, else left
+    as stored: reproducible per (seed, index, epoch), so that a resumed run sees the
+    same augmentation; over the windows and 3 epochs both outcomes occur."""
+    src = MapSource([tiny])
+    plain = PredictorSequences(src)
+    seqs = PredictorSequences(src, mirror=True, seed=5)
+    outcomes = set()
+    for epoch in range(3):
+        seqs.epoch = epoch
+        for i in range(len(seqs)):
+            x, y = seqs[i]
+            y0 = plain[i][1].numpy()
+            flip = bool(np.random.default_rng([5, i, epoch]).random() < 0.5)
+            np.testing.assert_array_equal(y.numpy(), mirror_doppler(y0, axis=-2) if flip else y0)
+            np.testing.assert_array_equal(x.numpy(), y.numpy()[:1])
+            outcomes.add(flip)
+    assert outcomes == {True, False}
+
+
 def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
     other = fs.render_dataset_to_file(fs.dataset_config_from_dict(
         tiny_config(n=1, radar={**TINY_RADAR, "frame_rate_hz": 10.0})), tmp_path / "other.h5")

@@ -46,6 +46,12 @@ def test_if_lowpass_removes_paths_beyond_unambiguous_range():
                          carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
                          sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp, sampling="real")
     assert np.all(x == 0)
+    # the reference evaluation filters the same way (a real ADC's band ends at f_s / 2)
+    ref = synthesize_if_direct(np.ones((1, 1, 1)), delay, np.zeros((1, 1, 1)),
+                               carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+                               sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp,
+                               sampling="real")
+    assert np.all(ref == 0)
 
 
 @settings(max_examples=15, deadline=None)
