@@ -173,24 +173,31 @@ def survivors_table(rows: dict[str, dict[str, str]]) -> None:
 
 def full_report(rows: dict[str, dict[str, str]]) -> None:
     """Per module, every mutant's status as mutmut recorded it (a full ``mutmut run``,
-    or as far as it has got), and how many of the survivors the sample's triage covers."""
+    or as far as it has got), the survivors' triage (``benchmarks/mutation_triage.py``)
+    and the kill rate with the equivalent mutants out of the denominator."""
     res = _results()
     by_mod: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     for name, status in res.items():
         by_mod[module_of(name)][status] += 1
+    from mutation_triage import read as read_triage  # docs/mutation-full-triage.tsv
+
+    triage = read_triage()
     print("| module | mutants | killed | timeout | survived | no tests | not checked | kill rate (as run) |"
-          " survivors triaged in the sample: killed by later tests / equivalent / cosmetic |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          " survivors triaged: equivalent / cosmetic / open | kill rate, equivalents left out |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
 
     def line(label: str, mods: list[str]) -> None:
         c = sum((by_mod[m] for m in mods), collections.Counter())
         dead = c["killed"] + c["timeout"]
         decided = dead + c["survived"]
         rate = f"{100 * dead / decided:.1f} %" if decided else ""
-        tri = collections.Counter(rows[n]["verdict"] for n, st in res.items()
-                                  if module_of(n) in mods and st == "survived" and n in rows)
+        tri = collections.Counter(triage[n]["verdict"] if n in triage else "untriaged" for n, st in res.items()
+                                  if module_of(n) in mods and st == "survived")
+        alive = decided - tri["equivalent"]
+        net = f"{100 * dead / alive:.1f} %" if alive else ""
         print(f"| {label} | {sum(c.values())} | {c['killed']} | {c['timeout']} | {c['survived']} | {c['no tests']} | "
-              f"{c['not checked']} | {rate} | {tri['killed']} / {tri['equivalent']} / {tri['cosmetic']} |")
+              f"{c['not checked']} | {rate} | {tri['equivalent']} / {tri['cosmetic']} / "
+              f"{tri['open'] + tri['untriaged']} | {net} |")
 
     mods = sorted(by_mod)
     for m in mods:

@@ -120,8 +120,10 @@ def match_frame(detections, truth_boxes, iou_threshold: float, rule: str = "iou-
 
     The rule: a (detection, truth box) pair is a candidate when their IoU is at least
     ``iou_threshold`` or (``rule="iou-or-centre"``, the default) the detection's
-    centre lies inside the box; candidates are taken greedily, by decreasing IoU, each
-    detection and each truth box at most once. An object is detected when any of its
+    centre lies inside the box; candidates are taken greedily, by decreasing IoU (ties
+    in the order of the detections, then of the boxes: a stable sort, so that a result
+    does not depend on the sort algorithm), each detection and each truth box at most
+    once. An object is detected when any of its
     boxes is matched (a target that wraps past +-v_max has two boxes, one at each edge
     of the map, ``Box.TARGET`` the same). So one detection covering two objects detects
     one of them; the other is missed.

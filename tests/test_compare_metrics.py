@@ -424,3 +424,20 @@ def test_refusals_name_what_is_allowed():
         M.match_frame(np.zeros((1, 4)), np.zeros((1, 8)), 0.5, rule="area")
     with pytest.raises(ValueError, match=r"psnr_db: shapes differ, \(2, 2\) vs \(3, 3\)"):
         M.psnr_db(np.zeros((2, 2)), np.zeros((3, 3)), DR)
+
+
+def test_matching_breaks_ties_of_iou_in_detection_order():
+    """Greedy matching with equal IoUs is decided by order (stable): per group, detection
+    A straddles boxes t0 and t1 (IoU 50/150 = 1/3 with each) and detection B overlaps
+    t0 alone (also 1/3). In detection order A takes t0 first, then neither (A, t1) nor
+    (B, t0) can be taken: one object per group. 4 groups (16 x 8 pairs, where numpy's
+    default quicksort is not stable and matched 5 of 8): 4 of 8 objects, every time."""
+    truth, det = [], []
+    for g in range(4):
+        o = 100 * g + 10
+        truth += [row(2 * g, 0, 9, o, o + 9), row(2 * g + 1, 0, 9, o + 10, o + 19)]
+        det += [[0, 9, o + 5, o + 14], [0, 9, o - 5, o + 4]]
+    truth, det = np.array(truth), np.array(det)
+    assert M.box_iou(det[:2], truth[:2, 4:]) == pytest.approx(np.array([[1 / 3, 1 / 3], [1 / 3, 0.0]]))
+    m = M.match_frame(det, truth, 0.3, rule="iou")
+    assert (m.objects, m.detected, m.true_positives, m.false_alarms) == (8, 4, 4, 4)
