@@ -148,6 +148,9 @@ def test_bracketed_relative():
     b = M.Bracketed(value=3.0, floor=1.0, ceiling=5.0)
     assert b.relative == pytest.approx(0.5)
     assert math.isnan(M.Bracketed(1.0, 2.0, 2.0).relative)
+    # results.json's form of a bracketed distance (read by the report and by users)
+    assert M.Bracketed(value=3.0, floor=1.0, ceiling=5.0).to_dict() == {"value": 3.0, "floor": 1.0, "ceiling": 5.0,
+                                                                        "relative": 0.5}
 
 
 # ------------------------------------------------------------------ detectors

@@ -378,12 +378,6 @@ def resolve(scene: Scene) -> Resolution:
     return Resolution(backend, level, k, backend_why, why, k_why)
 
 
-def resolve_level(scene: Scene) -> tuple[str, str]:
-    """The level a scene renders at, and why (``auto`` asks :func:`predict_errors`)."""
-    r = resolve(scene)
-    return r.level, r.level_reason
-
-
 def clean_map_db(scene: Scene, frame: int, level: str, backend: Backend | None = None) -> np.ndarray:
     """Noise-free RD map (dBm) of one frame at a level, float64: for comparisons
     (default backend: the scene's, :func:`backend_for`)."""
