@@ -3,6 +3,7 @@
     python benchmarks/mutation_triage.py            # add today's untriaged survivors (rules, else open)
     python benchmarks/mutation_triage.py --open     # print the open ones with their diffs (Markdown)
     python benchmarks/mutation_triage.py --counts   # verdicts per module
+    python benchmarks/mutation_triage.py --set VERDICT "REASON" NAME [NAME ...]   # a hand triage
 
 Every survivor of ``mutmut run`` gets a row: ``verdict`` (killed, equivalent, cosmetic or
 open) and ``reason``. Survivors the sample's triage (``docs/mutation-sample.tsv``)
@@ -147,7 +148,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--open", action="store_true", help="print the open survivors with their diffs")
     ap.add_argument("--counts", action="store_true", help="verdicts per module")
+    ap.add_argument("--set", nargs="+", metavar=("VERDICT", "REASON"),
+                    help="record a hand triage: VERDICT (equivalent, cosmetic, killed, open), REASON, mutant names")
     args = ap.parse_args()
+    if args.set:
+        verdict, reason, names = args.set[0], args.set[1], args.set[2:]
+        if verdict not in ("equivalent", "cosmetic", "killed", "open") or not names:
+            ap.error("--set VERDICT REASON NAME [NAME ...]; VERDICT one of equivalent, cosmetic, killed, open")
+        rows = read()
+        for name in names:
+            if name not in rows:
+                ap.error(f"{name} has no row (run the tool without options first)")
+            rows[name]["verdict"], rows[name]["reason"] = verdict, reason
+        write(rows)
+        return
     if args.counts:
         counts()
         return

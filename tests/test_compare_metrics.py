@@ -444,3 +444,27 @@ def test_matching_breaks_ties_of_iou_in_detection_order():
     assert M.box_iou(det[:2], truth[:2, 4:]) == pytest.approx(np.array([[1 / 3, 1 / 3], [1 / 3, 0.0]]))
     m = M.match_frame(det, truth, 0.3, rule="iou")
     assert (m.objects, m.detected, m.true_positives, m.false_alarms) == (8, 4, 4, 4)
+
+
+def test_ssim_of_flat_maps_is_the_luminance_term_with_a_unit_data_range():
+    """Two flat maps (no variance: only the luminance term is left) at 0.2 and 0.4 of the
+    stated range: SSIM = (2 mu_x mu_y + C1) / (mu_x^2 + mu_y^2 + C1) with
+    C1 = (K1 L)^2, K1 = 0.01 and L = 1, the unit scale's data range (Wang et al., IEEE
+    TIP 2004, eq. 13): 0.1601 / 0.2001. (L = 2 would give 0.1604 / 0.2004.)"""
+    a, b = np.full((16, 16), -90.0), np.full((16, 16), -80.0)   # 0.2 and 0.4 of [-100, -50] dB
+    assert M.ssim(a, b, DR) == pytest.approx(0.1601 / 0.2001, abs=1e-9)
+
+
+def test_kid_is_reproducible_for_a_seed_and_frechet_scales_as_the_square():
+    """KID draws its subsets from a seeded generator: the same inputs give the same
+    value, another seed another one. The Frechet distance of features scaled by s is s^2
+    times theirs (every term is quadratic), down to features of 1e-4 (the ridge that
+    keeps the square root defined is relative to the covariances' trace, not absolute)."""
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(0, 1, (60, 3)), rng.normal(0.5, 1.5, (60, 3))
+    k = M.kid(a, b, subsets=5, subset_size=10)
+    assert M.kid(a, b, subsets=5, subset_size=10) == k
+    assert M.kid(a, b, subsets=5, subset_size=10, seed=1) != k
+    fd = M.frechet_distance(a, b)
+    assert fd > 0.5
+    assert M.frechet_distance(1e-4 * a, 1e-4 * b) == pytest.approx(1e-8 * fd, rel=1e-6)

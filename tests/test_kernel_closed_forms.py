@@ -669,3 +669,27 @@ def test_point_paths_hold_their_power_inside_min_range_and_their_doppler_near_th
     assert a[0] == pytest.approx(a[1], rel=1e-12)
     assert a[1] / a[2] == pytest.approx((3.0 / 0.5) ** 2, rel=1e-12)  # sqrt of the 1 / R^4 ratio
     np.testing.assert_allclose(p.doppler_hz[0, 0], -2 * 2.0 / lam, rtol=1e-12)
+
+
+@pytest.mark.parametrize("window", ["rect", "hann", "hamming", "blackman"])
+@pytest.mark.parametrize("sampling", ["complex", "real"])
+@pytest.mark.parametrize("dtype", [np.complex128, np.complex64])
+def test_spectral_noise_has_the_windowed_fft_chains_power_per_bin(window, sampling, dtype):
+    """Thermal noise drawn in the RD domain (rd-direct) against the closed form of the
+    windowed FFT chain: white noise of power P_n per sample through a cosine-sum window
+    (coefficients c_k) has sum w^2 = n (c0^2 + sum_k c_k^2 / 2) per axis; divided by
+    the coherent gains (c0 M)(c0 N) of both axes, the mean power per bin is
+    P_n (c0^2 + sum c_k^2 / 2)^2 / (c0^4 M N), twice that for a real ADC (the one-sided
+    sqrt 2 scaling). In single precision as in double (the float32 draw viewed as
+    complex64), to 5 % over 40 x 32 x 32 bins (the window correlates neighbours: fewer
+    independent ones)."""
+    from fmcw_sim._src.core.rd_direct import COSINE_SUM, spectral_noise
+
+    m, n, r, p_n = 32, 64, 32, 2.0
+    c = COSINE_SUM[window]
+    x = spectral_noise((40, m, r), noise_power_w=p_n, window_name=window, n_chirps=m, n_samples=n, range_bins=r,
+                       sampling=sampling, rng=np.random.default_rng(0), dtype=dtype)
+    assert x.dtype == dtype and x.shape == (40, m, r)
+    g = c[0] ** 2 + sum(ck**2 for ck in c[1:]) / 2
+    want = p_n * g**2 / (c[0] ** 4 * m * n) * (2.0 if sampling == "real" else 1.0)
+    assert np.mean(np.abs(x.astype(np.complex128)) ** 2) == pytest.approx(want, rel=0.05)

@@ -146,6 +146,21 @@ def test_predictor_windows_are_mirrored_by_a_draw_of_seed_index_and_epoch(tiny):
     assert outcomes == {True, False}
 
 
+def test_box_sizes_are_inclusive_bin_counts_per_class(tiny):
+    """MapSource.box_sizes (what sample draws box shapes from): per class, every box's
+    (Doppler rows, range columns) with inclusive bins, hi - lo + 1, read from the
+    dataset's boxes table."""
+    src = MapSource([tiny])
+    ds = open_dataset(tiny)
+    sizes = src.box_sizes()
+    want: dict[str, list[list[int]]] = {}
+    for row in ds.boxes:
+        want.setdefault(ds.classes[int(row[Box.CLASS_ID])], []).append(
+            [int(row[Box.DOPPLER_HI]) - int(row[Box.DOPPLER_LO]) + 1, int(row[Box.RANGE_HI]) - int(row[Box.RANGE_LO]) + 1])
+    assert sizes == want and sum(len(v) for v in sizes.values()) == len(ds.boxes) > 0
+    assert all(d >= 1 and r >= 1 for v in sizes.values() for d, r in v)
+
+
 def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
     other = fs.render_dataset_to_file(fs.dataset_config_from_dict(
         tiny_config(n=1, radar={**TINY_RADAR, "frame_rate_hz": 10.0})), tmp_path / "other.h5")
