@@ -101,6 +101,10 @@ def test_mirroring_maps_and_boxes_agree(n):
     for b in ([0, 0, 0, 1, 2, 4, 1, 2], [0, 0, 0, 1, 0, 2, 1, 2], [0, 0, 0, 1, n - 2, n - 1, 0, 3]):
         b = np.array([b], np.int32)
         assert np.array_equal(mirror_doppler(box_map(b, (n, 4))[0], 0), box_map(mirror_boxes(b, n), (n, 4))[0])
+    # several boxes at once: each mirrored (none dropped), in order
+    many = np.array([[0, 0, 0, 1, 2, 4, 1, 2], [0, 0, 1, 2, 1, 1, 0, 3]], np.int32)
+    assert np.array_equal(mirror_doppler(box_map(many, (n, 4))[0], 0), box_map(mirror_boxes(many, n), (n, 4))[0])
+    assert len(mirror_boxes(many, n)) == 2
     v = np.fft.fftshift(np.fft.fftfreq(n)) * n  # bin k in fftshifted order
     mirrored = mirror_doppler(v, 0)
     keep = np.arange(n) != 0 if n % 2 == 0 else slice(None)
@@ -159,6 +163,84 @@ def test_box_sizes_are_inclusive_bin_counts_per_class(tiny):
             [int(row[Box.DOPPLER_HI]) - int(row[Box.DOPPLER_LO]) + 1, int(row[Box.RANGE_HI]) - int(row[Box.RANGE_LO]) + 1])
     assert sizes == want and sum(len(v) for v in sizes.values()) == len(ds.boxes) > 0
     assert all(d >= 1 and r >= 1 for v in sizes.values() for d, r in v)
+
+
+class _Draws:
+    """A stand-in generator whose uniform draws are given (and integers() is 0)."""
+
+    def __init__(self, *values):
+        self.values = list(values)
+
+    def random(self):
+        return self.values.pop(0)
+
+    def integers(self, n):
+        return 0
+
+
+def _pairs_over(frames, classes, **kw):
+    """GeneratorPairs over synthetic (clean, boxes, directions) frames of a 16 x 32 map
+    (Doppler rows != range columns, so that the axes cannot be swapped unseen)."""
+    from types import SimpleNamespace
+
+    from fmcw_sim.db import DynamicRange
+
+    src = SimpleNamespace(frames=list(range(len(frames))), classes=classes,
+                          dynamic_range=DynamicRange(-100.0, -40.0))
+    pairs = GeneratorPairs(src, **kw)
+    pairs._frame = lambda i: frames[i]
+    return pairs
+
+
+def test_generator_pair_mirroring_mirrors_map_boxes_and_directions_together():
+    """The mirror augmentation (probability 1/2: a draw in [0, 0.5)) flips the clean map
+    about zero Doppler and the class box map with it, every fill's sign negated (a
+    target coming towards becomes one going away): the mirrored box map is the mirror
+    of the unmirrored one, times -1, for boxes anywhere, on row 0 alone, from row 0 to
+    row 1 and from row 0 further up (the rows a mirror splits); the paper's box map
+    is mirrored unchanged. A draw of exactly 0.5, or mirroring off, leaves the pair as
+    stored. The class channels follow the dataset's class order (here cyclist before
+    pedestrian, not fmcw_sim's)."""
+    rng = np.random.default_rng(0)
+    classes = ("cyclist", "pedestrian")
+    clean = rng.uniform(-100, -40, (16, 32))
+
+    def rowb(cls, d0, d1, r0, r1):
+        r = np.zeros(8, np.int32)
+        r[Box.CLASS_ID], r[Box.DOPPLER_LO], r[Box.DOPPLER_HI], r[Box.RANGE_LO], r[Box.RANGE_HI] = cls, d0, d1, r0, r1
+        return r
+
+    boxes = np.stack([rowb(0, 0, 0, 2, 4), rowb(1, 0, 1, 8, 9), rowb(0, 0, 5, 14, 16), rowb(1, 9, 12, 20, 25)])
+    dirs = np.array([1.0, -1.0, -1.0, 1.0])
+    frame = (clean, boxes, dirs)
+    for conditioning, sign in (("class", -1.0), ("paper", 1.0)):
+        pairs = _pairs_over([frame], classes, conditioning=conditioning, mirror=True)
+        c0, t0 = pairs.item(0, _Draws(0.5))        # 0.5: not below 1/2, as stored
+        c1, t1 = pairs.item(0, _Draws(0.3))        # mirrored
+        np.testing.assert_allclose(t0[0], 2.0 * np.clip((clean + 100.0) / 60.0, 0, 1) - 1.0, atol=1e-6)
+        np.testing.assert_array_equal(t1[0], mirror_doppler(t0[0], axis=0))
+        np.testing.assert_array_equal(c1, sign * mirror_doppler(c0, axis=-2))
+        if conditioning == "class":  # the first box is a cyclist (class 0 here) coming away: channel 1, +1
+            assert c0[1, 0, 2] == 1.0 and c0[0, 0, 2] == 0.0
+        off = _pairs_over([frame], classes, conditioning=conditioning, mirror=False)
+        np.testing.assert_array_equal(off.item(0, _Draws(0.3))[0], c0)
+        np.testing.assert_array_equal(pairs.item(0, _Draws(0.7))[0], c0)
+
+
+def test_generator_pair_combining_adds_a_second_frame_with_its_probability():
+    """combine = p: a draw below p adds a second frame in power and its boxes; a draw of
+    exactly p or above leaves the frame alone."""
+    classes = ("point", "pedestrian", "cyclist")
+    a = (np.full((16, 32), -90.0), np.zeros((0, 8), np.int32), np.zeros(0))
+    b_boxes = np.zeros((1, 8), np.int32)
+    b_boxes[0, Box.CLASS_ID], b_boxes[0, Box.DOPPLER_HI], b_boxes[0, Box.RANGE_HI] = 1, 3, 3
+    b = (np.full((16, 32), -90.0), b_boxes, np.array([1.0]))
+    pairs = _pairs_over([b, a], classes, conditioning="class", combine=0.3)
+    alone = pairs.item(1, _Draws(0.3))  # exactly p: not combined
+    both = pairs.item(1, _Draws(0.29))
+    assert (alone[0] == 0).all() and alone[1].max() == pytest.approx(2 * (10.0 / 60.0) - 1)
+    assert both[0][0, 0, 0] == 1.0  # the pedestrian box of the second frame
+    assert both[1].max() == pytest.approx(2 * ((-90 + 10 * np.log10(2) + 100) / 60.0) - 1, abs=1e-6)
 
 
 def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
