@@ -119,6 +119,28 @@ MUTANTS = (
     Mutant("fmcw_sim/_src/core/walker.py", "el_a = np.full(tt.shape, 10.0 * deg)", "el_a = np.full(tt.shape, 10.0 / deg)",
            "Boulic's still arm: a 10 degree elbow",
            ("tests/test_kernel_closed_forms.py::test_an_arm_that_does_not_swing_keeps_boulics_10_degree_elbow",)),
+    # survivors of the full mutation run (0.7.1), each killed by a test written for it
+    Mutant("fmcw_sim/_src/fidelity.py", 'return np.sqrt(2.0) * out.real if radar.sampling == "real" else out',
+           'return np.sqrt(3.0) * out.real if radar.sampling == "real" else out',
+           "a real ADC's phase-noise delta: sqrt 2 Re of the complex one, as the synthesis's real IF",
+           ("tests/test_kernel_closed_forms.py::test_phase_noise_delta_of_a_real_adc_is_root_two_times_the_real_part"
+            "_inside_its_band",)),
+    Mutant("fmcw_sim/_src/fidelity.py", "x = x + synthesize_if(amp, np.full_like(amp, tau)",
+           "x = x - synthesize_if(amp, np.full_like(amp, tau)",
+           "leakage: a static return at its range, its phase set by the delay (not flipped)",
+           ("tests/test_impairments.py::test_leakage_is_the_if_of_a_static_return_at_its_range",)),
+    Mutant("fmcw_sim/_src/core/rd_direct.py",
+           "white = rng.standard_normal((n_ch, n_chirps, n_r, 2), dtype=np.float32 if single else np.float64)",
+           "white = rng.standard_normal((n_ch, n_chirps, n_r, 2))",
+           "rd-direct noise in single precision: float32 draws viewed as complex64 (float64 bits are garbage)",
+           ("tests/test_kernel_closed_forms.py::test_spectral_noise_has_the_windowed_fft_chains_power_per_bin",)),
+    Mutant("compare/metrics.py", "inter = np.clip(ih, 0, None) * np.clip(iw, 0, None)",
+           "inter = np.clip(ih, None, None) * np.clip(iw, None, None)",
+           "IoU: boxes apart on both axes share no area (two negative overlaps are no positive one)",
+           ("tests/test_compare_metrics.py::test_iou_of_boxes_apart_on_one_axis_only_and_of_single_bins",)),
+    Mutant("fmcw_sim/_src/measured.py", "per_frame = n_c * n_ch * n_s", "per_frame = n_c * n_ch // n_s",
+           "whole frames: a capture is frames of chirps x channels x samples (a partial frame of whole chirps is refused)",
+           ("tests/test_import_adc.py::test_bin_of_a_frame_and_two_chirps_is_refused",)),
 )
 
 
