@@ -72,7 +72,7 @@ def classify(original: str, mutated: str) -> tuple[str, str] | None:
     if message_line and same_field and (_strings_only_differ(o, m) or dropped):
         return "cosmetic", ("rule message: the wording or figures of an error message, or the message dropped; "
                             "the exception's type and field are unchanged")
-    dtype_pat = r"(,\s*(dtype=)?(np\.)?(float64|float32|int64|complex128|bool|float)\s*)"
+    dtype_pat = r"(,\s*(dtype=)?(np\.)?(float64|float32|int64|int32|complex128|bool|float)\s*)"
     for pat, rep in ((dtype_pat + r"\)", [", dtype=None)", ", None)", ", )", ")"]),
                      (r"\.astype\((np\.)?(float64|float32|int64|complex128)\)", [".astype(None)"])):
         for r in rep:

@@ -243,6 +243,45 @@ def test_generator_pair_combining_adds_a_second_frame_with_its_probability():
     assert both[1].max() == pytest.approx(2 * ((-90 + 10 * np.log10(2) + 100) / 60.0) - 1, abs=1e-6)
 
 
+def test_generator_pair_options_defaults_and_bounds(tiny):
+    """combine is a probability: 0 and 1 are accepted, 1.5 and -0.1 refused with the value;
+    by default neither augmentation happens (a draw of 0 combines nothing and mirrors
+    nothing). The predictor mirrors below 1/2 only (a draw of exactly 0.5 keeps the
+    window), and asking for more frames than a sequence has names the longest."""
+    classes = ("point", "pedestrian", "cyclist")
+    frame = (np.full((16, 32), -90.0), np.zeros((0, 8), np.int32), np.zeros(0))
+    other = (np.full((16, 32), -60.0), np.zeros((0, 8), np.int32), np.zeros(0))
+    for ok in (0.0, 1.0):
+        _pairs_over([frame], classes, combine=ok)
+    for bad in (1.5, -0.1):
+        with pytest.raises(ValueError, match=f"combine is a probability in \\[0, 1\\], got {bad}"):
+            _pairs_over([frame], classes, combine=bad)
+    plain = _pairs_over([other, frame], classes)  # defaults: no combining, no mirroring
+    np.testing.assert_array_equal(plain.item(1, _Draws(0.0, 0.0))[1], plain.item(1, _Draws(0.9, 0.9))[1])
+    assert plain.item(1, _Draws(0.0, 0.0))[1].max() == pytest.approx(2 * (10.0 / 60.0) - 1)
+    src = MapSource([tiny])
+    seqs = PredictorSequences(src, mirror=True)
+    np.testing.assert_array_equal(seqs.item(0, _Draws(0.5))[1], PredictorSequences(src).item(0, _Draws(0.1))[1])
+    with pytest.raises(DataError, match="the predictor needs sequences of at least 7 frames; the longest has 6"):
+        PredictorSequences(src, frames_out=7)
+
+
+@pytest.mark.parametrize("peak_at", [0, 3, 99])
+def test_the_default_dynamic_range_looks_at_every_frame_up_to_its_sample_size(peak_at):
+    """The stored dynamic range's ceiling is the clean maps' peak rounded up, from up to
+    512 frames spread over the source: with 100 frames every one is looked at, the
+    first, the last and one between two of a 50-point spread (frame 3) included."""
+    from types import SimpleNamespace
+
+    from neural_gen.data import DEFAULT_SPAN_DB
+
+    maps = np.full((100, 4, 4), -80.0)
+    maps[peak_at, 1, 2] = -20.4
+    fake = SimpleNamespace(frames=[(0, 0, f) for f in range(100)], clean_db=lambda k, s, f: maps[f])
+    dr = MapSource._default_range(fake)
+    assert dr.ceiling_db == -20.0 and dr.floor_db == -20.0 - DEFAULT_SPAN_DB
+
+
 def test_mixed_radars_and_files_without_clean_maps_are_refused(tiny, tmp_path):
     other = fs.render_dataset_to_file(fs.dataset_config_from_dict(
         tiny_config(n=1, radar={**TINY_RADAR, "frame_rate_hz": 10.0})), tmp_path / "other.h5")
