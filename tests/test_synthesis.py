@@ -46,12 +46,15 @@ def test_if_lowpass_removes_paths_beyond_unambiguous_range():
                          carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
                          sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp, sampling="real")
     assert np.all(x == 0)
-    # the reference evaluation filters the same way (a real ADC's band ends at f_s / 2)
-    ref = synthesize_if_direct(np.ones((1, 1, 1)), delay, np.zeros((1, 1, 1)),
-                               carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
-                               sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp,
-                               sampling="real")
-    assert np.all(ref == 0)
+    # a real ADC's band ends at f_s / 2, half a complex one's: a path at 0.75 of the complex
+    # band is filtered out of a real IF and kept in a complex one, by the fast synthesis
+    # and by the reference evaluation alike
+    kw = dict(carrier_frequency_hz=radar.carrier_frequency_hz, slope_hz_per_s=radar.slope_hz_per_s,
+              sample_rate_hz=radar.sample_rate_hz, n_samples=radar.samples_per_chirp)
+    mid = np.array([[[0.75 * radar.sample_rate_hz / radar.slope_hz_per_s]]])
+    for fn in (fs.synthesize_if, synthesize_if_direct):
+        assert np.all(fn(np.ones((1, 1, 1)), mid, np.zeros((1, 1, 1)), sampling="real", **kw) == 0)
+        assert np.abs(fn(np.ones((1, 1, 1)), mid, np.zeros((1, 1, 1)), sampling="complex", **kw)).max() > 0.5
 
 
 @settings(max_examples=15, deadline=None)
