@@ -10,10 +10,13 @@ open) and ``reason``. Survivors the sample's triage (``docs/mutation-sample.tsv`
 already covers take its verdict. The rest are first classified by a few rules that read
 only the mutated line, each of which names itself in the reason (``rule dtype: ...``):
 
-- ``dtype``: a dtype argument dropped or set to None (``np.asarray(x, None)``,
-  ``.astype(None)``): the input's own dtype is kept. Equivalent where the callers pass
-  that dtype already, which the rule does not check: a row it makes is a claim to
-  verify, and the docs count these rows apart.
+- ``astype-none``: ``.astype(np.float64)`` to ``.astype(None)``: numpy reads None as
+  float64. Equivalent.
+- ``dtype``: any other dtype argument dropped or set to None (``np.asarray(x, None)``):
+  the input's own dtype is kept, which is equivalent only where every input already
+  has it or a float64 operand promotes the arithmetic. The rule leaves the row open
+  with that hint: of the first 46 such rows, checked by hand, 14 were real (float32
+  inputs computed in float32) and got tests.
 - ``reshape``: ``reshape(-1, ...)`` to ``reshape(-2, ...)``: numpy infers any negative
   size. Equivalent.
 - ``einsum-case``: einsum subscripts in upper case: the same contraction. Equivalent.
@@ -72,13 +75,17 @@ def classify(original: str, mutated: str) -> tuple[str, str] | None:
     if message_line and same_field and (_strings_only_differ(o, m) or dropped):
         return "cosmetic", ("rule message: the wording or figures of an error message, or the message dropped; "
                             "the exception's type and field are unchanged")
+    if m in _one_at_a_time(r"\.astype\((np\.)?float64\)", ".astype(None)", o):
+        return "equivalent", "rule astype-none: astype(None) is astype(float64), the dtype it replaces"
     dtype_pat = r"(,\s*(dtype=)?(np\.)?(float64|float32|int64|int32|complex128|bool|float)\s*)"
     for pat, rep in ((dtype_pat + r"\)", [", dtype=None)", ", None)", ", )", ")"]),
-                     (r"\.astype\((np\.)?(float64|float32|int64|complex128)\)", [".astype(None)"])):
+                     (r"\.astype\((np\.)?(float32|int64|complex128)\)", [".astype(None)"])):
         for r in rep:
             if m in _one_at_a_time(pat, r, o):
-                return "equivalent", "rule dtype: a dtype argument dropped (the input's own dtype kept): " \
-                                     "equivalent where the callers pass that dtype already (not checked per line)"
+                return "open", ("rule dtype: a dtype argument dropped (the input's own dtype kept); equivalent only "
+                                "where every input already has it or a float64 operand promotes the arithmetic: "
+                                "check by hand (of the first 46 such rows, 14 were real: float32 inputs computed "
+                                "in float32)")
     if re.sub(r"reshape\(-1\b", "reshape(-2", o) == m:
         return "equivalent", "rule reshape: numpy infers any negative size (-2 is -1)"
     if "einsum(" in o and o.replace(re.search(r'einsum\("([^"]+)"', o).group(1),
@@ -136,12 +143,13 @@ def counts() -> None:
     by = collections.defaultdict(collections.Counter)
     for name, r in rows.items():
         by[_short(module_of(name))][r["verdict"]] += 1
-    print("| module | killed since | equivalent (of which by rule dtype) | cosmetic | open |")
+    print("| module | killed since | equivalent (of which by a rule) | cosmetic | open |")
     print("|---|---|---|---|---|")
     for mod in sorted(by):
         c = by[mod]
-        dt = sum(1 for n, r in rows.items() if _short(module_of(n)) == mod and r["reason"].startswith("rule dtype"))
-        print(f"| {mod} | {c['killed']} | {c['equivalent']} ({dt}) | {c['cosmetic']} | {c['open']} |")
+        ruled = sum(1 for n, r in rows.items() if _short(module_of(n)) == mod and r["verdict"] == "equivalent"
+                    and r["reason"].startswith("rule "))
+        print(f"| {mod} | {c['killed']} | {c['equivalent']} ({ruled}) | {c['cosmetic']} | {c['open']} |")
 
 
 def main() -> None:

@@ -468,3 +468,63 @@ def test_kid_is_reproducible_for_a_seed_and_frechet_scales_as_the_square():
     fd = M.frechet_distance(a, b)
     assert fd > 0.5
     assert M.frechet_distance(1e-4 * a, 1e-4 * b) == pytest.approx(1e-8 * fd, rel=1e-6)
+
+
+# ------------------------------------------------------------------ precision
+# Features come out of torch, and maps out of datasets, as float32. Every distance is
+# computed in double precision whatever its inputs' dtype: float32 carries a relative
+# error of 2^-24 = 6e-8 per operation (IEEE 754 binary32), which a difference of two
+# close sums (a Frechet or KID of near sets, an RMS of close profiles) amplifies by
+# orders of magnitude. Each case below: the float32 input's answer equals that of the
+# same numbers widened to float64, to 1e-12 relative; computing in float32 misses by
+# more than 1e-8.
+def _f32_features(n, d, seed):
+    rng = np.random.default_rng(seed)
+    # a large common offset: a float32 mean of 1000 + N(0, 1) errs by ~1e-4 absolute
+    return (1000.0 + rng.normal(size=(n, d))).astype(np.float32)
+
+
+@pytest.mark.parametrize("side", ["a", "b"])
+@pytest.mark.parametrize("fn", [M.frechet_distance, lambda a, b: M.kid(a, b, subsets=3, subset_size=40)],
+                         ids=["frechet", "kid"])
+def test_feature_distances_are_computed_in_double_precision_for_float32_features(fn, side):
+    a32, b32 = _f32_features(60, 6, 1), _f32_features(60, 6, 2)
+    want = fn(a32.astype(np.float64), b32.astype(np.float64))
+    got = fn(a32, b32.astype(np.float64)) if side == "a" else fn(a32.astype(np.float64), b32)
+    assert got == pytest.approx(want, rel=1e-12, abs=1e-12)
+    assert fn(a32, b32) == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("side", ["a", "b"])
+def test_profile_distance_is_computed_in_double_precision_for_float32_profiles(side):
+    rng = np.random.default_rng(3)
+    a32 = (-60.0 + rng.normal(0, 1e-3, 64)).astype(np.float32)
+    b32 = (a32 + np.float32(1e-3)).astype(np.float32)
+    want = M.profile_distance_db(a32.astype(np.float64), b32.astype(np.float64))
+    got = (M.profile_distance_db(a32, b32.astype(np.float64)) if side == "a"
+           else M.profile_distance_db(a32.astype(np.float64), b32))
+    assert got == pytest.approx(want, rel=1e-12)
+    assert M.profile_distance_db(a32, b32) == pytest.approx(want, rel=1e-12)
+
+
+def test_marginal_profiles_are_computed_in_double_precision_for_float32_maps():
+    """range_profile_db / doppler_profile_db sum 10^(x/10) in float64: a float32 power
+    of a -60 dBm pixel is 1e-6 to 7 digits, and its mean over a map drifts by more."""
+    rng = np.random.default_rng(4)
+    m32 = rng.uniform(-100.0, -40.0, (3, 2, 16, 24)).astype(np.float32)
+    for fn in (M.range_profile_db, M.doppler_profile_db):
+        np.testing.assert_allclose(fn(m32), fn(m32.astype(np.float64)), rtol=1e-13, atol=0)
+
+
+def test_envelope_curve_is_double_precision_for_a_float32_velocity_axis():
+    """A float32 velocity axis (as a dataset stores it) gives the float64 curve: the
+    ratio |v_max| / |v_body| is not rounded to float32 (NumPy 2 keeps float32 when a
+    float32 scalar meets a Python float)."""
+    rng = np.random.default_rng(5)
+    m = rng.uniform(-100.0, -40.0, (32, 16))
+    v32 = np.linspace(-3.3, 3.3, 32, dtype=np.float32) + np.float32(0.0123)
+    box = row(1, 4, 20, 3, 9)
+    want = M.envelope_curve(m, box, v32.astype(np.float64), 1.2345678901)
+    got = M.envelope_curve(m, box, v32, 1.2345678901)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)

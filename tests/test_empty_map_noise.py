@@ -193,6 +193,9 @@ def test_empty_maps_draw_modes_and_offsets(tmp_path):
     assert whole[0, k] == pytest.approx(-90.0, abs=1e-4) and whole[5, 50] == pytest.approx(-120.0, abs=1e-4)
     px = em.draw(np.random.default_rng(2))  # default: pixels
     np.testing.assert_array_equal(px, fs.pixel_noise(em.all_maps(), np.random.default_rng(2)))
+    # the pool is held as float32, the 4 bytes per pixel that _PIXEL_POOL_BYTES counts
+    assert em.all_maps().dtype == np.float32
+    np.testing.assert_allclose(em.all_maps(), stored - 160.0, atol=1e-4)
     with pytest.raises(ValueError, match="unknown draw mode 'texture'; allowed: pixels, map"):
         em.draw(np.random.default_rng(1), "texture")
 

@@ -593,12 +593,16 @@ def test_load_adc_passes_its_options_on(tmp_path):
 
 def test_integer_npy_and_real_bin_captures_read_as_their_codes(tmp_path):
     """An int16 .npy (no NaN possible) and a real-sampled DCA1000 .bin (one int16 per
-    sample) read as the codes themselves."""
+    sample) read as the codes themselves, in float64."""
     radar = fs.load_preset(PRESET, n_tx=1, n_rx=1, sampling="real", range_bins=64)
     shape = (radar.chirps_per_frame, radar.samples_per_chirp)
     codes = np.random.default_rng(2).integers(-3000, 3000, shape).astype(np.int16)
     np.save(tmp_path / "c.npy", codes)
-    np.testing.assert_array_equal(fs.load_adc(tmp_path / "c.npy", radar)[0, 0], codes)
+    cube = fs.load_adc(tmp_path / "c.npy", radar)
+    # float64, as load_adc_counted's docstring promises: an int16 cube would wrap on the
+    # DC removal and windowing that follow (int16 arithmetic is modulo 2^16)
+    assert cube.dtype == np.float64
+    np.testing.assert_array_equal(cube[0, 0], codes)
     codes.astype("<i2").tofile(tmp_path / "c.bin")
     cube = fs.load_adc(tmp_path / "c.bin", radar)
     assert cube.dtype == np.float64 and cube.shape == (1, 1) + shape

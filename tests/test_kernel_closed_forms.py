@@ -171,6 +171,12 @@ def test_phase_noise_psd_is_the_power_law_through_100_khz():
     assert phase_noise_psd(np.array([1e5]), **PN)[0] == -80.0
     assert phase_noise_psd(np.array([0.0]), **PN)[0] == pytest.approx(-80.0 - 20.0 * np.log10(1e-12 / 1e5))
     assert phase_noise_psd(np.array([1e12]), **{**PN, "floor_dbc_hz": -150.0})[0] == -150.0
+    # float32 frequencies (a float32 grid) are evaluated in double precision: the same
+    # closed form of the same numbers, to 1e-12 dB (a float32 log10 errs by ~1e-6 dB)
+    f32 = np.array([1e4, 3e5, 7.7e6, 0.5, 2.0], np.float32)
+    got = phase_noise_psd(f32, **PN)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, -80.0 - 20.0 * np.log10(f32.astype(np.float64) / 1e5), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("n", [64, 65])
@@ -693,3 +699,52 @@ def test_spectral_noise_has_the_windowed_fft_chains_power_per_bin(window, sampli
     g = c[0] ** 2 + sum(ck**2 for ck in c[1:]) / 2
     want = p_n * g**2 / (c[0] ** 4 * m * n) * (2.0 if sampling == "real" else 1.0)
     assert np.mean(np.abs(x.astype(np.complex128)) ** 2) == pytest.approx(want, rel=0.05)
+
+
+# ------------------------------------------------------------------ precision
+# Part tables and phases may arrive as float32 (a user's arrays, a float32 dataset
+# column). The kernels compute in double precision whatever their inputs' dtype: at
+# 77 GHz a 0.4 m segment's k L = 2 pi L / lambda is 645 rad, and float32 (relative
+# error 2^-24 = 6e-8, IEEE 754 binary32) puts it 4e-5 rad off, which moves the sinc's
+# nulls; the same numbers widened to float64 must give the same answer to 1e-12.
+LAMBDA_77 = constants.c / 77e9
+
+
+@pytest.mark.parametrize("which", ["radius", "length"])
+@pytest.mark.parametrize("kind", ["cylinder", "barrel"])
+def test_part_rcs_of_float32_sizes_is_computed_in_double_precision(kind, which):
+    """Cylinder sigma = k a L^2 cos(psi) sinc^2(k L sin psi) and the barrel's lobe and
+    edge (core/rcs.py's module docstring) for float32 radii or lengths equal the same
+    sizes given as float64, to 1e-12 relative, over aspects from broadside to 80 deg."""
+    from fmcw_sim._src.core.rcs import barrel_rcs_m2, cylinder_rcs_m2
+
+    psi = np.deg2rad(np.linspace(0.0, 80.0, 41))
+    axis = np.stack([np.sin(psi), np.zeros_like(psi), np.cos(psi)], -1)  # tilted by psi off the normal
+    los = np.broadcast_to([1.0, 0.0, 0.0], axis.shape)
+    radius = np.full(psi.shape, 0.0437, np.float32)
+    length = np.full(psi.shape, 0.4123, np.float32)
+    f32 = {"radius": radius, "length": length}
+    f64 = {k: v.astype(np.float64) for k, v in f32.items()}
+    mixed = {k: (v if k == which else v.astype(np.float64)) for k, v in f32.items()}
+
+    def sigma(sizes):
+        if kind == "cylinder":
+            return cylinder_rcs_m2(axis, los, sizes["radius"], sizes["length"], LAMBDA_77)
+        return barrel_rcs_m2(axis, los, sizes["radius"], sizes["length"], LAMBDA_77, np.deg2rad(15.0))
+
+    want = sigma(f64)
+    assert want.dtype == np.float64 and np.all(want > 0)
+    np.testing.assert_allclose(sigma(mixed), want, rtol=1e-12, atol=0)
+
+
+def test_torso_centre_of_float32_phases_is_computed_in_double_precision():
+    """The torso's centre (Boulic's trunk; core/walker.py) at float32 gait-cycle phases
+    equals that at the same phases given as float64, to 1e-12 m: the trunk's swings are
+    evaluated in double precision whatever the phases' dtype."""
+    from fmcw_sim._src.core.walker import torso_centre
+
+    ph32 = np.linspace(0.0, 3.0, 97, dtype=np.float32) + np.float32(0.0137)
+    want = torso_centre(1.8, 1.4, ph32.astype(np.float64))
+    got = torso_centre(1.8, 1.4, ph32)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -124,6 +124,9 @@ def test_data_pairs_sequences_and_the_stored_dynamic_range(tiny):
     seqs = PredictorSequences(src)
     x, y = seqs[0]
     assert x.shape == (1, 32, 32) and y.shape == (5, 32, 32) and torch.equal(x[0], y[0])
+    # the networks' precision: a float64 input or target would promote the losses to
+    # double (autograd accepts the mix silently) and double the batches' memory
+    assert cond.dtype == target.dtype == x.dtype == y.dtype == torch.float32
     assert len(seqs) == 6 * 2  # windows of 5 in 6 frames
     loader = torch.utils.data.DataLoader(pairs, batch_size=4, num_workers=0)
     assert next(iter(loader))[0].shape == (4, 2, 32, 32)
