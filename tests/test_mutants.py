@@ -141,6 +141,14 @@ MUTANTS = (
     Mutant("fmcw_sim/_src/measured.py", "per_frame = n_c * n_ch * n_s", "per_frame = n_c * n_ch // n_s",
            "whole frames: a capture is frames of chirps x channels x samples (a partial frame of whole chirps is refused)",
            ("tests/test_import_adc.py::test_bin_of_a_frame_and_two_chirps_is_refused",)),
+    Mutant("compare/metrics.py", "a, b = np.asarray(features_a, np.float64), np.asarray(features_b, np.float64)\n"
+           "    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or len(a) < 2",
+           "a, b = np.asarray(features_a), np.asarray(features_b)\n"
+           "    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or len(a) < 2",
+           "Frechet distance in double precision: float32 features (as torch gives them) averaged in float32 "
+           "(2^-24 relative per operation, IEEE 754) miss the distance of near sets",
+           ("tests/test_compare_metrics.py::test_feature_distances_are_computed_in_double_precision_for_float32_"
+            "features[frechet-a]",)),
 )
 
 
