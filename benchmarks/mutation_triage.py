@@ -113,8 +113,21 @@ def write(rows: dict[str, dict[str, str]]) -> None:
     tmp.replace(TRIAGE)
 
 
+def run_has_todays_tests() -> bool:
+    """Whether mutmut's copy of the tests (made when its run started) is today's: a run
+    that started before a test was written reports as survivors mutants that test kills,
+    and those verdicts must not reopen a row that a later check marked killed."""
+    copy = ROOT / "mutants" / "tests"
+    for f in (ROOT / "tests").rglob("*.py"):
+        c = copy / f.relative_to(ROOT / "tests")
+        if not c.exists() or c.read_bytes() != f.read_bytes():
+            return False
+    return True
+
+
 def update() -> collections.Counter:
     res, sample, rows = _results(), read_record()[0], read()
+    current = run_has_todays_tests()
     added = collections.Counter()
     for name, status in res.items():
         if status != "survived":
@@ -124,8 +137,10 @@ def update() -> collections.Counter:
             continue
         if name in rows and rows[name]["verdict"] not in ("open", "killed"):
             continue
-        if name in rows and rows[name]["verdict"] == "killed":  # survives again: back to open
-            rows[name]["verdict"], rows[name]["reason"] = "open", ""
+        if name in rows and rows[name]["verdict"] == "killed":
+            if not current:  # the run's copy of the tests predates the test that kills it
+                continue
+            rows[name]["verdict"], rows[name]["reason"] = "open", ""  # survives today's tests: open again
         o, m = _diff(name)
         if name in sample and sample[name].get("verdict") in ("equivalent", "cosmetic"):
             verdict, reason = sample[name]["verdict"], "as in the sample's triage: " + sample[name]["reason"]
