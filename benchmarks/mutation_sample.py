@@ -5,6 +5,8 @@
     python benchmarks/mutation_sample.py --report-only      # the table of the recorded sample
     python benchmarks/mutation_sample.py --full             # per module, what a full ``mutmut run`` decided
     python benchmarks/mutation_sample.py --reset-survivors  # before a final full run: survivors run again
+    python benchmarks/mutation_sample.py --save-full        # the full run's verdicts into docs/ (commit them)
+    python benchmarks/mutation_sample.py --restore-full     # on a fresh clone, before ``mutmut run``: go on
 
 A full ``mutmut run`` of everything configured in ``pyproject.toml`` (about 5 000
 mutants) takes hours on 2 cores; this runs a seeded sample of each module (``fraction``
@@ -228,6 +230,54 @@ def reset_survivors() -> int:
     return n
 
 
+#: the full run's verdicts, committed: mutmut's cache (``mutants/``) is not, and a fresh
+#: clone or machine would start the hours-long run from nothing
+FULL_RESULTS = ROOT / "docs" / "mutation-full-results.json"
+
+
+def save_full() -> int:
+    """Write each decided mutant's exit code, with the hash mutmut gave its function, from
+    ``mutants/**/*.meta`` to :data:`FULL_RESULTS` (atomically)."""
+    import json
+
+    out = {}
+    for meta in sorted((ROOT / "mutants").rglob("*.py.meta")):
+        d = json.loads(meta.read_text())
+        codes = {k: v for k, v in sorted(d.get("exit_code_by_key", {}).items()) if v is not None}
+        if codes:
+            out[str(meta.relative_to(ROOT / "mutants"))] = {
+                "hash_by_function_name": dict(sorted(d.get("hash_by_function_name", {}).items())),
+                "exit_code_by_key": codes}
+    tmp = FULL_RESULTS.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(out, indent=1) + "\n")
+    tmp.replace(FULL_RESULTS)
+    return sum(len(v["exit_code_by_key"]) for v in out.values())
+
+
+def restore_full() -> int:
+    """Put :data:`FULL_RESULTS` back as mutmut's ``.meta`` files in an empty ``mutants/``, so
+    that the next ``mutmut run`` keeps every verdict whose function is unchanged (mutmut
+    merges a file's old verdicts by function hash when it regenerates its mutants) and
+    runs the rest. Refuses to touch an existing cache."""
+    import json
+
+    if not FULL_RESULTS.exists():
+        raise SystemExit(f"no saved results at {FULL_RESULTS}")
+    cache = ROOT / "mutants"
+    if cache.exists() and any(cache.rglob("*.meta")):
+        raise SystemExit("mutants/ already holds mutmut's cache: move it away to restore the saved results")
+    n = 0
+    for rel, d in json.loads(FULL_RESULTS.read_text()).items():
+        meta = cache / rel
+        meta.parent.mkdir(parents=True, exist_ok=True)
+        meta.write_text(json.dumps({"exit_code_by_key": d["exit_code_by_key"],
+                                    "hash_by_function_name": d["hash_by_function_name"],
+                                    "type_check_error_by_key": {}, "durations_by_key": {},
+                                    "estimated_durations_by_key": {}}))
+        n += len(d["exit_code_by_key"])
+    return n
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fraction", type=float, default=0.16)
@@ -241,7 +291,16 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="per module, what a full mutmut run decided")
     ap.add_argument("--reset-survivors", action="store_true",
                     help="mark mutmut's cached survivors not checked (rerun against today's tests)")
+    ap.add_argument("--save-full", action="store_true", help=f"write the full run's verdicts to {FULL_RESULTS.name}")
+    ap.add_argument("--restore-full", action="store_true",
+                    help="put the saved verdicts back into an empty mutants/ (then mutmut run goes on)")
     args = ap.parse_args()
+    if args.save_full:
+        print(f"{save_full()} verdicts written to {FULL_RESULTS.relative_to(ROOT)}")
+        return
+    if args.restore_full:
+        print(f"{restore_full()} verdicts restored into mutants/: run mutmut run --max-children 2")
+        return
     if args.reset_survivors:
         print(f"{reset_survivors()} survivors marked not checked in mutants/")
         return
