@@ -748,3 +748,43 @@ def test_torso_centre_of_float32_phases_is_computed_in_double_precision():
     got = torso_centre(1.8, 1.4, ph32)
     assert got.dtype == np.float64
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("reach", [1e-3, 0.01, 0.3, 0.5, 0.8199, 0.82, 0.9, 2.0])
+def test_two_link_joint_keeps_the_first_links_length_at_any_reach(reach):
+    """The middle joint of a two-link chain (a rider's knee between hip and pedal, an
+    elbow) solves the law of cosines on a reach clipped to [|l1 - l2|, l1 + l2]: for any
+    end point, reachable or not (a pedal past the stretched leg, or closer than the
+    folded one), the joint lies l1 from the root, to rounding (1e-12 m; an unclipped
+    reach puts it 0.1 m off at 2 m, a clip 1e-9 past l1 + l2 by 5e-10 m). Within reach
+    it also lies l2 from the end. (An end on the root, reach 0, has no direction.)"""
+    from fmcw_sim._src.core.cyclist import _two_link
+
+    l1, l2 = 0.45, 0.37  # two unequal links, as a thigh and a shank
+    root = np.array([0.1, -0.2, 1.0])
+    direction = np.array([0.6, 0.0, -0.8])
+    end = root + reach * direction
+    knee = _two_link(root, end, l1, l2, np.array([1.0, 0.0, 0.3]))
+    assert np.all(np.isfinite(knee))
+    assert np.linalg.norm(knee - root) == pytest.approx(l1, abs=1e-12)
+    if l1 - l2 + 1e-6 < reach < l1 + l2 - 1e-6:
+        assert np.linalg.norm(knee - end) == pytest.approx(l2, abs=1e-9)
+
+
+def test_cyclist_points_of_float32_times_and_the_default_phases():
+    """The cyclist's scatterers at float32 times equal those at the same times given as
+    float64, to 1e-12 m: the wheel and crank angles phase - omega t are evaluated in
+    double precision (omega t of a 5 m/s wheel reaches 15 rad in a second, where float32
+    errs by 1e-6 rad, 0.3 um at the rim). Without phases given, the crank and the wheel
+    start at angle 0, as the documented defaults say."""
+    from fmcw_sim._src.core.cyclist import cyclist_points
+
+    kw = dict(speed_mps=5.0, wheel_radius_m=0.34, n_spokes=3, gear_ratio=2.0, coasting=False, rider_height_m=1.8)
+    t32 = np.linspace(0.0, 1.3, 11, dtype=np.float32) + np.float32(0.0123)
+    got = cyclist_points(t32, **kw, crank_phase_rad=0.4, wheel_phase_rad=-0.7)["positions"]
+    want = cyclist_points(t32.astype(np.float64), **kw, crank_phase_rad=0.4, wheel_phase_rad=-0.7)["positions"]
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    t = t32.astype(np.float64)
+    np.testing.assert_array_equal(cyclist_points(t, **kw)["positions"],
+                                  cyclist_points(t, **kw, crank_phase_rad=0.0, wheel_phase_rad=0.0)["positions"])
