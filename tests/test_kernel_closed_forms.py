@@ -788,3 +788,28 @@ def test_cyclist_points_of_float32_times_and_the_default_phases():
     t = t32.astype(np.float64)
     np.testing.assert_array_equal(cyclist_points(t, **kw)["positions"],
                                   cyclist_points(t, **kw, crank_phase_rad=0.0, wheel_phase_rad=0.0)["positions"])
+
+
+@pytest.mark.parametrize("reference", [None, 0, 6, 8])
+def test_if_frame_is_exact_at_its_reference_chirp(reference):
+    """synthesize_if_frame holds every path's IF frequency at that of one reference chirp
+    (default: the middle one, n // 2) and keeps each chirp's phase at its centre exact:
+    at the reference chirp it is synthesize_if itself (to 1e-9 of the peak); chirps away
+    from it carry the error of the range migration in between (here 3 bins over the
+    frame, so the far chirps are off by more than 1e-3)."""
+    from fmcw_sim._src.core.synthesis import synthesize_if, synthesize_if_frame
+
+    n_chirps, n_samples, fs, slope = 9, 64, 10e6, 30e12
+    bin_delay = fs / (slope * n_samples)  # one range bin of delay
+    c = np.arange(n_chirps)
+    delay = (np.array([12.3, 25.7])[None, :] + 3.0 * c[:, None] / (n_chirps - 1)) * bin_delay
+    kw = dict(carrier_frequency_hz=77e9, slope_hz_per_s=slope, sample_rate_hz=fs, n_samples=n_samples,
+              sampling="complex")
+    amp, dop = np.ones((1, n_chirps, 2)), np.full((1, n_chirps, 2), 1.5e3)
+    exact = synthesize_if(amp, delay[None], dop, **kw)
+    frame = synthesize_if_frame(amp, delay[None], dop, reference_chirp=reference, **kw)
+    k = n_chirps // 2 if reference is None else reference
+    peak = np.abs(exact).max()
+    np.testing.assert_allclose(frame[:, k], exact[:, k], rtol=0, atol=1e-9 * peak)
+    far = 0 if k > n_chirps // 2 else n_chirps - 1
+    assert np.abs(frame[:, far] - exact[:, far]).max() > 1e-3 * peak
