@@ -43,8 +43,9 @@ RECORD = ROOT / "docs" / "mutation-sample.tsv"
 COLUMNS = ("mutant", "status", "run", "verdict", "reason", "original", "mutated")
 #: what a survivor's triage may say (the ``verdict`` column, filled in by hand):
 #: killed (by a test written after its run; checked with benchmarks/mutation_recheck.py or a
-#: pinned mutant), equivalent (the same behaviour: out of the denominator), cosmetic (the
-#: wording of a message), open (survives today's tests)
+#: pinned mutant), equivalent (the same behaviour, or the same results at another cost:
+#: out of the denominator), cosmetic (a message's wording, or numbers changed far below
+#: any stated tolerance: kept as a survivor), open (survives today's tests)
 VERDICTS = ("killed", "equivalent", "cosmetic", "open")
 
 

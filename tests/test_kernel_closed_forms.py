@@ -813,3 +813,45 @@ def test_if_frame_is_exact_at_its_reference_chirp(reference):
     np.testing.assert_allclose(frame[:, k], exact[:, k], rtol=0, atol=1e-9 * peak)
     far = 0 if k > n_chirps // 2 else n_chirps - 1
     assert np.abs(frame[:, far] - exact[:, far]).max() > 1e-3 * peak
+
+
+@pytest.mark.parametrize("sampling", ["complex", "real"])
+def test_sampled_if_in_single_precision_is_the_double_precision_signal(sampling):
+    """The `sample` level's reference synthesis in complex64 (a scene's precision:
+    float32): complex path amplitudes (a ray tracer's, with their phases) keep their
+    phase, a complex ADC gives complex64 samples and a real one float32 (sqrt 2 Re),
+    and every sample lies within float32 rounding of the complex128 synthesis: the
+    phase, reduced mod 1 cycle before its float32 cast, errs by <= half an ulp of 2 pi
+    (2.4e-7 rad), the exponential and the products by about 3 x 2^-24 (1.8e-7), and
+    sqrt 2 Re scales a real ADC's: bound 6e-7 of the path amplitude sum (seen: 1.7e-7)."""
+    from fmcw_sim._src.core.synthesis import synthesize_if_sampled
+
+    rng = np.random.default_rng(11)
+    n_ch, n_chirps, n_paths, n_s = 2, 3, 4, 32
+    amp = (rng.uniform(0.5, 1.0, (n_ch, n_chirps, n_s, n_paths))
+           * np.exp(2j * np.pi * rng.uniform(size=(n_ch, n_chirps, n_s, n_paths))))
+    delay = np.broadcast_to(rng.uniform(0.1e-6, 0.5e-6, (1, 1, 1, n_paths)), amp.shape).copy()
+    delay += 1e-12 * np.arange(n_s)[None, None, :, None]  # a delay that changes within the chirp
+    kw = dict(carrier_frequency_hz=77e9, slope_hz_per_s=20e12, sample_rate_hz=20e6, sampling=sampling)
+    ref = synthesize_if_sampled(amp, delay, dtype=np.complex128, **kw)
+    single = synthesize_if_sampled(amp, delay, dtype=np.complex64, **kw)
+    assert single.dtype == (np.complex64 if sampling == "complex" else np.float32)
+    assert single.shape == ref.shape == (n_ch, n_chirps, n_s)
+    bound = 6e-7 * np.abs(amp).sum(axis=-1)
+    assert np.all(np.abs(single - ref) <= bound)
+    assert np.abs(ref).max() > 1.0  # paths of amplitude 0.5-1 add up: a signal, not zeros
+
+
+def test_window_response_of_float32_frequencies_is_double_precision():
+    """The closed-form windowed DFT at float32 tone frequencies (a float32 scene's path
+    table) equals that at the same frequencies widened to float64, to 1e-12 of n: the
+    phase pi f (n - 1) of a 256-sample window reaches 800 rad, where float32 errs by
+    5e-5 rad."""
+    from fmcw_sim._src.core.rd_direct import window_response
+
+    f32 = np.array([0.0123, 0.2501, -0.4377, 0.1, 1.3], np.float32)
+    for name in ("rect", "hann"):
+        got = window_response(name, 256, f32, 256)
+        want = window_response(name, 256, f32.astype(np.float64), 256)
+        assert got.dtype == np.complex128
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * 256)
