@@ -737,17 +737,21 @@ def test_part_rcs_of_float32_sizes_is_computed_in_double_precision(kind, which):
     np.testing.assert_allclose(sigma(mixed), want, rtol=1e-12, atol=0)
 
 
-def test_torso_centre_of_float32_phases_is_computed_in_double_precision():
-    """The torso's centre (Boulic's trunk; core/walker.py) at float32 gait-cycle phases
-    equals that at the same phases given as float64, to 1e-12 m: the trunk's swings are
-    evaluated in double precision whatever the phases' dtype."""
-    from fmcw_sim._src.core.walker import torso_centre
+def test_torso_centre_and_joints_of_float32_phases_are_computed_in_double_precision():
+    """The torso's centre and every joint (Boulic's walker; core/walker.py) at float32
+    gait-cycle phases equal those at the same phases given as float64, to 1e-12 m: the
+    swings are evaluated in double precision whatever the phases' dtype. The joints'
+    default is Boulic's walker with swinging arms (arms_swing=True)."""
+    from fmcw_sim._src.core.walker import torso_centre, walker_joints
 
     ph32 = np.linspace(0.0, 3.0, 97, dtype=np.float32) + np.float32(0.0137)
-    want = torso_centre(1.8, 1.4, ph32.astype(np.float64))
-    got = torso_centre(1.8, 1.4, ph32)
-    assert got.dtype == np.float64
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    ph64 = ph32.astype(np.float64)
+    for fn in (torso_centre, walker_joints):
+        got, want = fn(1.8, 1.4, ph32), fn(1.8, 1.4, ph64)
+        assert got.dtype == np.float64
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(walker_joints(1.8, 1.4, ph64), walker_joints(1.8, 1.4, ph64, arms_swing=True))
+    assert not np.array_equal(walker_joints(1.8, 1.4, ph64), walker_joints(1.8, 1.4, ph64, arms_swing=False))
 
 
 @pytest.mark.parametrize("reach", [1e-3, 0.01, 0.3, 0.5, 0.8199, 0.82, 0.9, 2.0])
@@ -855,3 +859,33 @@ def test_window_response_of_float32_frequencies_is_double_precision():
         want = window_response(name, 256, f32.astype(np.float64), 256)
         assert got.dtype == np.complex128
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * 256)
+
+
+@pytest.mark.parametrize("rv", [0.15, 0.35, 0.5, 0.8, 1.6])
+def test_the_pelvis_sways_over_the_stance_leg_and_the_trunk_leans_by_boulics_tilt(rv):
+    """Boulic (1990), the trunk: the lateral translation A_L sin(2 pi (t - 0.1)) has its
+    extreme at t = 0.35, mid-stance of the right leg (t = 0 is the right heel strike):
+    there the pelvis is over the stance leg, displaced towards the right hip by |A_L| H_t,
+    at every speed (Boulic's printed slow-walk formula has the opposite sign, which would
+    put it over the swinging leg); the translations are continuous across rv = 0.5. The
+    upper body leans forward by a_tilt (1 - sin(2 pi (2t - 0.1))) degrees, a_tilt = 2
+    above rv = 0.5 and -8 rv^2 + 8 rv below: its angle from the vertical spans
+    [0, 2 a_tilt] over a cycle (sampled at 4 000 phases: within 1e-4 deg)."""
+    from fmcw_sim._src.core.walker import JOINTS, walker_joints
+
+    height = 1.75
+    ht = 0.491 * height
+    a_l = 0.032 if rv > 0.5 else -0.128 * rv**2 + 0.128 * rv
+    a_tilt = 2.0 if rv > 0.5 else -8 * rv**2 + 8 * rv
+    j = walker_joints(height, rv * ht, np.array([0.35]))[0]
+    pelvis, r_hip = j[JOINTS.index("pelvis")], j[JOINTS.index("r_hip")]
+    assert r_hip[1] < 0 and pelvis[1] == pytest.approx(-a_l * ht, abs=1e-12)
+    t = np.linspace(0.0, 1.0, 4001)[:-1]
+    j = walker_joints(height, rv * ht, t)
+    d = j[:, JOINTS.index("neck")] - j[:, JOINTS.index("pelvis")]
+    lean = np.degrees(np.arccos(d[:, 2] / np.linalg.norm(d, axis=-1)))
+    assert lean.min() == pytest.approx(0.0, abs=1e-4) and lean.max() == pytest.approx(2 * a_tilt, abs=1e-4)
+    if rv == 0.5:  # the slow and fast formulas meet: no jump in the pelvis's path
+        below = walker_joints(height, (0.5 - 1e-9) * ht, t)[:, JOINTS.index("pelvis")]
+        above = walker_joints(height, (0.5 + 1e-9) * ht, t)[:, JOINTS.index("pelvis")]
+        np.testing.assert_allclose(below, above, rtol=0, atol=1e-8)

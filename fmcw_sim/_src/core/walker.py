@@ -224,8 +224,14 @@ def _trunk(rv: float, rds: float, ht: float, t: np.ndarray, curves) -> tuple[np.
     """Pelvis centre (..., 3) and the pelvis and upper-body rotations (..., 3, 3) at phase t."""
     deg = np.pi / 180.0
     av = 0.015 * rv  # translations in units of H_t
-    al = -0.032 if rv > 0.5 else -0.128 * rv**2 + 0.128 * rv
-    af = -0.021 if rv > 0.5 else -0.084 * rv**2 + 0.084 * rv
+    # Boulic (1990) prints A_L = -0.032 and A_F = -0.021 above rv = 0.5 and, below it,
+    # -0.128 rv^2 + 0.128 rv and -0.084 rv^2 + 0.084 rv: equal magnitudes at rv = 0.5 but
+    # opposite signs, which would flip the sway at that speed and, below it, sway the
+    # pelvis over the swinging leg instead of the stance leg. Interpreted as a sign slip:
+    # the slow-walk amplitudes are negated, so that both are continuous at rv = 0.5 (as
+    # the tilt's 2.0 and -8 rv^2 + 8 rv are) and the pelvis sways over the stance leg.
+    al = -0.032 if rv > 0.5 else -(-0.128 * rv**2 + 0.128 * rv)
+    af = -0.021 if rv > 0.5 else -(-0.084 * rv**2 + 0.084 * rv)
     pelvis = np.zeros(t.shape + (3,))
     pelvis[..., 0] = af * np.sin(2 * np.pi * (2 * t + 2 * (0.625 - rds))) * ht
     pelvis[..., 1] = al * np.sin(2 * np.pi * (t - 0.1)) * ht
