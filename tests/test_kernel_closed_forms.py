@@ -532,16 +532,21 @@ def test_an_if_passband_below_the_nyquist_edge_removes_the_paths_past_it():
 def test_an_arm_that_does_not_swing_keeps_boulics_10_degree_elbow():
     """arms_swing=False: the upper arm hangs 3 degrees forward and the forearm bends 10
     degrees more at the elbow (the walker docstring's figures): the angle between upper
-    arm and forearm is 10 degrees on both sides at every phase."""
+    arm and forearm is 10 degrees, and between the upper arm and the trunk's downward
+    axis (neck to pelvis) 3 degrees, on both sides at every phase."""
     from fmcw_sim._src.core.walker import JOINTS, walker_joints
+
+    def angle(a, b):
+        return np.degrees(np.arccos(np.sum(a * b, -1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)))
 
     j = walker_joints(1.8, 1.3, np.linspace(0.0, 1.0, 9), arms_swing=False)
     idx = {n: i for i, n in enumerate(JOINTS)}
+    down = j[:, idx["pelvis"]] - j[:, idx["neck"]]
     for side in "lr":
         upper = j[:, idx[f"{side}_elbow"]] - j[:, idx[f"{side}_shoulder"]]
         fore = j[:, idx[f"{side}_hand"]] - j[:, idx[f"{side}_elbow"]]
-        cos = np.sum(upper * fore, -1) / np.linalg.norm(upper, axis=-1) / np.linalg.norm(fore, axis=-1)
-        np.testing.assert_allclose(np.degrees(np.arccos(cos)), 10.0, atol=1e-9)
+        np.testing.assert_allclose(angle(upper, fore), 10.0, atol=1e-9)
+        np.testing.assert_allclose(angle(upper, down), 3.0, atol=1e-6)
 
 
 @pytest.mark.parametrize("rv", [0.3, 0.45, 0.8])
