@@ -894,3 +894,29 @@ def test_the_pelvis_sways_over_the_stance_leg_and_the_trunk_leans_by_boulics_til
         below = walker_joints(height, (0.5 - 1e-9) * ht, t)[:, JOINTS.index("pelvis")]
         above = walker_joints(height, (0.5 + 1e-9) * ht, t)[:, JOINTS.index("pelvis")]
         np.testing.assert_allclose(below, above, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.4, 1.4, 2.6])
+def test_gait_cycle_is_boulics(speed):
+    """Boulic et al. (1990): leg length H_t = 0.491 H, RV = V / H_t, relative cycle
+    length RL_c = 1.346 sqrt(RV), cycle D_c = RL_c / RV, support D_s = 0.752 D_c - 0.143,
+    relative support D_s / D_c; standing (V = 0): RV 0 and an infinite cycle and support
+    (the flexion curves at RV = 0 do not depend on the relative support)."""
+    from fmcw_sim._src.core.walker import gait_cycle
+
+    height = 1.75
+    ht = 0.491 * height
+    g = gait_cycle(height, speed)
+    assert set(g) == {"leg_length_m", "rv", "relative_cycle_length", "cycle_s", "support_s", "relative_support"}
+    assert g["leg_length_m"] == pytest.approx(ht, rel=1e-15)
+    if speed == 0.0:
+        assert g["rv"] == 0.0 and g["relative_cycle_length"] == 0.0
+        assert g["cycle_s"] == np.inf and g["support_s"] == np.inf
+        return
+    rv = speed / ht
+    rlc = 1.346 * np.sqrt(rv)
+    dc = rlc / rv
+    ds = 0.752 * dc - 0.143
+    want = {"rv": rv, "relative_cycle_length": rlc, "cycle_s": dc, "support_s": ds, "relative_support": ds / dc}
+    for key, value in want.items():
+        assert g[key] == pytest.approx(value, rel=1e-12), key
