@@ -920,3 +920,17 @@ def test_gait_cycle_is_boulics(speed):
     want = {"rv": rv, "relative_cycle_length": rlc, "cycle_s": dc, "support_s": ds, "relative_support": ds / dc}
     for key, value in want.items():
         assert g[key] == pytest.approx(value, rel=1e-12), key
+
+
+def test_end_on_aspect_survives_rounding_of_unit_vectors():
+    """sin psi = |axis . line of sight| for unit vectors is at most 1, but their float64
+    dot product can round above it (here 1 + 2^-52 for a vector with itself): it is
+    clipped to 1, so the end-on cylinder and barrel (cos psi = sqrt(1 - sin^2 psi) = 0)
+    return exactly 0, not NaN."""
+    from fmcw_sim._src.core.rcs import barrel_rcs_m2, cylinder_rcs_m2, sin_psi
+
+    v = np.array([0.7696741376445092, 0.0800898974604638, -0.6333935034131261])
+    assert v @ v > 1.0  # the rounding this guards against
+    assert sin_psi(v, v) == 1.0
+    assert cylinder_rcs_m2(v, v, 0.05, 0.4, LAMBDA_77) == 0.0
+    assert barrel_rcs_m2(v, v, 0.05, 0.4, LAMBDA_77, np.deg2rad(15.0)) == 0.0
