@@ -3,6 +3,7 @@
     python benchmarks/mutation_triage.py            # add today's untriaged survivors (rules, else open)
     python benchmarks/mutation_triage.py --open     # print the open ones with their diffs (Markdown)
     python benchmarks/mutation_triage.py --counts   # verdicts per module
+    python benchmarks/mutation_triage.py --reopen   # after --reset-survivors and a run: killed rows that survive reopen
     python benchmarks/mutation_triage.py --set VERDICT "REASON" NAME [NAME ...]   # a hand triage
 
 Every survivor of ``mutmut run`` gets a row: ``verdict`` (killed, equivalent, cosmetic or
@@ -113,21 +114,8 @@ def write(rows: dict[str, dict[str, str]]) -> None:
     tmp.replace(TRIAGE)
 
 
-def run_has_todays_tests() -> bool:
-    """Whether mutmut's copy of the tests (made when its run started) is today's: a run
-    that started before a test was written reports as survivors mutants that test kills,
-    and those verdicts must not reopen a row that a later check marked killed."""
-    copy = ROOT / "mutants" / "tests"
-    for f in (ROOT / "tests").rglob("*.py"):
-        c = copy / f.relative_to(ROOT / "tests")
-        if not c.exists() or c.read_bytes() != f.read_bytes():
-            return False
-    return True
-
-
-def update() -> collections.Counter:
+def update(reopen: bool = False) -> collections.Counter:
     res, sample, rows = _results(), read_record()[0], read()
-    current = run_has_todays_tests()
     added = collections.Counter()
     for name, status in res.items():
         if status != "survived":
@@ -138,7 +126,11 @@ def update() -> collections.Counter:
         if name in rows and rows[name]["verdict"] not in ("open", "killed"):
             continue
         if name in rows and rows[name]["verdict"] == "killed":
-            if not current:  # the run's copy of the tests predates the test that kills it
+            # mutmut keeps a survivor's verdict until its function changes, whatever tests
+            # were added since, and its cache does not say which tests decided it: a
+            # "survived" here may predate the test that kills it. Only after
+            # --reset-survivors and a new run is it decided against today's tests.
+            if not reopen:
                 continue
             rows[name]["verdict"], rows[name]["reason"] = "open", ""  # survives today's tests: open again
         o, m = _diff(name)
@@ -170,6 +162,8 @@ def counts() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--open", action="store_true", help="print the open survivors with their diffs")
+    ap.add_argument("--reopen", action="store_true",
+                    help="after --reset-survivors and a new run: a row marked killed that survives again is open")
     ap.add_argument("--counts", action="store_true", help="verdicts per module")
     ap.add_argument("--set", nargs="+", metavar=("VERDICT", "REASON"),
                     help="record a hand triage: VERDICT (equivalent, cosmetic, killed, open), REASON, mutant names")
@@ -193,7 +187,7 @@ def main() -> None:
             if r["verdict"] == "open":
                 print(f"| `{name}` | `{r['original']}` | `{r['mutated']}` |")
         return
-    print(dict(update()))
+    print(dict(update(reopen=args.reopen)))
 
 
 if __name__ == "__main__":
