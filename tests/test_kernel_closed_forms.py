@@ -934,3 +934,18 @@ def test_end_on_aspect_survives_rounding_of_unit_vectors():
     assert sin_psi(v, v) == 1.0
     assert cylinder_rcs_m2(v, v, 0.05, 0.4, LAMBDA_77) == 0.0
     assert barrel_rcs_m2(v, v, 0.05, 0.4, LAMBDA_77, np.deg2rad(15.0)) == 0.0
+
+
+@pytest.mark.parametrize("dtype, real_dtype", [(np.complex64, np.float32), (np.complex128, np.float64)])
+def test_a_real_adcs_if_keeps_the_scenes_precision(dtype, real_dtype):
+    """A real ADC's IF (sqrt 2 Re of the complex synthesis) stays in the precision the
+    scene asked for: float32 from a complex64 synthesis, float64 from complex128 (a
+    float64 cube from a float32 scene would double its memory and every FFT's cost)."""
+    from fmcw_sim._src.core.synthesis import synthesize_if
+
+    rng = np.random.default_rng(0)
+    amp, dop = np.ones((1, 2, 3)), np.zeros((1, 2, 3))
+    delay = rng.uniform(0.1e-6, 0.4e-6, (1, 2, 3))
+    x = synthesize_if(amp, delay, dop, carrier_frequency_hz=77e9, slope_hz_per_s=20e12, sample_rate_hz=20e6,
+                      n_samples=16, sampling="real", dtype=dtype)
+    assert x.dtype == real_dtype and x.shape == (1, 2, 16)
