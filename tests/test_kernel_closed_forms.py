@@ -682,6 +682,53 @@ def test_point_paths_hold_their_power_inside_min_range_and_their_doppler_near_th
     np.testing.assert_allclose(p.doppler_hz[0, 0], -2 * 2.0 / lam, rtol=1e-12)
 
 
+def test_point_paths_doppler_is_the_radial_rate_at_one_metre_and_zero_on_the_antenna():
+    """f_D = -(dR_t/dt + dR_r/dt) / lambda with dR/dt = d.v / R (Skolnik, eq. 1.1's
+    bistatic geometry differentiated): a scatterer exactly 1 m from a co-located
+    transmitter and receiver, closing at 1.5 m/s, reads +2 * 1.5 / lambda (R = 1 is an
+    exact float, so no special value of R may change the rate). One exactly on the
+    antenna has no defined direction; the documented convention is a rate of 0, so a
+    Doppler of 0, whatever its velocity."""
+    from fmcw_sim._src.core.paths import point_scatterer_paths
+
+    lam, o = 0.0039, np.zeros((1, 3))
+    pos = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0]])[None, None]
+    vel = np.array([[0.0, -1.5, 0.0], [0.7, 0.3, -0.2]])[None, None]
+    p = point_scatterer_paths(pos, vel, np.ones(2), o, o, wavelength_m=lam, tx_power_w=1e-3, antenna_gain=1.0)
+    assert p.doppler_hz[0, 0, 0] == pytest.approx(2 * 1.5 / lam, rel=1e-12)
+    assert p.doppler_hz[0, 0, 1] == 0.0
+    assert p.delay_s[0, 0, 0] == pytest.approx(2.0 / constants.c, rel=1e-15)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.int64])
+def test_point_paths_of_float32_or_integer_geometry_are_computed_in_double_precision(dtype):
+    """Positions, velocities and antenna centres given as float32 (a float32 dataset
+    column) or as integers (metres typed by hand): the radar equation's delays and
+    Dopplers come out in float64, equal to those of the same numbers widened to float64
+    to 1e-12. Float32 arithmetic would put a 23 m one-way range 1e-6 m off (2^-24
+    relative, IEEE 754 binary32): 3e-3 rad of the 77 GHz carrier's phase; integer
+    arithmetic cannot hold the radial rate at all."""
+    from fmcw_sim._src.core.paths import point_scatterer_paths
+
+    lam = constants.c / 77e9
+    rng = np.random.default_rng(4)
+    pos64 = np.round(rng.uniform(-20, 20, (2, 3, 4, 3)), 1) if dtype is np.float32 else \
+        rng.integers(-20, 21, (2, 3, 4, 3)).astype(np.float64)
+    vel64 = np.round(rng.uniform(-3, 3, (2, 3, 4, 3)), 2) if dtype is np.float32 else \
+        rng.integers(-3, 4, (2, 3, 4, 3)).astype(np.float64)
+    tx64 = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.0]])
+    rx64 = np.array([[1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 0.0, 1.0]])
+    if dtype is np.float32:
+        pos64, vel64 = pos64.astype(np.float32).astype(np.float64), vel64.astype(np.float32).astype(np.float64)
+    kw = dict(wavelength_m=lam, tx_power_w=1e-3, antenna_gain=10.0)
+    want = point_scatterer_paths(pos64, vel64, np.ones(4), tx64, rx64, **kw)
+    got = point_scatterer_paths(pos64.astype(dtype), vel64.astype(dtype), np.ones(4), tx64.astype(dtype),
+                                rx64.astype(dtype), **kw)
+    for g, w in zip((got.amplitude, got.delay_s, got.doppler_hz), (want.amplitude, want.delay_s, want.doppler_hz)):
+        assert g.dtype == np.float64
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=0)
+
+
 @pytest.mark.parametrize("window", ["rect", "hann", "hamming", "blackman"])
 @pytest.mark.parametrize("sampling", ["complex", "real"])
 @pytest.mark.parametrize("dtype", [np.complex128, np.complex64])
