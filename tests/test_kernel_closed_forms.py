@@ -702,12 +702,13 @@ def test_point_paths_doppler_is_the_radial_rate_at_one_metre_and_zero_on_the_ant
 
 @pytest.mark.parametrize("dtype", [np.float32, np.int64])
 def test_point_paths_of_float32_or_integer_geometry_are_computed_in_double_precision(dtype):
-    """Positions, velocities and antenna centres given as float32 (a float32 dataset
-    column) or as integers (metres typed by hand): the radar equation's delays and
-    Dopplers come out in float64, equal to those of the same numbers widened to float64
+    """Positions, velocities, RCS and antenna centres given as float32 (a float32 dataset
+    column) or as integers (metres typed by hand): the radar equation's amplitudes,
+    delays and Dopplers come out in float64, equal to those of the same numbers widened to float64
     to 1e-12. Float32 arithmetic would put a 23 m one-way range 1e-6 m off (2^-24
     relative, IEEE 754 binary32): 3e-3 rad of the 77 GHz carrier's phase; integer
-    arithmetic cannot hold the radial rate at all."""
+    arithmetic cannot hold the radial rate at all (and NumPy 2 keeps a Python float times
+    a float32 array in float32, NEP 50, so the gain times a float32 RCS would round)."""
     from fmcw_sim._src.core.paths import point_scatterer_paths
 
     lam = constants.c / 77e9
@@ -718,11 +719,12 @@ def test_point_paths_of_float32_or_integer_geometry_are_computed_in_double_preci
         rng.integers(-3, 4, (2, 3, 4, 3)).astype(np.float64)
     tx64 = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.0]])
     rx64 = np.array([[1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 0.0, 1.0]])
+    rcs64 = rng.uniform(0.05, 2.0, 4) if dtype is np.float32 else rng.integers(1, 6, 4).astype(np.float64)
     if dtype is np.float32:
-        pos64, vel64 = pos64.astype(np.float32).astype(np.float64), vel64.astype(np.float32).astype(np.float64)
+        pos64, vel64, rcs64 = (a.astype(np.float32).astype(np.float64) for a in (pos64, vel64, rcs64))
     kw = dict(wavelength_m=lam, tx_power_w=1e-3, antenna_gain=10.0)
-    want = point_scatterer_paths(pos64, vel64, np.ones(4), tx64, rx64, **kw)
-    got = point_scatterer_paths(pos64.astype(dtype), vel64.astype(dtype), np.ones(4), tx64.astype(dtype),
+    want = point_scatterer_paths(pos64, vel64, rcs64, tx64, rx64, **kw)
+    got = point_scatterer_paths(pos64.astype(dtype), vel64.astype(dtype), rcs64.astype(dtype), tx64.astype(dtype),
                                 rx64.astype(dtype), **kw)
     for g, w in zip((got.amplitude, got.delay_s, got.doppler_hz), (want.amplitude, want.delay_s, want.doppler_hz)):
         assert g.dtype == np.float64
