@@ -37,14 +37,50 @@ def recheck(name: str, tree: Path) -> str:
         _BASELINE[tuple(tests)] = _pytest(tree, tests) == 0
     if not _BASELINE[tuple(tests)]:
         return "unjudged (the tests fail on the unmutated copy)"
-    res = subprocess.run(["patch", "-p0", "-l", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True, text=True)
-    if res.returncode:
-        return f"not applied ({res.stdout.strip() or res.stderr.strip()})"
+    replaced = _replace_block(tree, diff)
+    if replaced is None:  # no unique block to replace: let patch(1) find the hunk
+        res = subprocess.run(["patch", "-p0", "-l", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True,
+                             text=True)
+        if res.returncode:
+            return f"not applied ({res.stdout.strip() or res.stderr.strip()})"
     try:
         rc = _pytest(tree, tests)
         return "killed" if rc == 1 else ("survived" if rc == 0 else f"error {rc}")
     finally:
-        subprocess.run(["patch", "-p0", "-R", "-l", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True, text=True)
+        if replaced is None:
+            subprocess.run(["patch", "-p0", "-R", "-l", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True,
+                           text=True)
+        else:
+            path, text = replaced
+            path.write_text(text)
+
+
+def _replace_block(tree: Path, diff: str) -> tuple[Path, str] | None:
+    """Apply a one-hunk diff by replacing its removed lines where they occur once in the
+    file, whatever their indentation: mutmut prints a method's diff dedented (as a
+    function), so patch(1) cannot place it. Returns (path, original text) to restore,
+    or None when the block is not found exactly once."""
+    lines = diff.splitlines()
+    target = next((ln[4:].strip() for ln in lines if ln.startswith("+++ ")), None)
+    removed = [ln[1:] for ln in lines if ln.startswith("-") and not ln.startswith("---")]
+    added = [ln[1:] for ln in lines if ln.startswith("+") and not ln.startswith("+++")]
+    if target is None or not removed:
+        return None
+    path = tree / target
+    text = path.read_text()
+    src = text.splitlines(keepends=True)
+    n = len(removed)
+    hits = [i for i in range(len(src) - n + 1)
+            if [ln.strip() for ln in src[i:i + n]] == [ln.strip() for ln in removed]]
+    if len(hits) != 1:
+        return None
+    i = hits[0]
+    file_indent = len(src[i]) - len(src[i].lstrip())
+    diff_indent = len(removed[0]) - len(removed[0].lstrip())
+    shift = src[i][: max(0, file_indent - diff_indent)]  # the class body's indentation
+    new = [shift + ln + "\n" for ln in added]
+    path.write_text("".join(src[:i] + new + src[i + n:]))
+    return path, text
 
 
 def main() -> None:

@@ -26,7 +26,7 @@ MODULE_TESTS = {
     "core.impairments": ["tests/test_kernel_closed_forms.py", "tests/test_impairments.py"],
     "labelling": ["tests/test_label_truth.py", "tests/test_label_kernels.py"],
     "core.synthesis": ["tests/test_kernel_closed_forms.py", "tests/test_synthesis.py"],
-    "core.paths": ["tests/test_kernel_closed_forms.py", "tests/test_closed_forms.py"],
+    "core.paths": ["tests/test_kernel_closed_forms.py", "tests/test_closed_forms.py", "tests/test_fidelity.py"],
     "noise": ["tests/test_empty_map_noise.py"],
     "compare.metrics": ["tests/test_compare_metrics.py"],
     "neural_gen.conditioning": ["tests/test_neural_gen.py::test_box_directions_read_each_boxs_own_target",

@@ -33,6 +33,20 @@ def errors(scene, level, frame=0, precision="float64", ref=None):
                       dynamic_range_db=60.0)
 
 
+def test_a_scene_without_targets_has_no_paths():
+    """An empty scene (the noise step's empty maps are rendered from one) gives zero
+    paths, not a placeholder: shapes (n_channels, n_chirps, 0), no owners, and the
+    same empty set for any number of chirp instants asked for."""
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "chirps_per_frame": 16}, "frames": 1})
+    radar = scene.radar
+    for dt in (None, np.zeros((radar.n_tx, 3))):
+        ps = AnalyticBackend().paths(scene, 0.0, dt)
+        n_t = radar.chirps_per_frame if dt is None else 3
+        for a in (ps.paths.amplitude, ps.paths.delay_s, ps.paths.doppler_hz):
+            assert a.shape == (radar.n_channels, n_t, 0)
+        assert ps.owners == []
+
+
 @pytest.mark.parametrize("level", LEVELS)
 def test_every_level_puts_a_point_target_at_its_closed_form_bins(preset, level):
     radar = fs.load_preset(preset)
