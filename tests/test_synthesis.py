@@ -57,6 +57,37 @@ def test_if_lowpass_removes_paths_beyond_unambiguous_range():
         assert np.abs(fn(np.ones((1, 1, 1)), mid, np.zeros((1, 1, 1)), sampling="complex", **kw)).max() > 0.5
 
 
+
+@pytest.mark.parametrize("sampling", ["real", "complex"])
+def test_if_lowpass_edge_is_open_a_beat_at_the_edge_is_removed(sampling):
+    """The ideal IF low-pass keeps beats S tau strictly below its edge (f_s / 2 real,
+    f_s complex, or a given one): a beat exactly at the edge is the first ambiguous
+    frequency (a real ADC's Nyquist bin, a complex one's wrap to 0 Hz) and is removed;
+    the float just below it is kept. Powers of two make S tau exact: S = 2^40 Hz/s,
+    f_s = 2^21 Hz, tau = edge / S."""
+    from fmcw_sim._src.core.synthesis import if_lowpass
+
+    slope, fs_hz = 2.0**40, 2.0**21
+    edge = fs_hz / 2 if sampling == "real" else fs_hz
+    for e_hz, want_edge in ((None, edge), (2.0**19, 2.0**19)):
+        tau_at = want_edge / slope
+        delay = np.array([[[tau_at, np.nextafter(tau_at, 0.0), 0.0]]])
+        assert slope * delay[0, 0, 0] == want_edge  # exact
+        got = if_lowpass(np.full((1, 1, 3), 2.5), delay, slope_hz_per_s=slope, sample_rate_hz=fs_hz,
+                         sampling=sampling, edge_hz=e_hz)
+        np.testing.assert_array_equal(got, [[[0.0, 2.5, 2.5]]])
+
+
+def test_paths_must_share_one_three_dimensional_shape():
+    """Paths are (n_channels, n_chirps, n_paths) arrays of one shape; arrays of two
+    shapes, or of one shape that is not 3-D, are refused with the shapes named."""
+    a = np.zeros((2, 3, 4))
+    with pytest.raises(ValueError, match=r"one 3-D shape, got \[\(2, 3, 4\), \(2, 3, 5\)\]"):
+        fs.Paths(a, a.copy(), np.zeros((2, 3, 5)))
+    with pytest.raises(ValueError, match=r"one 3-D shape, got \[\(3, 4\)\]"):
+        fs.Paths(np.zeros((3, 4)), np.zeros((3, 4)), np.zeros((3, 4)))
+    assert fs.Paths(a, a.copy(), a.copy()).n_paths == 4
+
 @settings(max_examples=15, deadline=None)
 @given(r1=st.floats(1.0, 11.0), r2=st.floats(1.0, 11.0), v=st.floats(-6.0, 6.0))
 def test_doppler_bin_does_not_depend_on_range(r1, r2, v):
