@@ -41,6 +41,9 @@ def test_power_sum_closed_form():
     got = fs.add_map_noise(np.array([-100.0, -100.0, -300.0]), np.array([-100.0, -130.0, -120.0]))
     np.testing.assert_allclose(got, [-100 + 10 * np.log10(2), -100 + 10 * np.log10(1.001), -120.0], atol=1e-4)
     assert np.isfinite(fs.add_map_noise(np.array([1e4, -1e4]), np.array([-1e4, 1e4]))).all()
+    # the documented output is float32 (what the dataset stores), whatever the inputs' dtype
+    assert got.dtype == np.float32
+    assert fs.add_map_noise(np.zeros((2, 3), np.float32), np.zeros(3, np.float32)).dtype == np.float32
 
 
 def test_empty_maps_are_the_noise_of_a_render(tmp_path):

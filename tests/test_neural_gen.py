@@ -574,7 +574,8 @@ def test_the_shipped_checkpoint_samples_on_a_fresh_install(tmp_path):
 
 def test_box_directions_read_each_boxs_own_target():
     """+1 away, -1 towards, from the sign of the box's own target's radial velocity (a
-    slow walker moving away at 0.5 m/s is away)."""
+    slow walker moving away at 0.5 m/s is away; a radial velocity of exactly 0 counts as
+    away, as documented)."""
     from fmcw_sim.boxes import Truth
 
     from neural_gen.conditioning import box_directions
@@ -585,6 +586,8 @@ def test_box_directions_read_each_boxs_own_target():
     boxes = np.zeros((3, 8), np.int32)
     boxes[:, Box.TARGET] = [1, 0, 1]
     assert box_directions(boxes, targets).tolist() == [-1.0, 1.0, -1.0]
+    targets[:, Truth.RADIAL_VELOCITY_MPS] = [0.0, -0.0]  # at rest (a tangential crossing): away, both zeros
+    assert box_directions(boxes, targets).tolist() == [1.0, 1.0, 1.0]
     assert mirror_boxes(np.zeros((0, 8), np.int32), 32).shape == (0, 8)
 
 
