@@ -95,6 +95,18 @@ def test_paper_box_map_is_white_with_black_boxes_and_class_map_codes_direction()
     assert np.all(c[0, 2:5, 5:10] == -1) and np.all(c[1, 20:23, 1:4] == 1) and np.abs(c).sum() == 24
 
 
+def test_class_box_map_skips_classes_without_a_channel_and_needs_one_direction_per_box():
+    """A point target's box has no channel in the class conditioning (pedestrian,
+    cyclist): it is left out and the boxes after it are still drawn. Directions must
+    come one per box; none, or a different number, is refused by name."""
+    b = np.array([[0, 0, 0, 0, 10, 12, 3, 4], [0, 0, 1, 1, 2, 4, 5, 9], [0, 0, 2, 2, 20, 22, 1, 3]], np.int32)
+    c = box_map(b, (32, 32), "class", directions=np.array([1.0, 1.0, -1.0]))
+    assert np.all(c[0, 2:5, 5:10] == 1) and np.all(c[1, 20:23, 1:4] == -1) and np.abs(c).sum() == 15 + 9
+    for bad in (None, np.array([1.0, 1.0])):
+        with pytest.raises(ValueError, match="one direction .* per box"):
+            box_map(b, (32, 32), "class", directions=bad)
+
+
 @pytest.mark.parametrize("n", [8, 7])
 def test_mirroring_maps_and_boxes_agree(n):
     """Velocity k dv goes to -k dv (fftshifted axis); the boxes follow the map."""
