@@ -33,6 +33,41 @@ def errors(scene, level, frame=0, precision="float64", ref=None):
                       dynamic_range_db=60.0)
 
 
+@pytest.mark.parametrize("n_chirps", [15, 16])
+def test_rd_direct_phases_match_the_chirp_level_for_odd_and_even_chirp_counts(n_chirps):
+    """rd-direct writes each path's spectrum in closed form with its phase referred to
+    the middle chirp, n_c // 2 (where its paths are evaluated); the chirp level sums the
+    chirps themselves. At each target's peak cell the two complex values must agree:
+    magnitude to 0.5 %, phase to 0.02 rad (measured: <= 0.005 rad). Referring the phase
+    to n_c / 2 instead would, for an odd count, turn a 2.3 m/s target by half a chirp's
+    Doppler phase, pi f_D T_c = 0.54 rad (f_D = 2 v / lambda, T_c = 146 us)."""
+    from fmcw_sim._src.fidelity import frame_signals
+
+    radar = fs.load_preset("tef810x-paper", chirps_per_frame=n_chirps)
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 5.03, 2.3), on_boresight(radar, 8.6, -1.1)],
+                        chirps_per_frame=n_chirps)
+    a = frame_signals(scene, 0, "rd-direct", backend=AnalyticBackend()).spec_clean[0]
+    b = frame_signals(scene, 0, "chirp", backend=AnalyticBackend()).spec_clean[0].copy()
+    for _ in range(2):  # the stronger target, then the other
+        k = np.unravel_index(np.argmax(np.abs(b)), b.shape)
+        ratio = a[k] / b[k]
+        assert abs(ratio) == pytest.approx(1.0, rel=5e-3)
+        assert abs(np.angle(ratio)) < 0.02
+        b[max(0, k[0] - 3):k[0] + 4, max(0, k[1] - 3):k[1] + 4] = 0
+
+
+@pytest.mark.parametrize("level", ["rd-direct", "frame", "chirp"])
+def test_single_precision_scenes_keep_complex64_spectra(level):
+    """``precision: float32`` halves the memory of every level's spectra: complex64
+    (8 bytes a bin, against complex128's 16), clean and noisy."""
+    from fmcw_sim._src.fidelity import frame_signals
+
+    radar = fs.load_preset("tef810x-paper", chirps_per_frame=16)
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 5.0, 1.0)], chirps_per_frame=16, thermal=True)
+    sig = frame_signals(scene.with_overrides(precision="float32"), 0, level, backend=AnalyticBackend())
+    assert sig.spec_clean.dtype == np.complex64 and sig.spec_noisy.dtype == np.complex64
+
+
 def test_a_scene_without_targets_has_no_paths():
     """An empty scene (the noise step's empty maps are rendered from one) gives zero
     paths, not a placeholder: shapes (n_channels, n_chirps, 0), no owners, and the
