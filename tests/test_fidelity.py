@@ -68,6 +68,49 @@ def test_single_precision_scenes_keep_complex64_spectra(level):
     assert sig.spec_clean.dtype == np.complex64 and sig.spec_noisy.dtype == np.complex64
 
 
+def test_backend_auto_takes_the_ray_tracer_exactly_for_a_scene_with_an_environment(monkeypatch):
+    """``backend: auto`` resolves to the ray tracer when the scene has a (non-empty)
+    environment and to the analytic backend in free space (an empty environment is free
+    space); a backend set in the scene is kept, and the reasons say which rule chose.
+    The ray tracer is built on the scene's ``raytrace.device``; its import is replaced
+    here by a recorder, so that the test needs no Sionna."""
+    from fmcw_sim._src import fidelity
+    from fmcw_sim._src.raytrace import backend as rt
+
+    base = {"radar": {"preset": "tef810x-paper"}, "frames": 1}
+    ground = {"ground": {"material": "concrete"}}
+    free = fs.scene_from_dict(base)
+    env = fs.scene_from_dict({**base, "environment": ground, "raytrace": {"device": "cpu"}})
+    empty = fs.scene_from_dict({**base, "environment": {}})
+    assert fidelity.resolve_backend(free) == ("analytic", "auto: free space")
+    assert fidelity.resolve_backend(empty) == ("analytic", "auto: free space")
+    assert fidelity.resolve_backend(env) == ("raytrace", "auto: the scene has an environment")
+    set_ = fs.scene_from_dict({**base, "backend": "raytrace"})
+    assert fidelity.resolve_backend(set_) == ("raytrace", "set in the scene")
+    res = fs.resolve(env.with_overrides(fidelity="auto"))
+    assert res.backend == "raytrace" and res.backend_reason == "auto: the scene has an environment"
+    assert res.retrace_every_chirps >= 1
+    devices = []
+    monkeypatch.setattr(rt, "import_sionna", devices.append)
+    assert isinstance(fidelity.backend_for(env), rt.RaytraceBackend) and devices == ["cpu"]
+    assert isinstance(fidelity.backend_for(free), AnalyticBackend)
+
+
+def test_auto_with_impairments_skips_rd_direct_and_says_why():
+    """rd-direct writes spectra without IF samples, so a scene with front-end
+    impairments cannot take it: ``fidelity: auto`` picks among the other levels and
+    its reason says so, after the pick's own reason."""
+    from fmcw_sim._src.fidelity import predict_errors
+
+    radar = fs.load_preset("tef810x-paper")
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 5.0, 0.0)]).with_overrides(
+        fidelity="auto", tolerance_db=3.0, impairments={"dc_offset_dbm": -80.0})
+    res = fs.resolve(scene)
+    level, why = predict_errors(scene).pick(3.0, levels=LEVELS[1:])
+    assert res.level == level != "rd-direct"
+    assert res.level_reason == why + " (rd-direct makes no IF samples for the impairments)"
+
+
 def test_a_scene_without_targets_has_no_paths():
     """An empty scene (the noise step's empty maps are rendered from one) gives zero
     paths, not a placeholder: shapes (n_channels, n_chirps, 0), no owners, and the
