@@ -103,3 +103,17 @@ def test_a_target_past_the_if_band_gets_no_box_and_shows_nowhere(preset):
         assert (len(frame.boxes) > 0) == boxed
         if not boxed:
             assert frame.rd_clean_db.max() <= fs.db.MAP_FLOOR_DB + 1e-6
+
+
+def test_frame_labels_of_a_scene_are_those_of_its_first_sequence():
+    """A scene on its own is sequence 0 of its dataset: its box and truth rows say so
+    unless another sequence index is given (the dataset writer passes it)."""
+    from fmcw_sim.boxes import Truth
+
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [6.0, 0.0, 1.0]}]})
+    boxes, truth = fs.frame_labels(scene, frame=0)
+    assert len(boxes) == 1 and len(truth) == 1
+    assert boxes[0, Box.SEQUENCE] == 0 and truth[0, Truth.SEQUENCE] == 0
+    boxes3, truth3 = fs.frame_labels(scene, frame=0, sequence=3)
+    assert boxes3[0, Box.SEQUENCE] == 3 and truth3[0, Truth.SEQUENCE] == 3
