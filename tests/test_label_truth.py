@@ -112,8 +112,28 @@ def test_frame_labels_of_a_scene_are_those_of_its_first_sequence():
 
     scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 1,
                                 "targets": [{"type": "point", "position_m": [6.0, 0.0, 1.0]}]})
-    boxes, truth = fs.frame_labels(scene, frame=0)
+    truth, boxes = fs.frame_labels(scene, frame=0)
     assert len(boxes) == 1 and len(truth) == 1
     assert boxes[0, Box.SEQUENCE] == 0 and truth[0, Truth.SEQUENCE] == 0
-    boxes3, truth3 = fs.frame_labels(scene, frame=0, sequence=3)
+    truth3, boxes3 = fs.frame_labels(scene, frame=0, sequence=3)
     assert boxes3[0, Box.SEQUENCE] == 3 and truth3[0, Truth.SEQUENCE] == 3
+
+
+@pytest.mark.parametrize("n_chirps", [15, 16])
+def test_truth_is_the_state_at_the_middle_chirp_for_odd_and_even_chirp_counts(n_chirps):
+    """The truth row holds range and radial velocity at the middle chirp, index n // 2
+    (t = frame T_f + (n // 2) T_c), for odd counts too: a point target at 4 m moving
+    away at 2 m/s is at 4 + 2 t. Half a chirp later (n / 2 for n = 15) is
+    v T_c / 2 = 0.15 mm on, so the range is pinned to 1e-9 m."""
+    from fmcw_sim.boxes import Truth
+
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "chirps_per_frame": n_chirps,
+                                          "position_m": [0.0, 0.0, 0.0]}, "frames": 3,
+                                "targets": [{"type": "point", "position_m": [4.0, 0.0, 0.0],
+                                             "velocity_mps": [2.0, 0.0, 0.0]}]})
+    radar = scene.radar
+    for frame in (0, 2):
+        truth = fs.frame_labels(scene, frame=frame)[0]
+        t = frame * radar.frame_period_s + (n_chirps // 2) * radar.chirp_interval_s
+        assert truth[0, Truth.RANGE_M] == pytest.approx(4.0 + 2.0 * t, abs=1e-9)
+        assert truth[0, Truth.RADIAL_VELOCITY_MPS] == pytest.approx(2.0, abs=1e-12)
