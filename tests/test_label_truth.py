@@ -137,3 +137,19 @@ def test_truth_is_the_state_at_the_middle_chirp_for_odd_and_even_chirp_counts(n_
         t = frame * radar.frame_period_s + (n_chirps // 2) * radar.chirp_interval_s
         assert truth[0, Truth.RANGE_M] == pytest.approx(4.0 + 2.0 * t, abs=1e-9)
         assert truth[0, Truth.RADIAL_VELOCITY_MPS] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_truth_velocity_near_the_radar_and_boxes_after_a_hidden_target():
+    """The radial velocity d.v / |d| holds at any range above 0 (0.8 m included); a
+    target the backend did not reach keeps its truth row but no box, and the targets
+    after it keep theirs."""
+    from fmcw_sim.boxes import Truth
+
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 0.0]}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [0.8, 0.0, 0.0],
+                                             "velocity_mps": [1.5, 0.0, 0.0]},
+                                            {"type": "point", "position_m": [6.0, 0.0, 0.0]}]})
+    truth, boxes = fs.frame_labels(scene, frame=0)
+    assert truth[0, Truth.RADIAL_VELOCITY_MPS] == pytest.approx(1.5, abs=1e-12)
+    truth, boxes = fs.frame_labels(scene, frame=0, visible=frozenset({1}))
+    assert len(truth) == 2 and boxes[:, Box.TARGET].tolist() == [1]
