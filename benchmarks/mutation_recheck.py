@@ -19,7 +19,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
-from mutation_tree import DEFAULT_TESTS, MODULE_TESTS, copy_tree, module_of, run_tests  # noqa: E402  (test_mutants.py's harness)
+from mutation_tree import DEFAULT_TESTS, MODULE_TESTS, apply_line, copy_tree, module_of, run_tests  # noqa: E402  (test_mutants.py's harness)
 
 _BASELINE: dict[tuple[str, ...], bool] = {}
 
@@ -37,8 +37,8 @@ def recheck(name: str, tree: Path) -> str:
         _BASELINE[tuple(tests)] = _pytest(tree, tests) == 0
     if not _BASELINE[tuple(tests)]:
         return "unjudged (the tests fail on the unmutated copy)"
-    replaced = _replace_block(tree, diff)
-    if replaced is None:  # no unique block to replace: let patch(1) find the hunk
+    replaced = _apply_one_line(tree, diff)
+    if replaced is None:  # not one unique line: let patch(1) find the hunk
         res = subprocess.run(["patch", "-p0", "-l", "--fuzz=3", "-s"], cwd=tree, input=diff, capture_output=True,
                              text=True)
         if res.returncode:
@@ -55,32 +55,19 @@ def recheck(name: str, tree: Path) -> str:
             path.write_text(text)
 
 
-def _replace_block(tree: Path, diff: str) -> tuple[Path, str] | None:
-    """Apply a one-hunk diff by replacing its removed lines where they occur once in the
-    file, whatever their indentation: mutmut prints a method's diff dedented (as a
-    function), so patch(1) cannot place it. Returns (path, original text) to restore,
-    or None when the block is not found exactly once."""
+def _apply_one_line(tree: Path, diff: str) -> tuple[Path, str] | None:
+    """A one-line mutant applied with the pinned mutants' :func:`apply_line` (matched by
+    its stripped text, so a method's diff, which mutmut prints dedented and patch(1)
+    cannot place, applies too). Returns (path, original text) to restore, or None when
+    the diff is not one line for one line or the line is not found exactly once."""
     lines = diff.splitlines()
     target = next((ln[4:].strip() for ln in lines if ln.startswith("+++ ")), None)
-    removed = [ln[1:] for ln in lines if ln.startswith("-") and not ln.startswith("---")]
-    added = [ln[1:] for ln in lines if ln.startswith("+") and not ln.startswith("+++")]
-    if target is None or not removed:
+    removed = [ln[1:].strip() for ln in lines if ln.startswith("-") and not ln.startswith("---")]
+    added = [ln[1:].strip() for ln in lines if ln.startswith("+") and not ln.startswith("+++")]
+    if target is None or len(removed) != 1 or len(added) != 1:
         return None
-    path = tree / target
-    text = path.read_text()
-    src = text.splitlines(keepends=True)
-    n = len(removed)
-    hits = [i for i in range(len(src) - n + 1)
-            if [ln.strip() for ln in src[i:i + n]] == [ln.strip() for ln in removed]]
-    if len(hits) != 1:
-        return None
-    i = hits[0]
-    file_indent = len(src[i]) - len(src[i].lstrip())
-    diff_indent = len(removed[0]) - len(removed[0].lstrip())
-    shift = src[i][: max(0, file_indent - diff_indent)]  # the class body's indentation
-    new = [shift + ln + "\n" for ln in added]
-    path.write_text("".join(src[:i] + new + src[i + n:]))
-    return path, text
+    text = apply_line(tree, target, removed[0], added[0])
+    return None if text is None else (tree / target, text)
 
 
 def main() -> None:

@@ -713,15 +713,14 @@ def test_point_paths_of_float32_or_integer_geometry_are_computed_in_double_preci
 
     lam = constants.c / 77e9
     rng = np.random.default_rng(4)
-    pos64 = np.round(rng.uniform(-20, 20, (2, 3, 4, 3)), 1) if dtype is np.float32 else \
-        rng.integers(-20, 21, (2, 3, 4, 3)).astype(np.float64)
-    vel64 = np.round(rng.uniform(-3, 3, (2, 3, 4, 3)), 2) if dtype is np.float32 else \
-        rng.integers(-3, 4, (2, 3, 4, 3)).astype(np.float64)
+    def draw(lo, hi, shape):  # values that the input dtype holds exactly, as float64
+        if dtype is np.float32:
+            return rng.uniform(lo, hi, shape).astype(np.float32).astype(np.float64)
+        return rng.integers(lo, hi + 1, shape).astype(np.float64)
+
+    pos64, vel64, rcs64 = draw(-20, 20, (2, 3, 4, 3)), draw(-3, 3, (2, 3, 4, 3)), draw(1, 5, 4)
     tx64 = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.0]])
     rx64 = np.array([[1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [5.0, 0.0, 1.0]])
-    rcs64 = rng.uniform(0.05, 2.0, 4) if dtype is np.float32 else rng.integers(1, 6, 4).astype(np.float64)
-    if dtype is np.float32:
-        pos64, vel64, rcs64 = (a.astype(np.float32).astype(np.float64) for a in (pos64, vel64, rcs64))
     kw = dict(wavelength_m=lam, tx_power_w=1e-3, antenna_gain=10.0)
     want = point_scatterer_paths(pos64, vel64, rcs64, tx64, rx64, **kw)
     got = point_scatterer_paths(pos64.astype(dtype), vel64.astype(dtype), rcs64.astype(dtype), tx64.astype(dtype),
