@@ -49,6 +49,35 @@ def test_a_migrating_return_spans_its_path_and_the_map_clips_it():
     assert rd_boxes(np.array([]), np.array([]), n_range=128, n_doppler=128, half_width_bins=HW) == []
 
 
+@pytest.mark.parametrize("n_range", [128, 100])
+@pytest.mark.parametrize("r", [0.3, -0.1, -3.0, 5.0, 126.5, 63.5])
+def test_a_circular_range_axis_wraps_below_bin_zero(r, n_range):
+    """A complex ADC's 128-bin range spectrum is circular: the mainlobe of a return
+    near zero range (or at a negative IF frequency) reaches bins 127, 126... The
+    expected bins are those k with |k - r| < HW, taken mod 128 here and kept if the
+    map keeps them (n_range 128: all; 100: the wrapped part is cropped)."""
+    period = 128
+    want = sorted({k % period for k in range(-10, 140) if abs(k - r) < HW} & set(range(n_range)))
+    boxes = rd_boxes(np.array([r]), np.array([64.0]), n_range=n_range, n_doppler=128, half_width_bins=HW,
+                     range_period=period)
+    got = sorted(k for (_, _, lo, hi) in boxes for k in range(lo, hi + 1))
+    assert got == want
+    assert all(b[:2] == (63, 65) for b in boxes)
+    assert len(boxes) == len({b[2:] for b in boxes})  # no range row twice
+
+
+def test_a_circular_range_span_of_the_whole_axis_is_one_row():
+    """A span at least as long as the axis (a return that migrates through every bin) is
+    the whole axis once; on a line (real ADC) the same span is clipped to the map."""
+    r = np.array([-5.0, 130.0])
+    assert rd_boxes(r, np.full(2, 64.0), n_range=128, n_doppler=128, half_width_bins=HW,
+                    range_period=128) == [(63, 65, 0, 127)]
+    assert rd_boxes(r, np.full(2, 64.0), n_range=128, n_doppler=128, half_width_bins=HW) == [(63, 65, 0, 127)]
+    # a return at -0.1 bins: on a line only bins 0 and 1 are inside the map
+    assert rd_boxes(np.array([-0.1]), np.array([64.0]), n_range=128, n_doppler=128,
+                    half_width_bins=HW) == [(63, 65, 0, 1)]
+
+
 @pytest.mark.parametrize("n", [16, 17])
 def test_doppler_wrap_split(n):
     """A span past +-v_max is two rows, one at each edge; n bins or more: the whole axis;

@@ -82,22 +82,34 @@ def test_a_gear_ratio_no_rider_can_pedal_is_refused():
             {"type": "cyclist", "position_m": [6.0, 0.0, 0.0], "gear_ratio": 1.0e-6}]})
 
 
-@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
-def test_a_target_past_the_if_band_gets_no_box_and_shows_nowhere(preset):
+@pytest.mark.parametrize("preset, full_map", [("tef810x-paper", False), ("tef810x-paper", True),
+                                              ("openradar-xwr", False)])
+def test_a_target_past_the_if_band_gets_no_box_and_shows_nowhere(preset, full_map):
     """The IF low-pass passes beat frequencies below f_s / 2 (real ADC) or f_s (complex):
     the unambiguous range c f_s / (2 S) (halved for a real ADC). A target at 1.3 times it
     (frame 0; it comes within range later, so the scene is valid) is removed by the
     filter: no box, and no energy where its beat frequency would fold or wrap into the
-    map. One at 0.75 of the map's reach is labelled as usual."""
+    map. One at 0.75 of the map's reach is labelled as usual. ``full_map``: the paper
+    preset keeping all n / 2 = 256 bins of its real spectrum, so that the near target
+    beats at 0.375 f_s, past f_s / 3, and the map's edge is the IF band's (the xwr
+    preset keeps all 128 of its complex bins already). A target just past the band
+    (half a range bin, approaching at 0.5 m/s) is removed too: its mainlobe would
+    otherwise reach the map's last bin (real ADC) or wrap onto its first ones
+    (complex)."""
     radar = fs.load_preset(preset)
+    overrides = {"range_bins": radar.n_range_fft_bins} if full_map else {}
+    radar = fs.load_preset(preset, **overrides) if overrides else radar
     r_max = constants.c * radar.sample_rate_hz / (2 * radar.slope_hz_per_s) / (2 if radar.sampling == "real" else 1)
     assert radar.max_range_m == pytest.approx(r_max, rel=1e-12)
     v = -0.9 * radar.max_velocity_mps  # approaching: within range before the scene ends
     frames = int(np.ceil(0.4 * r_max / abs(v) / radar.frame_period_s)) + 1
     far = {"type": "point", "position_m": [1.3 * r_max, 0.0, radar.position_m[2]], "velocity_mps": [v, 0.0, 0.0]}
     near = {"type": "point", "position_m": [0.75 * radar.map_max_range_m, 0.0, radar.position_m[2]]}
-    for target, boxed in ((far, False), (near, True)):
-        scene = fs.scene_from_dict({"radar": {"preset": preset}, "frames": frames, "targets": [target],
+    edge = {"type": "point", "position_m": [r_max + 0.5 * radar.range_resolution_m, 0.0, radar.position_m[2]],
+            "velocity_mps": [-0.5, 0.0, 0.0]}
+    frames = max(frames, int(np.ceil(radar.range_resolution_m / 0.5 / radar.frame_period_s)) + 1)
+    for target, boxed in ((far, False), (edge, False), (near, True)):
+        scene = fs.scene_from_dict({"radar": {"preset": preset, **overrides}, "frames": frames, "targets": [target],
                                     "noise": {"thermal": False}, "fidelity": "sample"})
         frame = fs.render_frame(scene, 0)
         assert (len(frame.boxes) > 0) == boxed
@@ -153,3 +165,66 @@ def test_truth_velocity_near_the_radar_and_boxes_after_a_hidden_target():
     assert truth[0, Truth.RADIAL_VELOCITY_MPS] == pytest.approx(1.5, abs=1e-12)
     truth, boxes = fs.frame_labels(scene, frame=0, visible=frozenset({1}))
     assert len(truth) == 2 and boxes[:, Box.TARGET].tolist() == [1]
+
+
+def _energy_in_boxes(frame) -> float:
+    power = 10 ** (frame.rd_clean_db.astype(np.float64) / 10)
+    power[frame.rd_clean_db <= fs.db.MAP_FLOOR_DB + 1] = 0.0
+    return power[box_mask(frame.boxes, power.shape)].sum() / power.sum()
+
+
+def test_a_target_at_the_radar_has_zero_range_and_zero_radial_velocity():
+    """Exactly at the radar there is no line of sight to project the velocity on: the
+    truth row says range 0 and radial velocity 0 (finite, as documented)."""
+    from fmcw_sim.boxes import Truth
+
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "position_m": [1.0, 2.0, 1.5]}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [1.0, 2.0, 1.5]}]})
+    truth, _ = fs.frame_labels(scene, frame=0)
+    assert truth[0, Truth.RANGE_M] == 0.0
+    assert truth[0, Truth.RADIAL_VELOCITY_MPS] == 0.0
+
+
+@pytest.mark.parametrize("preset, range_rows", [("tef810x-paper", [(0, 2)]), ("openradar-xwr", [(0, 2), (127, 127)])])
+def test_labels_at_zero_range_fold_on_a_real_adc_and_wrap_on_a_complex_one(preset, range_rows):
+    """A still point 2 cm from the antenna beats at nu = 2 S R / (c f_s) of a cycle per
+    sample: 0.20 range bins (paper preset, S = 15 MHz/us, 512 real samples at 5.12 MHz)
+    or 0.41 bins (xwr, S = 60 MHz/us, 128 complex samples at 2.5 MHz). Its Hann
+    mainlobe (+-2 bins) reaches bin -1. A real ADC's spectrum is symmetric, so that half
+    lands on bins 0..2 again: one box, bins 0..2. A complex ADC's 128-bin spectrum is
+    circular and the xwr map keeps all of it: the mainlobe wraps to bin 127, which the
+    labels must hold too (a box at 0..2 and one at 127)."""
+    radar = fs.load_preset(preset)
+    nu_bins = 2 * radar.slope_hz_per_s * 0.02 / constants.c / radar.sample_rate_hz * radar.samples_per_chirp
+    assert nu_bins == pytest.approx({"tef810x-paper": 0.2001, "openradar-xwr": 0.4096}[preset], abs=1e-3)
+    scene = fs.scene_from_dict({"radar": {"preset": preset, "position_m": [0.0, 0.0, 0.0]}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [0.02, 0.0, 0.0]}],
+                                "noise": {"thermal": False}, "fidelity": "chirp"})
+    frame = fs.render_frame(scene, 0)
+    assert sorted({(int(b[Box.RANGE_LO]), int(b[Box.RANGE_HI])) for b in frame.boxes}) == range_rows
+    assert _energy_in_boxes(frame) > 0.99
+    if radar.sampling == "complex":  # the wrapped mainlobe is there in the map
+        profile_db = 10 * np.log10((10 ** (frame.rd_clean_db.astype(np.float64) / 10)).sum(axis=0))
+        assert profile_db[127] > profile_db[4] + 10
+
+
+def test_a_negative_beat_frequency_folds_on_a_real_adc():
+    """A target closer than v f_c / S (3.3 cm at 6.5 m/s for the paper preset) that
+    approaches at v has a Doppler shift 2 v / lambda above its range beat 2 S R / c: a
+    negative IF frequency. A real ADC cannot tell -f from f, so the return appears at
+    |f|: here within 0.2 bins of zero range over the frame (16 chirps, 3.0 -> 1.5 cm),
+    boxed at range bins 0..2 with its energy (the 1/R^4 rise over the frame widens
+    the Doppler line slightly: 0.5 % lies outside)."""
+    radar = fs.load_preset("tef810x-paper")
+    v, r0, n_chirps = 6.5, 0.03, 16
+    lam = constants.c / radar.carrier_frequency_hz
+    for r in (r0, r0 - v * n_chirps * radar.chirp_interval_s):
+        beat_hz = 2 * radar.slope_hz_per_s * r / constants.c - 2 * v / lam
+        assert -0.25 < beat_hz / radar.sample_rate_hz * radar.samples_per_chirp < 0  # negative, within 0.25 bins
+    scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "position_m": [0.0, 0.0, 0.0],
+                                          "chirps_per_frame": n_chirps}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [r0, 0.0, 0.0], "velocity_mps": [-v, 0.0, 0.0]}],
+                                "noise": {"thermal": False}, "fidelity": "chirp"})
+    frame = fs.render_frame(scene, 0)
+    assert len(frame.boxes) and {(int(b[Box.RANGE_LO]), int(b[Box.RANGE_HI])) for b in frame.boxes} == {(0, 2)}
+    assert _energy_in_boxes(frame) > 0.99

@@ -88,6 +88,7 @@ def rd_boxes(
     n_range: int,
     n_doppler: int,
     half_width_bins: float,
+    range_period: int | None = None,
 ) -> list[tuple[int, int, int, int]]:
     """Boxes (doppler_lo, doppler_hi, range_lo, range_hi), inclusive bin indices.
 
@@ -96,6 +97,7 @@ def rd_boxes(
     range_bin : ndarray, any shape
         Fractional range-FFT bin at which each return of one target appears
         (its IF frequency times n_samples / f_s), over all its scatterers and chirps.
+        Signed where ``range_period`` is given (a negative IF frequency is below bin 0).
     doppler_bin : ndarray, same shape
         Fractional Doppler bin *before wrapping*: n_doppler // 2 + v / dv. Values
         outside [0, n_doppler) alias.
@@ -104,21 +106,29 @@ def rd_boxes(
     half_width_bins : float
         Mainlobe half-width of the window (first null, in bins); the box holds every
         bin whose centre lies strictly inside the mainlobe of some return.
+    range_period : int, optional
+        None (a real ADC's spectrum): the range axis is a line from bin 0, and a box
+        is clipped to the map. An int (a complex ADC's spectrum of that many bins):
+        the range FFT is circular, so a span below bin 0 (a return within a mainlobe
+        of zero range, or a negative IF frequency) wraps to the top bins; each part
+        is then clipped to the ``n_range`` bins the map keeps.
 
     Returns
     -------
     list of tuple
         Empty when the target lies outside the kept range bins. A box whose Doppler
         span wraps past +-v_max is split in two, one at each edge of the map; a span
-        of n_doppler bins or more covers the whole Doppler axis.
+        of n_doppler bins or more covers the whole Doppler axis; likewise in range
+        on a circular range axis.
     """
     if range_bin.size == 0:
         return []
     r_lo = math.floor(float(np.min(range_bin)) - half_width_bins) + 1
     r_hi = math.ceil(float(np.max(range_bin)) + half_width_bins) - 1
-    if r_hi < 0 or r_lo > n_range - 1:
+    spans = [(r_lo, r_hi)] if range_period is None else wrap_doppler_span(r_lo, r_hi, range_period)
+    r_spans = [(max(lo, 0), min(hi, n_range - 1)) for lo, hi in spans if hi >= 0 and lo <= n_range - 1]
+    if not r_spans:
         return []
-    r_lo, r_hi = max(r_lo, 0), min(r_hi, n_range - 1)
     d_lo = math.floor(float(np.min(doppler_bin)) - half_width_bins) + 1
     d_hi = math.ceil(float(np.max(doppler_bin)) + half_width_bins) - 1
-    return [(lo, hi, r_lo, r_hi) for lo, hi in wrap_doppler_span(d_lo, d_hi, n_doppler)]
+    return [(lo, hi, r0, r1) for r0, r1 in r_spans for lo, hi in wrap_doppler_span(d_lo, d_hi, n_doppler)]
