@@ -123,7 +123,13 @@ def test_range_near_zero_is_finite(preset, range_m):
     assert np.isfinite(frame.rd_db).all() and np.isfinite(frame.rd_clean_db).all()
     _, got_r = peak(frame.rd_clean_db)
     assert got_r < 1.0
-    assert len(frame.boxes) == 1 and frame.boxes[0, 6] == 0
+    # one box from range bin 0; a complex ADC's spectrum is circular, and where the map
+    # keeps all of it (xwr: 128 of 128 bins) the Hann mainlobe (+-2 bins about a beat
+    # under 0.5 bin) also wraps onto the last bin: a second box there
+    rows = sorted((int(b[6]), int(b[7])) for b in frame.boxes)
+    assert rows[0][0] == 0
+    wraps = radar.sampling == "complex" and radar.range_bins == radar.samples_per_chirp
+    assert rows[1:] == ([(radar.range_bins - 1, radar.range_bins - 1)] if wraps else [])
 
 
 def test_two_targets_two_bins_apart_are_resolved(preset):
