@@ -228,3 +228,61 @@ def test_a_negative_beat_frequency_folds_on_a_real_adc():
     frame = fs.render_frame(scene, 0)
     assert len(frame.boxes) and {(int(b[Box.RANGE_LO]), int(b[Box.RANGE_HI])) for b in frame.boxes} == {(0, 2)}
     assert _energy_in_boxes(frame) > 0.99
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_a_beat_exactly_at_the_if_band_edge_gets_no_box(preset):
+    """The labels keep a return whose range beat S tau lies strictly below the IF band's
+    edge (f_s / 2 for a real ADC, f_s for a complex one), the same open edge as the
+    renderer's low-pass (test_fidelity: a beat exactly at the edge is removed). With the
+    whole spectrum in the map (paper preset at 256 of 256 bins; xwr at 128 of 128) a
+    return at the edge would otherwise put its mainlobe on the last bin or, wrapped,
+    on the first ones. Paths given directly (delay chosen so that S tau is the edge to
+    the last bit; Doppler 0)."""
+    from fmcw_sim._src.backend import PathSet
+    from fmcw_sim._src.core.paths import Paths
+
+    radar = fs.load_preset(preset)
+    full = {"range_bins": radar.n_range_fft_bins}
+    radar = fs.load_preset(preset, **full)
+    edge = radar.sample_rate_hz / (2 if radar.sampling == "real" else 1)
+    tau = edge / radar.slope_hz_per_s
+    while radar.slope_hz_per_s * tau < edge:
+        tau = np.nextafter(tau, np.inf)
+    while radar.slope_hz_per_s * tau > edge:
+        tau = np.nextafter(tau, -np.inf)
+    assert radar.slope_hz_per_s * tau == edge
+    scene = fs.scene_from_dict({"radar": {"preset": preset, **full}, "frames": 1,
+                                "targets": [{"type": "point", "position_m": [3.0, 0.0, 1.0]}]})
+
+    def boxes_at(delay):
+        d = np.full((1, 3, 1), delay)
+        paths = PathSet(Paths(np.ones_like(d), d, np.zeros_like(d)), owners=[slice(0, 1)])
+        return fs.frame_labels(scene, frame=0, paths=paths)[1]
+
+    assert len(boxes_at(tau)) == 0
+    below = boxes_at(np.nextafter(tau, 0.0))
+    last = radar.range_bins - 1
+    assert len(below) and any(int(b[Box.RANGE_HI]) == last for b in below)
+
+
+@pytest.mark.parametrize("n_chirps", [15, 16])
+def test_the_doppler_box_is_centred_on_bin_n_over_2_for_odd_and_even_chirp_counts(n_chirps):
+    """fftshift puts zero Doppler at bin n // 2 (7 of 15, 8 of 16) and a radial velocity
+    v at n // 2 + v / dv: a still point's box spans n // 2 +- 1 (Hann mainlobe, bins
+    strictly inside +-2), and one receding at 3 dv spans n // 2 + 3 +- 1; the map's peak
+    lies on the box's centre row. (n / 2 would move the odd case's box half a bin up:
+    rows 6..9 for a still point.)"""
+    radar = fs.load_preset("tef810x-paper", chirps_per_frame=n_chirps, position_m=[0.0, 0.0, 1.0])
+    c = n_chirps // 2
+    for k in (0, 3):
+        v = k * radar.velocity_resolution_mps
+        scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "chirps_per_frame": n_chirps,
+                                              "position_m": [0.0, 0.0, 1.0]}, "frames": 1,
+                                    "targets": [{"type": "point", "position_m": [5.0, 0.0, 1.0],
+                                                 "velocity_mps": [v, 0.0, 0.0]}],
+                                    "noise": {"thermal": False}, "fidelity": "chirp"})
+        frame = fs.render_frame(scene, 0)
+        (box,) = frame.boxes
+        assert (int(box[Box.DOPPLER_LO]), int(box[Box.DOPPLER_HI])) == (c + k - 1, c + k + 1)
+        assert np.unravel_index(np.argmax(frame.rd_clean_db), frame.rd_clean_db.shape)[0] == c + k
