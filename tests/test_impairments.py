@@ -139,6 +139,31 @@ def test_phase_noise_keeps_power_and_grows_with_range():
     assert spread(8.0) - spread(2.0) == pytest.approx(20 * np.log10(4.0), abs=3.0)
 
 
+def test_phase_noise_of_a_later_frame_follows_the_target_there():
+    """Frame k's phase noise acts on the paths at t = k T_f: a point leaving 2 m at
+    4 m/s is at 2 + 4 k T_f in frame k (4.0 m in frame 10 of the paper preset,
+    T_f = 50 ms), and what the noise spreads out of its box grows as tau^2 (+6.0 dB
+    from 2 m; the test above). Each frame draws its own phase process, so the levels
+    agree to the 3 dB of that test."""
+    radar = fs.load_preset("tef810x-paper")
+    k, v, r0 = 10, 4.0, 2.0
+    sc = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": k + 1, "fidelity": "chirp",
+                             "noise": {"thermal": False},
+                             "targets": [{"type": "point", "position_m": [r0, 0.0, 1.0], "velocity_mps": [v, 0.0, 0.0],
+                                          "rcs_dbsm": 10.0}],
+                             "impairments": {"phase_noise": {"dbc_hz_at_100khz": -70.0, "floor_dbc_hz": -200.0,
+                                                             "slope_db_per_decade": -20.0}}})
+
+    def spread(frame):
+        f = fs.render_frame(sc, frame)
+        clean, noisy = 10 ** (f.rd_clean_db / 10.0), 10 ** (f.rd_db / 10.0)
+        mask = fs.boxes.box_mask(f.boxes, f.rd_db.shape, dilate=2)
+        return 10 * np.log10(np.clip(noisy - clean, 0, None)[~mask].sum() / noisy[mask].sum())
+
+    r_k = r0 + v * k * radar.frame_period_s
+    assert spread(k) - spread(0) == pytest.approx(20 * np.log10(r_k / r0), abs=3.0)
+
+
 @pytest.mark.parametrize("gain_db, phase_deg", [(0.5, 0.0), (0.0, 3.0), (1.0, -5.0), (-0.7, 8.0)])
 def test_iq_imbalance_is_a_q_branch_with_gain_and_lagging_phase(gain_db, phase_deg):
     """Sample by sample: a tone cos(wt) + j sin(wt) comes out as cos(wt) + j g sin(wt - phi),

@@ -126,6 +126,11 @@ def test_frame_labels_of_a_scene_are_those_of_its_first_sequence():
                                 "targets": [{"type": "point", "position_m": [6.0, 0.0, 1.0]}]})
     truth, boxes = fs.frame_labels(scene, frame=0)
     assert len(boxes) == 1 and len(truth) == 1
+    # the tables' documented dtypes (fmcw_sim.boxes: int32 bins, float64 truth), empty ones too
+    assert boxes.dtype == np.int32 and truth.dtype == np.float64
+    empty = fs.scene_from_dict({"radar": {"preset": "tef810x-paper"}, "frames": 1, "targets": []})
+    truth0, boxes0 = fs.frame_labels(empty, frame=0)
+    assert boxes0.shape == (0, 8) and boxes0.dtype == np.int32 and truth0.shape == (0, 6) and truth0.dtype == np.float64
     assert boxes[0, Box.SEQUENCE] == 0 and truth[0, Truth.SEQUENCE] == 0
     truth3, boxes3 = fs.frame_labels(scene, frame=0, sequence=3)
     assert boxes3[0, Box.SEQUENCE] == 3 and truth3[0, Truth.SEQUENCE] == 3
