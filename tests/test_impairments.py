@@ -164,6 +164,29 @@ def test_phase_noise_of_a_later_frame_follows_the_target_there():
     assert spread(k) - spread(0) == pytest.approx(20 * np.log10(r_k / r0), abs=3.0)
 
 
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_thermal_and_phase_noise_add_each_from_its_own_stream(preset):
+    """The noisy IF cube is clean + thermal noise + the phase-noise term
+    sum_p x_p (exp(j dphi_p) - 1): two independent processes, each drawn from its own
+    stream (seed, sequence, frame), so the cube with both is the sum of the cubes with
+    one each, sample by sample (to float64 rounding), whichever the preset."""
+    pn = {"dbc_hz_at_100khz": -70.0, "floor_dbc_hz": -200.0, "slope_db_per_decade": -20.0}
+    target = {"type": "point", "position_m": [4.0, 0.3, 1.0], "velocity_mps": [1.0, 0.0, 0.0], "rcs_dbsm": 10.0}
+
+    def cubes(thermal, phase_noise):
+        sc = fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1, "fidelity": "chirp", "seed": 5,
+                                 "noise": {"thermal": thermal}, "targets": [target],
+                                 "impairments": {"phase_noise": pn} if phase_noise else {}})
+        return fs.render_cubes(sc, 0)
+
+    clean, both = cubes(True, True)
+    _, thermal = cubes(True, False)
+    _, phase = cubes(False, True)
+    scale = np.abs(clean).max()
+    assert np.abs(phase - clean).max() > 1e-4 * scale and np.abs(thermal - clean).max() > 0  # both act
+    np.testing.assert_allclose(both - clean, (thermal - clean) + (phase - clean), rtol=0, atol=1e-12 * scale)
+
+
 @pytest.mark.parametrize("gain_db, phase_deg", [(0.5, 0.0), (0.0, 3.0), (1.0, -5.0), (-0.7, 8.0)])
 def test_iq_imbalance_is_a_q_branch_with_gain_and_lagging_phase(gain_db, phase_deg):
     """Sample by sample: a tone cos(wt) + j sin(wt) comes out as cos(wt) + j g sin(wt - phi),
