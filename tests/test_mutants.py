@@ -149,6 +149,14 @@ MUTANTS = (
            "(2^-24 relative per operation, IEEE 754) miss the distance of near sets",
            ("tests/test_compare_metrics.py::test_feature_distances_are_computed_in_double_precision_for_float32_"
             "features[frechet-a]",)),
+    Mutant("fmcw_sim/_src/labelling.py", "period = n_fft  # a complex spectrum is circular",
+           "period = None  # a complex spectrum is circular",
+           "a complex ADC's range spectrum is circular: a mainlobe below bin 0 shows on the top bins (the 0.7.1 fix)",
+           ("tests/test_label_truth.py::test_labels_at_zero_range_fold_on_a_real_adc_and_wrap_on_a_complex_one"
+            "[openradar-xwr-range_rows1]",)),
+    Mutant("fmcw_sim/_src/labelling.py", "range_bin = np.abs(range_bin)", "range_bin = range_bin",
+           "a real ADC cannot tell -f from f: a negative beat frequency shows at |f|",
+           ("tests/test_label_truth.py::test_a_negative_beat_frequency_folds_on_a_real_adc",)),
 )
 
 
