@@ -68,6 +68,50 @@ def test_single_precision_scenes_keep_complex64_spectra(level):
     assert sig.spec_clean.dtype == np.complex64 and sig.spec_noisy.dtype == np.complex64
 
 
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+@pytest.mark.parametrize("level", ["frame", "chirp", "sample"])
+def test_single_precision_cubes_keep_the_adcs_type_and_the_double_precision_values(preset, level):
+    """A float32 scene's IF cube is float32 for a real ADC and complex64 for a complex
+    (I/Q) one (casting I/Q to float32 would drop Q: half the signal), and equals the
+    float64 scene's cube to single-precision rounding (2^-24 relative per operation,
+    IEEE 754; 1e-5 of the peak here over a few thousand terms)."""
+    from fmcw_sim._src.fidelity import frame_cube
+
+    radar = fs.load_preset(preset, chirps_per_frame=8)
+    scene = point_scene(preset, [on_boresight(radar, 3.0, 1.0), on_boresight(radar, 1.5, -2.0)],
+                        chirps_per_frame=8)
+    x64, _ = frame_cube(scene, 0, level, AnalyticBackend())
+    x32, _ = frame_cube(scene.with_overrides(precision="float32"), 0, level, AnalyticBackend())
+    assert x32.dtype == (np.float32 if radar.sampling == "real" else np.complex64)
+    assert x64.dtype == (np.float64 if radar.sampling == "real" else np.complex128)
+    np.testing.assert_allclose(x32, x64, rtol=0, atol=1e-5 * np.abs(x64).max())
+
+
+def test_the_sample_level_bounds_its_working_memory(monkeypatch):
+    """The sample level evaluates the paths at every sample, chirps in blocks of at most
+    _SAMPLE_BLOCK (channel x sample x path) elements, the first block one chirp (it
+    tells how many paths there are). With the bound set to one chirp's worth, every
+    call covers one chirp, and the cube is the one computed in a single block."""
+    from fmcw_sim._src import fidelity
+
+    radar = fs.load_preset("tef810x-paper", chirps_per_frame=6)
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 3.0, 1.0), on_boresight(radar, 5.0, -1.0),
+                                          on_boresight(radar, 7.0, 0.5)], chirps_per_frame=6)
+    whole, _ = fidelity.frame_cube(scene, 0, "sample", AnalyticBackend())
+    n_ch, n_s, n_paths = radar.n_channels, radar.samples_per_chirp, 3
+    sizes = []
+
+    class Recording(AnalyticBackend):
+        def paths(self, scene, t0_s, dt_s=None, **kw):
+            sizes.append(n_ch * np.asarray(dt_s).shape[-1] * n_paths)  # elements of this block
+            return super().paths(scene, t0_s, dt_s, **kw)
+
+    monkeypatch.setattr(fidelity, "_SAMPLE_BLOCK", n_ch * n_s * n_paths)
+    blocked, _ = fidelity.frame_cube(scene, 0, "sample", Recording())
+    assert sizes == [n_ch * n_s * n_paths] * radar.chirps_per_frame
+    np.testing.assert_array_equal(blocked, whole)
+
+
 def test_backend_auto_takes_the_ray_tracer_exactly_for_a_scene_with_an_environment(monkeypatch):
     """``backend: auto`` resolves to the ray tracer when the scene has a (non-empty)
     environment and to the analytic backend in free space (an empty environment is free
