@@ -87,6 +87,26 @@ def test_single_precision_cubes_keep_the_adcs_type_and_the_double_precision_valu
     np.testing.assert_allclose(x32, x64, rtol=0, atol=1e-5 * np.abs(x64).max())
 
 
+def test_rd_direct_from_the_label_paths_is_rd_direct_from_its_own_paths():
+    """render_frame hands rd-direct the analytic paths it computed for the labels (they
+    include the middle chirp n // 2), which saves evaluating the kinematics twice: the
+    spectrum is the one rd-direct computes from its own paths at the middle chirp, bit
+    for bit, for odd and even chirp counts and a walker's many scatterers."""
+    from fmcw_sim._src.fidelity import frame_signals
+    from fmcw_sim._src.labelling import label_paths
+
+    for n_chirps in (15, 16):
+        scene = fs.scene_from_dict({"radar": {"preset": "tef810x-paper", "chirps_per_frame": n_chirps}, "frames": 2,
+                                    "targets": [{"type": "pedestrian", "position_m": [5.0, 0.5, 0.0],
+                                                 "heading_deg": 200.0, "speed_mps": 1.3},
+                                                {"type": "point", "position_m": [8.0, -1.0, 1.0],
+                                                 "velocity_mps": [-2.0, 0.0, 0.0]}]})
+        given = frame_signals(scene, 1, "rd-direct", backend=AnalyticBackend(), label_paths=label_paths(scene, 1))
+        own = frame_signals(scene, 1, "rd-direct", backend=AnalyticBackend())
+        np.testing.assert_array_equal(given.spec_clean, own.spec_clean)
+        assert given.visible == own.visible
+
+
 def test_the_sample_level_bounds_its_working_memory(monkeypatch):
     """The sample level evaluates the paths at every sample, chirps in blocks of at most
     _SAMPLE_BLOCK (channel x sample x path) elements, the first block one chirp (it
