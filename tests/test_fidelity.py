@@ -353,12 +353,17 @@ class _Hiding:
         return self.inner.static_cube(scene)
 
 
-@pytest.mark.parametrize("level", LEVELS)
-def test_a_target_no_path_reaches_keeps_its_truth_row_but_gets_no_box(level):
-    """The backend's visible set reaches the labels at every level: a shadowed target has
-    its truth (range, velocity) but no box, and the visible one keeps its box."""
+@pytest.mark.parametrize("level, noise", [(lv, n) for lv in LEVELS for n in ("none", "thermal", "impairments")
+                                          if (lv, n) != ("rd-direct", "impairments")])  # no IF samples to impair
+def test_a_target_no_path_reaches_keeps_its_truth_row_but_gets_no_box(level, noise):
+    """The backend's visible set reaches the labels at every level, whatever the noise
+    (none, thermal, or front-end impairments, each a branch of its own): a shadowed
+    target has its truth (range, velocity) but no box, and the visible one keeps its box."""
     radar = fs.load_preset("tef810x-paper")
-    scene = point_scene("tef810x-paper", [on_boresight(radar, 4.0, 1.0), on_boresight(radar, 7.0, -2.0)])
+    scene = point_scene("tef810x-paper", [on_boresight(radar, 4.0, 1.0), on_boresight(radar, 7.0, -2.0)],
+                        thermal=noise != "none")
+    if noise == "impairments":
+        scene = scene.with_overrides(impairments={"dc_offset_dbm": -60.0})
     frame = fs.render_frame(scene, 0, backend=_Hiding(hidden=1), level=level)
     assert sorted(frame.targets[:, 2].astype(int)) == [0, 1]
     assert set(frame.boxes[:, 2].tolist()) == {0}
