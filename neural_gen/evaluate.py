@@ -111,13 +111,18 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
         r["extent_ratio"] = {k: {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
                                  "n": len(v["doppler"])} for k, v in per_class.items() if v["doppler"]}
         d = np.array(drifts, np.float64).reshape(-1, 3)
-        ok = np.isfinite(d).all(axis=1)
-        r["drift_bins_per_frame"] = {"generated_median": float(np.median(d[ok, 0])) if ok.any() else None,
-                                     "simulated_median": float(np.median(d[ok, 1])) if ok.any() else None,
+        # each source's median over the objects whose centroid it has (a faint generated
+        # object must not change the simulator's figure); the differences over both
+        fin_g, fin_s = np.isfinite(d[:, 0]), np.isfinite(d[:, 1])
+        ok = fin_g & fin_s & np.isfinite(d[:, 2])
+        r["drift_bins_per_frame"] = {"generated_median": float(np.median(d[fin_g, 0])) if fin_g.any() else None,
+                                     "simulated_median": float(np.median(d[fin_s, 1])) if fin_s.any() else None,
                                      "median_abs_difference": float(np.median(np.abs(d[ok, 0] - d[ok, 1])))
                                      if ok.any() else None,
-                                     "expected_from_doppler_median_abs": float(np.median(np.abs(d[ok, 2])))
-                                     if ok.any() else None}
+                                     "expected_from_doppler_median_abs": float(np.median(np.abs(d[fin_s, 2])))
+                                     if fin_s.any() else None,
+                                     "objects": {"generated": int(fin_g.sum()), "simulated": int(fin_s.sum()),
+                                                 "both": int(ok.sum())}}
         if banks is not None:
             train_sets, held, held_group = banks
             tu = [dr.to_unit(b) for b in train_sets]
