@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmcw_sim.boxes import box_mask, wrap_doppler_span
+from fmcw_sim.boxes import box_mask, wrap_doppler_span, wrap_span
 from fmcw_sim import rd_boxes
 
 HW = 2.0  # Hann mainlobe half-width (bins)
@@ -92,6 +92,15 @@ def test_doppler_wrap_split(n):
     assert wrap_doppler_span(-3, n - 5, n) == [(n - 3, n - 1), (0, n - 5)]  # n - 1 bins: still two rows
     (lo, hi, _, _), = rd_boxes(np.array([5.0]), np.array([n // 2]), n_range=16, n_doppler=n, half_width_bins=HW)
     assert (lo, hi) == (n // 2 - 1, n // 2 + 1)
+
+
+@pytest.mark.parametrize("n", [16, 17])
+def test_wrap_span_is_the_doppler_wrap_under_its_general_name(n):
+    """`wrap_span` serves any circular axis (a complex ADC's range axis too);
+    `wrap_doppler_span` is the same function under its first published name."""
+    for lo, hi in [(3, 3), (-1, -1), (-2, 1), (n - 1, n), (0, n - 1), (-3, n - 4), (-3, n - 5), (n + 2, n + 4)]:
+        assert wrap_span(lo, hi, n) == wrap_doppler_span(lo, hi, n)
+    assert wrap_span(n + 2, n + 4, n) == [(2, 4)]  # a span past one period lands on its bins
 
 
 def test_box_mask_counts_exactly_its_bins():

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core.labels import BOX_COLUMNS, TARGET_COLUMNS, Box, Truth, box_mask, wrap_doppler_span
+from .core.labels import BOX_COLUMNS, TARGET_COLUMNS, Box, Truth, box_mask, wrap_doppler_span, wrap_span
 
 #: class names of labels, in class_id order (stable across all datasets)
 CLASSES: tuple[str, ...] = ("point", "pedestrian", "cyclist")
 
 __all__ = ["BOX_COLUMNS", "CLASSES", "TARGET_COLUMNS", "Box", "Truth", "box_mask", "class_id", "class_name",
-           "empty_boxes", "empty_targets", "frame_rows", "validate_boxes", "wrap_doppler_span"]
+           "empty_boxes", "empty_targets", "frame_rows", "validate_boxes", "wrap_doppler_span",
+           "wrap_span"]
 
 
 def class_id(name: str) -> int:

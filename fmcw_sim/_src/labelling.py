@@ -61,17 +61,18 @@ def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, paths: PathSet 
         fd = p.doppler_hz[0, :, sl]
         nu = (radar.slope_hz_per_s * tau - fd) / radar.sample_rate_hz  # cycles / sample
         range_bin = nu * n_fft
-        period = None  # a real spectrum folds negative frequencies onto positive ones
         if radar.sampling == "real":
-            range_bin = np.abs(range_bin)
+            range_bin = np.abs(range_bin)  # a real spectrum folds negative frequencies onto positive ones
+            period, band_hz = None, radar.sample_rate_hz / 2  # IF band: f_s / 2
         else:
             period = n_fft  # a complex spectrum is circular: they wrap to the top bins
-        keep = radar.slope_hz_per_s * tau < (radar.sample_rate_hz / (2 if radar.sampling == "real" else 1))
+            band_hz = radar.sample_rate_hz  # IF band: f_s
+        keep = radar.slope_hz_per_s * tau < band_hz
         v = -fd * constants.c / (2.0 * radar.carrier_frequency_hz)
         dop_bin = radar.chirps_per_frame // 2 + v / radar.velocity_resolution_mps
         for box in rd_boxes(range_bin[keep], dop_bin[keep], n_range=radar.range_bins,
                             n_doppler=radar.n_doppler, half_width_bins=hw,
-                             range_period=period):
+                            range_period=period):
             rows_b.append((sequence, frame, i, cid, *box))
     targets = np.asarray(rows_t, dtype=np.float64).reshape(-1, len(TARGET_COLUMNS))
     boxes = np.asarray(rows_b, dtype=np.int32).reshape(-1, len(BOX_COLUMNS))

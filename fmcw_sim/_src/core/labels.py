@@ -46,16 +46,23 @@ assert tuple(c.name.lower() for c in Box) == BOX_COLUMNS
 assert tuple(c.name.lower() for c in Truth) == TARGET_COLUMNS
 
 
+def wrap_span(lo: int, hi: int, n: int) -> list[tuple[int, int]]:
+    """The span [lo, hi] (bins before wrapping, inclusive) on a circular axis of n bins
+    (the Doppler axis; a complex ADC's range axis): one span, two when it wraps past
+    the axis' end (one at each edge of the map), or the whole axis when it is n bins
+    or longer."""
+    if hi - lo + 1 >= n:
+        return [(0, n - 1)]
+    lo_w, hi_w = lo % n, hi % n
+    if lo_w <= hi_w:
+        return [(lo_w, hi_w)]
+    return [(lo_w, n - 1), (0, hi_w)]
+
+
 def wrap_doppler_span(d_lo: int, d_hi: int, n_doppler: int) -> list[tuple[int, int]]:
-    """The Doppler span [d_lo, d_hi] (bins before wrapping, inclusive) on the map's
-    circular Doppler axis: one span, two when it wraps past +-v_max (one at each edge
-    of the map), or the whole axis when it is n_doppler bins or longer."""
-    if d_hi - d_lo + 1 >= n_doppler:
-        return [(0, n_doppler - 1)]
-    lo, hi = d_lo % n_doppler, d_hi % n_doppler
-    if lo <= hi:
-        return [(lo, hi)]
-    return [(lo, n_doppler - 1), (0, hi)]
+    """The Doppler span [d_lo, d_hi] on the map's circular Doppler axis: `wrap_span`
+    under the name it was first published with."""
+    return wrap_span(d_lo, d_hi, n_doppler)
 
 
 def box_mask(boxes: np.ndarray, shape: tuple[int, int], *, dilate: int = 0) -> np.ndarray:
@@ -76,7 +83,7 @@ def box_mask(boxes: np.ndarray, shape: tuple[int, int], *, dilate: int = 0) -> n
     mask = np.zeros(shape, bool)
     for b in np.asarray(boxes).reshape(-1, len(BOX_COLUMNS)):
         r0, r1 = max(int(b[Box.RANGE_LO]) - dilate, 0), min(int(b[Box.RANGE_HI]) + dilate, n_r - 1)
-        for lo, hi in wrap_doppler_span(int(b[Box.DOPPLER_LO]) - dilate, int(b[Box.DOPPLER_HI]) + dilate, n_d):
+        for lo, hi in wrap_span(int(b[Box.DOPPLER_LO]) - dilate, int(b[Box.DOPPLER_HI]) + dilate, n_d):
             mask[lo:hi + 1, r0:r1 + 1] = True
     return mask
 
@@ -125,10 +132,10 @@ def rd_boxes(
         return []
     r_lo = math.floor(float(np.min(range_bin)) - half_width_bins) + 1
     r_hi = math.ceil(float(np.max(range_bin)) + half_width_bins) - 1
-    spans = [(r_lo, r_hi)] if range_period is None else wrap_doppler_span(r_lo, r_hi, range_period)
+    spans = [(r_lo, r_hi)] if range_period is None else wrap_span(r_lo, r_hi, range_period)
     r_spans = [(max(lo, 0), min(hi, n_range - 1)) for lo, hi in spans if hi >= 0 and lo <= n_range - 1]
     if not r_spans:
         return []
     d_lo = math.floor(float(np.min(doppler_bin)) - half_width_bins) + 1
     d_hi = math.ceil(float(np.max(doppler_bin)) + half_width_bins) - 1
-    return [(lo, hi, r0, r1) for r0, r1 in r_spans for lo, hi in wrap_doppler_span(d_lo, d_hi, n_doppler)]
+    return [(lo, hi, r0, r1) for r0, r1 in r_spans for lo, hi in wrap_span(d_lo, d_hi, n_doppler)]
