@@ -86,7 +86,10 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
         sim = np.stack([np.asarray(ds.rd_clean_db[s, :frames]) for s in seqs])
         gu, su = dr.to_unit(gen), dr.to_unit(sim)
         r = {"dynamic_range": dr.to_dict(), "n_sequences": len(seqs), "recipe": config["recipe"],
-             "width": config["width"], "conditioning": config["conditioning"], "iteration": config["iteration"]}
+             "width": config["width"], "conditioning": config["conditioning"], "iteration": config["iteration"],
+             # a fine-tuned checkpoint records its whole history beside this run's
+             "iterations_total": int(config.get("total_iterations", config["iteration"])),
+             "train_seconds_total": float(config.get("total_train_seconds", config.get("train_seconds", 0.0)))}
         r["psnr_db"] = [float(np.mean([psnr_db(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
         r["ssim"] = [float(np.mean([ssim(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
         r["box_energy_generated"] = float(np.nanmedian([box_energy_fraction(gen[i, 0], boxes[i], dr.floor_db)
@@ -199,8 +202,39 @@ def _figure(out: Path, ck: Path, boxes, gen, sim, config, dr) -> None:
     plt.close(fig)
 
 
+def _fmt(x, spec: str) -> str:
+    return "" if x is None else format(x, spec)
+
+
+def side_by_side(results: dict) -> list[str]:
+    """One row per checkpoint: the cross-check's headline numbers (Markdown lines)."""
+    classes = sorted({k for r in results.values() for k in r["extent_ratio"]})
+    head = ["checkpoint", "recipe", "width", "iterations", "training (min)", "PSNR t+0 / t+4 (dB)",
+            "SSIM t+0 / t+4", "box energy"]
+    head += [f"{c} Doppler / range extent" for c in classes]
+    head += ["drift generated / simulated (bins / frame)", "copying ratio"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for ck, r in results.items():
+        d = r["drift_bins_per_frame"]
+        row = [Path(ck).parent.name if Path(ck).name == "checkpoint" else Path(ck).name, r["recipe"],
+               f"{r['width']:g}", str(r["iterations_total"]), f"{r['train_seconds_total'] / 60:.1f}",
+               f"{r['psnr_db'][0]:.2f} / {r['psnr_db'][-1]:.2f}", f"{r['ssim'][0]:.3f} / {r['ssim'][-1]:.3f}",
+               f"{r['box_energy_generated']:.3f}"]
+        for c in classes:
+            e = r["extent_ratio"].get(c)
+            row.append("" if e is None else f"{e['doppler']:.2f} / {e['range']:.2f} ({e['n']})")
+        row.append(f"{_fmt(d['generated_median'], '.2f')} / {_fmt(d['simulated_median'], '.2f')}")
+        row.append(_fmt(r.get("memorisation", {}).get("generated", {}).get("ratio_median"), ".3f"))
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
 def _report(results: dict, heldout: str) -> str:
     lines = [f"# Generator-Predictor against the simulator ({heldout})", ""]
+    lines += ["Side by side (extent: generated over simulated, median per object, asked within 1 +- 0.2; "
+              "box energy asked >= 0.9; copying ratio ~1 when nothing is copied; iterations and training "
+              "time include a fine-tuned checkpoint's earlier runs):", ""]
+    lines += side_by_side(results) + [""]
     for ck, r in results.items():
         dr = r["dynamic_range"]
         lines += [f"## {ck}", "",

@@ -551,6 +551,27 @@ def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
         ev.evaluate([checkpoint], tiny, tmp_path / "ev")
 
 
+def test_evaluate_puts_checkpoints_side_by_side(checkpoint, tiny, tmp_path):
+    """Several checkpoints (the recipes and widths compared): one row each in the
+    report's first table, holding the numbers of its metrics.json entry."""
+    import shutil
+
+    other = tmp_path / "other" / "checkpoint"
+    shutil.copytree(checkpoint, other)
+    r = ev.evaluate([checkpoint, other], tiny, tmp_path / "ev", log=lambda *_: None)
+    assert len(r) == 2
+    table = [ln for ln in (tmp_path / "ev" / "report.md").read_text().splitlines() if ln.startswith("| ")]
+    head, rows = table[0], [ln for ln in table[1:] if ln.split(" | ")[1] in ("paper", "paired")]
+    assert "recipe" in head and "width" in head and len(rows) == 2
+    for ln, res in zip(rows, r.values()):
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        assert cells[1] == res["recipe"] and float(cells[2]) == res["width"]
+        assert int(cells[3]) == res["iterations_total"] == res["iteration"]
+        assert cells[5] == f"{res['psnr_db'][0]:.2f} / {res['psnr_db'][-1]:.2f}"
+        assert cells[7] == f"{res['box_energy_generated']:.3f}"
+    assert rows[0].split(" | ")[0] == "| " + Path(checkpoint).parent.name and rows[1].startswith("| other |")
+
+
 def test_init_starts_from_a_pretrained_checkpoint(checkpoint, tiny, tmp_path):
     """--init (pretrain on the simulator, fine-tune elsewhere): the new run starts from
     the checkpoint's weights and dynamic range, with fresh optimisers."""
