@@ -13,6 +13,9 @@ frames are compared with the simulator's true clean frames t .. t+4:
 * per class, each object's Doppler and range extent (rows and columns of its dilated
   box holding a bin within 20 dB of the box's peak), generated over simulated: the
   median ratio (the issue asks for 1 +- 0.2);
+* per class, each object's peak level (the strongest bin of its dilated box, within
+  the dynamic range), generated minus simulated in dB: the median, which says whether
+  an object of the right extent is drawn as bright as the simulator's;
 * range drift over the five frames: the slope (bins per frame) of each object's
   power-weighted range centroid, generated against simulated and against the
   Doppler velocity's v T_frame / dr;
@@ -34,8 +37,8 @@ import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
 from .conditioning import box_directions
-from .metrics import (DILATE_BINS, box_energy_fraction, copying_banks, copying_distances, drift_bins_per_frame,
-                      extents, psnr_db, range_centroid, ssim)
+from .metrics import (DILATE_BINS, box_energy_fraction, box_peak_db, copying_banks, copying_distances,
+                      drift_bins_per_frame, extents, psnr_db, range_centroid, ssim)
 from .sample import clean_frames, load_system
 
 class EvaluateError(ValueError):
@@ -102,17 +105,20 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
             for row in b:
                 name = ds.classes[int(row[Box.CLASS_ID])]
                 eg, es = extents(gen[i, 0], row), extents(sim[i, 0], row)
-                c = per_class.setdefault(name, {"doppler": [], "range": []})
+                c = per_class.setdefault(name, {"doppler": [], "range": [], "peak": []})
                 if es[0] and es[1]:
                     c["doppler"].append(eg[0] / es[0])
                     c["range"].append(eg[1] / es[1])
+                    c["peak"].append(box_peak_db(gen[i, 0], row, dr.floor_db, dr.ceiling_db)
+                                     - box_peak_db(sim[i, 0], row, dr.floor_db, dr.ceiling_db))
                 dg = drift_bins_per_frame([range_centroid(gen[i, h], row, dr.floor_db) for h in range(frames)])
                 dsim = drift_bins_per_frame([range_centroid(sim[i, h], row, dr.floor_db) for h in range(frames)])
                 v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
                 radar = ds.attrs.radar
                 drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m))
         r["extent_ratio"] = {k: {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
-                                 "n": len(v["doppler"])} for k, v in per_class.items() if v["doppler"]}
+                                 "peak_db_difference": float(np.median(v["peak"])), "n": len(v["doppler"])}
+                             for k, v in per_class.items() if v["doppler"]}
         d = np.array(drifts, np.float64).reshape(-1, 3)
         # each source's median over the objects whose centroid it has (a faint generated
         # object must not change the simulator's figure); the differences over both
@@ -211,7 +217,7 @@ def side_by_side(results: dict) -> list[str]:
     classes = sorted({k for r in results.values() for k in r["extent_ratio"]})
     head = ["checkpoint", "recipe", "width", "iterations", "training (min)", "PSNR t+0 / t+4 (dB)",
             "SSIM t+0 / t+4", "box energy"]
-    head += [f"{c} Doppler / range extent" for c in classes]
+    head += [f"{c} Doppler / range extent, peak (dB)" for c in classes]
     head += ["drift generated / simulated (bins / frame)", "copying ratio"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for ck, r in results.items():
@@ -222,7 +228,8 @@ def side_by_side(results: dict) -> list[str]:
                f"{r['box_energy_generated']:.3f}"]
         for c in classes:
             e = r["extent_ratio"].get(c)
-            row.append("" if e is None else f"{e['doppler']:.2f} / {e['range']:.2f} ({e['n']})")
+            row.append("" if e is None else f"{e['doppler']:.2f} / {e['range']:.2f}, {e['peak_db_difference']:+.1f} "
+                       f"({e['n']})")
         row.append(f"{_fmt(d['generated_median'], '.2f')} / {_fmt(d['simulated_median'], '.2f')}")
         row.append(_fmt(r.get("memorisation", {}).get("generated", {}).get("ratio_median"), ".3f"))
         lines.append("| " + " | ".join(row) + " |")
@@ -248,8 +255,10 @@ def _report(results: dict, heldout: str) -> str:
                   f"Box energy (above-floor power inside the boxes dilated by {DILATE_BINS} bins, median): "
                   f"generated {r['box_energy_generated']:.3f}, simulated {r['box_energy_simulated']:.3f} "
                   "(asked: >= 0.9).", "",
-                  "| class | objects | Doppler extent ratio | range extent ratio |", "|---|---|---|---|"]
-        lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} |" for k, v in r["extent_ratio"].items()]
+                  "| class | objects | Doppler extent ratio | range extent ratio | peak level, generated - simulated "
+                  "(dB) |", "|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} |"
+                  for k, v in r["extent_ratio"].items()]
         d = r["drift_bins_per_frame"]
         if d["generated_median"] is not None:
             lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "

@@ -1,5 +1,5 @@
 """Pure numpy metrics of generated against reference maps (no torch): PSNR, SSIM, box
-energy, object extents, range drift, nearest-neighbour distance.
+energy, object extents and peak level, range drift, nearest-neighbour distance.
 
 Shared by ``neural-gen evaluate`` and ``compare`` (which re-exports them), so that both
 compute the same numbers. Maps in [0, 1] are normalised by a
@@ -58,6 +58,14 @@ def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> t
     sub[m] = x_db[m]
     strong = sub >= sub.max() - level_db
     return int(np.unique(np.nonzero(strong)[0]).size), int(np.unique(np.nonzero(strong)[1]).size)
+
+
+def box_peak_db(x_db: np.ndarray, box: np.ndarray, floor_db: float, ceiling_db: float) -> float:
+    """The strongest bin of the box dilated by ``DILATE_BINS``, clipped to the dynamic
+    range [floor_db, ceiling_db] (an object drawn below the floor scores the floor):
+    the object's level, which the extents (relative to this peak) do not see."""
+    m = dilated_mask(box, np.shape(x_db))
+    return float(np.clip(np.max(np.asarray(x_db, np.float64)[m]), floor_db, ceiling_db))
 
 
 def range_centroid(x_db: np.ndarray, box: np.ndarray, floor_db: float, reach: int = 4) -> float:

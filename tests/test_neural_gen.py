@@ -464,6 +464,15 @@ def test_cross_check_metrics_on_maps_with_known_answers():
     y[25:28, 20:24] = -60.0  # as much power far outside
     assert ev.box_energy_fraction(y, box, floor) == pytest.approx(0.5)
     assert ev.extents(x, box[0]) == (3, 4)
+    from neural_gen.metrics import box_peak_db
+
+    z = x.copy()
+    z[14, 10] = -40.0  # 2 bins past the box in Doppler and range: inside the dilated box
+    z[16, 12] = -20.0  # 4 bins past: outside
+    assert box_peak_db(x, box[0], floor, -30.0) == -60.0
+    assert box_peak_db(z, box[0], floor, -30.0) == -40.0
+    assert box_peak_db(z, box[0], floor, -45.0) == -45.0  # clipped to the ceiling
+    assert box_peak_db(np.full((32, 32), -300.0), box[0], floor, -30.0) == floor  # nothing drawn: the floor
     frames = []
     for h in range(5):
         f = np.full((32, 32), floor)
@@ -545,6 +554,9 @@ def test_evaluate_writes_its_report(checkpoint, tiny, tmp_path):
     r = ev.evaluate([checkpoint], tiny, tmp_path / "ev", train=tiny, log=lambda *_: None)
     (res,) = r.values()
     assert len(res["psnr_db"]) == 5 and len(res["ssim"]) == 5 and "memorisation" in res
+    lo, hi = res["dynamic_range"]["floor_db"], res["dynamic_range"]["ceiling_db"]
+    for e in res["extent_ratio"].values():  # a difference of two levels within the range
+        assert abs(e["peak_db_difference"]) <= hi - lo
     text = (tmp_path / "ev" / "report.md").read_text()
     assert "PSNR (dB)" in text and "[" in text and list((tmp_path / "ev").glob("examples_*.png"))
     with pytest.raises(FileExistsError):
