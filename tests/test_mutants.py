@@ -113,6 +113,11 @@ MUTANTS = (
            "band_hz = radar.sample_rate_hz / 2  # IF band: f_s",
            "IF band of a complex ADC: f_s (the unambiguous range c f_s / 2 S)",
            ("tests/test_label_truth.py::test_a_target_past_the_if_band_gets_no_box_and_shows_nowhere",)),
+    Mutant("fmcw_sim/_src/labelling.py", "period, band_hz = None, radar.sample_rate_hz / 2  # IF band: f_s / 2",
+           "period, band_hz = None, radar.sample_rate_hz  # IF band: f_s / 2",
+           "IF band of a real ADC: f_s / 2 (a beat just past it would get a box at the map's last bin)",
+           ("tests/test_label_truth.py::test_a_target_past_the_if_band_gets_no_box_and_shows_nowhere"
+            "[tef810x-paper-True]",)),
     Mutant("fmcw_sim/_src/fidelity.py", "return FrameSignals(clean, noisy, None, visible)",
            "return FrameSignals(clean, noisy, None, None)",
            "rd-direct labels: a target no path reaches gets no box",
