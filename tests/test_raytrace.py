@@ -212,6 +212,33 @@ def test_material_table_matches_sionna_at_the_carrier():
             assert ITU_MATERIALS_PROPERTIES[name][rng] == coefs
 
 
+@pytest.mark.parametrize("value, expected", [("1", 1), (" 3 ", 3), ("0", None), ("", None), ("-2", None),
+                                             ("two", None), ("1.5", None)])
+def test_the_cpu_thread_budget_is_omp_num_threads_when_it_is_a_positive_integer(monkeypatch, value, expected):
+    from fmcw_sim._src.raytrace.backend import cpu_thread_budget
+
+    monkeypatch.setenv("OMP_NUM_THREADS", value)
+    assert cpu_thread_budget() == expected
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    assert cpu_thread_budget() is None
+
+
+def test_dr_jits_cpu_pool_follows_omp_num_threads_as_dask_workers_set_it():
+    """Dask starts its workers with OMP_NUM_THREADS = their thread count; Dr.Jit's pool
+    takes every core otherwise, and two ray-tracing processes on two cores then ran 7x
+    slower each (fmcw_sim._src.raytrace.backend.cpu_thread_budget). In a fresh
+    interpreter, since the pool is set when Dr.Jit starts."""
+    import subprocess
+    import sys
+
+    code = ("from fmcw_sim._src.raytrace.backend import import_sionna\n"
+            "print(import_sionna('cpu')[3].thread_count())")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "1"
+
+
 def test_mesh_units_are_applied(tmp_path):
     """A 0.5 x 2 x 2 m occluder given in mm hides the target exactly like the same box in m."""
     import trimesh

@@ -134,8 +134,27 @@ def import_sionna(device: str = "auto"):
         from sionna.rt import rcs
     except ImportError as exc:
         raise RayTracingUnavailable(f"fidelity: raytrace needs Sionna RT: pip install sionna-rt ({exc})") from None
+    threads = cpu_thread_budget()
+    if threads is not None and not mi.variant().startswith("cuda"):
+        dr.set_thread_count(threads)
     _SIONNA = (rt, rcs, mi, dr)
     return _SIONNA
+
+
+def cpu_thread_budget() -> int | None:
+    """Threads for Dr.Jit's CPU (LLVM) pool: ``OMP_NUM_THREADS`` when it is set to a
+    positive integer (Dask sets it to each worker's thread count), else None (Dr.Jit's
+    default, one per core).
+
+    Dr.Jit's pool otherwise takes every core in each process: two ray-tracing processes
+    on two cores then ran 7x slower each than one alone (the compare reference: 0.93 s a
+    frame alone, 6.2-6.6 s each side by side, 3.6x less work done in all; with one
+    thread each, 1.1-1.4 s a frame each, 1.33x the work of the one process; 2026-12-18).
+    """
+    import os
+
+    value = os.environ.get("OMP_NUM_THREADS", "").strip()
+    return int(value) if value.isdigit() and int(value) > 0 else None
 
 
 #: share of a scene's ``tolerance_db`` that the default re-tracing interval may use at
