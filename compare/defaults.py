@@ -69,6 +69,29 @@ def config(name: str, n_sequences: int) -> dict:
     return c
 
 
+def reference_workers() -> int:
+    """Worker processes for the reference set: one per core this process may use."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _complete(store: Path) -> bool:
+    """Whether ``store`` holds a finished dataset (an unfinished store does not open)."""
+    from fmcw_sim.dataset import DatasetError, open_dataset
+
+    if not store.exists():
+        return False
+    try:
+        with open_dataset(store):
+            return True
+    except DatasetError:
+        return False
+
+
 def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Path], tuple[str, Path], list[str]]:
     """Render (or reuse, resuming an interrupted one) the default sets under
     ``data_dir``. Returns (sources, test, notes for the report)."""
@@ -78,7 +101,18 @@ def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Pa
     d = Path(data_dir)
     d.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for name in ("reference", "fast", "chirp"):
+    # the ray-traced reference is most of the report's cost: one worker process per core
+    # (each with one Dr.Jit thread), into a Zarr store that resumes chunk by chunk
+    p = d / "reference.zarr"
+    if not _complete(p):
+        n, workers = SIZES["reference"][1 if quick else 0], reference_workers()
+        log(f"rendering the reference set: {n} sequences on {workers} worker(s) ({p})")
+        # chunks of at most 12 sequences (~8 MiB), at least 4 per worker: the
+        # sequences' costs differ several-fold, and the job ends with its last chunk
+        fs.render_dataset_parallel(fs.dataset_config_from_dict(config("reference", n)), p, workers=workers,
+                                   chunk_sequences=max(1, min(12, n // (4 * workers))), progress=not quick)
+    paths["reference"] = p
+    for name in ("fast", "chirp"):
         n = SIZES[name][1 if quick else 0]
         p = d / f"{name}.h5"
         if not p.exists():

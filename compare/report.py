@@ -47,7 +47,7 @@ from fmcw_sim.boxes import Box, Truth
 from fmcw_sim.db import DynamicRange
 
 from . import metrics as M
-from .sources import ReportError, Source, check_compatible, load_source, split_sequences
+from .sources import ReportError, Source, check_compatible, load_source, source_identity, split_sequences
 
 DEFAULT_BUDGETS = (10, 20, 40, 80, 100, 200, 400, 1000)
 #: the paper's numbers, shown beside ours
@@ -404,7 +404,7 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     # finished detector runs are kept under OUT/runs and reused by a rerun of the same
     # report (same settings, same sources): a long report resumes
     key = json.dumps({"settings": results["settings"], "dynamic_range": dr.to_dict(),
-                      "sources": {n: [str(s.path), s.path.stat().st_size] for n, s in {**srcs, tst.name: tst}.items()}},
+                      "sources": {n: [str(s.path), source_identity(s.path)] for n, s in {**srcs, tst.name: tst}.items()}},
                      sort_keys=True)
     jobs = [(name, s, None) for name, s in srcs.items()]
     order = np.random.default_rng(1).permutation(len(train_idx))

@@ -84,6 +84,20 @@ def load_source(name: str, path: str | Path, *, flag: str = "--source", max_sequ
         raise ReportError(f"{flag} {name}={path}: not a dataset in the project's format ({exc})") from None
 
 
+def source_identity(path: Path) -> str:
+    """What a finished detector run of the report is keyed on besides the path: a
+    file's size, or a Zarr store's manifest (which holds every chunk's checksum; a
+    folder's own size says nothing of its content)."""
+    path = Path(path)
+    if path.is_dir():
+        import hashlib
+
+        manifest = path / "manifest.json"
+        digest = hashlib.sha256(manifest.read_bytes()).hexdigest()[:16] if manifest.exists() else "no manifest"
+        return f"store {digest}"
+    return f"file {path.stat().st_size}"
+
+
 def check_compatible(sources: list[Source]) -> None:
     """One map size, one radar waveform (the range and velocity axes, the frame period and
     the carrier: what makes bins comparable; antenna patterns, gains and impairments may

@@ -166,12 +166,31 @@ def test_quick_report_end_to_end(quick_report):
     assert res["cost"]["reference"]["backend"] == "raytrace" and res["cost"]["reference"]["fidelity"] == "chirp"
     assert res["cost"]["neural"]["training_s"] > 0
     assert "It is not a measurement" in md
+    # the ray-traced reference is rendered by one worker per core into a finished store
+    store = quick_report / "data" / "reference.zarr"
+    assert json.loads((store / "manifest.json").read_text())["complete"] is True
     numbers = re.findall(r"\| (\d+\.\d+) \+- (\d+\.\d+)", md)
     assert len(numbers) > 10
     # the data-copying ratio: no source here was trained on the test source's training part
     # (the reference's own held-out maps neither), so each is near 1 (copies would be near 0)
     for name, r in res["realism"]["sources"].items():
         assert 0.6 < r["copying_ratio"]["value"] < 1.6 and 0.6 < r["copying_ratio"]["held_out"] < 1.6, name
+
+
+def test_a_run_is_keyed_on_a_stores_manifest_and_a_files_size(tmp_path):
+    """A finished detector run is reused only for the same sources: a file by its size,
+    a Zarr store by its manifest (a folder's own size does not change with its chunks)."""
+    from compare.sources import source_identity
+
+    f = tmp_path / "a.h5"
+    f.write_bytes(b"x" * 10)
+    assert source_identity(f) == "file 10"
+    a, b = tmp_path / "a.zarr", tmp_path / "b.zarr"
+    for store, text in ((a, '{"chunks": {"0": "sha-1"}}'), (b, '{"chunks": {"0": "sha-2"}}')):
+        store.mkdir()
+        (store / "manifest.json").write_text(text)
+    assert source_identity(a) != source_identity(b)
+    assert source_identity(a).startswith("store ")
 
 
 def _chromium() -> str | None:
