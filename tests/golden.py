@@ -69,10 +69,43 @@ ARRAYS = ("rd_db", "rd_clean_db", "boxes", "targets")
 #: compared to RAYTRACE_TOLERANCE_DB; its labels (from the analytic geometry) exactly.
 RAYTRACE_MAPS = GOLDEN.with_name("golden_raytrace_maps.npz")
 RAYTRACE_TOLERANCE_DB = 1e-3
+#: ... on the bins within this many dB of the map's peak: a float32 trace's rounding
+#: (2^-24 relative per operation, -144 dB) sets the bins further down, and they change
+#: with the CPU's vector unit (0.04 dB at -295 dB between two x86-64 machines)
+RAYTRACE_SPAN_DB = 100.0
+#: relative tolerance, on another platform, of the sum and sum of squares of the dB maps
+#: of a scene computed in float32 (``precision: float32``): its maps hold bins 200+ dB
+#: below their peak whose dB values are float32 rounding (5.6e-4 apart between an
+#: OpenBLAS Haswell core and the recording machine's, 2026-12-18); float64 scenes' maps
+#: agree to 1e-6
+FLOAT32_SCENE_RTOL = 2e-3
 
 
 def platform_key() -> str:
-    return f"{platform.machine()}|{platform.processor() or '?'}|numpy {np.__version__}|{_blas()}"
+    return (f"{platform.machine()}|{platform.processor() or '?'}|numpy {np.__version__}|{_blas()}"
+            f"|core {_blas_core()}")
+
+
+def _blas_core() -> str:
+    """The kernel set OpenBLAS picked for this CPU (DYNAMIC_ARCH builds choose at load
+    time: Haswell, SkylakeX, Zen, ...): the same numpy and OpenBLAS give other last bits
+    on another core type, so byte-identity is only asked on the same one."""
+    import ctypes
+    import glob
+    import os
+
+    libs = glob.glob(os.path.join(os.path.dirname(os.path.dirname(np.__file__)), "numpy.libs", "*openblas*"))
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            fn = getattr(lib, name, None)
+            if fn is not None:
+                fn.restype = ctypes.c_char_p
+                return fn().decode()
+    return "?"
 
 
 def _blas() -> str:

@@ -123,7 +123,10 @@ def test_ray_traced_pattern_matches_the_analytic_one_and_quiets_the_nadir_ground
               "raytrace": {"samples_per_point": 1000, "clutter_samples": 20000}}
     radar = fs.load_preset("tef810x-paper")
     k = int(round(1.0 / radar.range_resolution_m))
-    iso = fs.clean_map_db(scene({}, (8.0, 0.0, 1.0), backend="raytrace", **ground), 0, "chirp")
+    # isotropic, not the preset's own lobe: since 0.7.1 presets have one, which leaves the
+    # nadir return at the float32 floor too, where the difference is rounding (it passed
+    # or failed with the CPU's vector unit)
+    iso = fs.clean_map_db(scene(ISOTROPIC, (8.0, 0.0, 1.0), backend="raytrace", **ground), 0, "chirp")
     beam = fs.clean_map_db(scene(PATTERN, (8.0, 0.0, 1.0), backend="raytrace", **ground), 0, "chirp")
     n0 = radar.n_doppler // 2
     assert iso[n0, k] - beam[n0, k] > 60.0  # a 20 deg beam is 4 ln2 (90/20)^2 x 4.34 = 243 dB down two-way
