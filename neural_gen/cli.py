@@ -34,7 +34,8 @@ def _train(args) -> int:
                              iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
                              preview_every=args.preview_every, device=args.device,
-                             time_limit_min=args.time_limit_min, foreground_weight=args.foreground_weight)
+                             time_limit_min=args.time_limit_min, foreground_weight=args.foreground_weight,
+                             l1_weight=args.l1_weight)
     trainer = Trainer(args.data, args.out, settings, resume=args.resume, init=args.init, log=print)
     every = max(1, settings.iterations // 50)
 
@@ -90,6 +91,8 @@ def main(argv=None) -> int:
     t.add_argument("--device", default="auto", help="auto (CUDA when present), cpu or cuda")
     t.add_argument("--foreground-weight", type=float, default=None,
                    help="extra weight of above-floor bins in the L1 and predictor losses (default: 0 paper, 20 paired)")
+    t.add_argument("--l1-weight", type=float, default=100.0,
+                   help="weight of the paired recipe's L1 term against the adversarial one (default 100, pix2pix's)")
     t.add_argument("--time-limit-min", type=float, default=None,
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)

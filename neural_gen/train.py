@@ -97,6 +97,8 @@ class TrainSettings:
             self.foreground_weight = 0.0 if self.recipe == "paper" else 20.0
         if not (isinstance(self.foreground_weight, (int, float)) and self.foreground_weight >= 0):
             raise ValueError(f"--foreground-weight: must be >= 0, got {self.foreground_weight!r}")
+        if not (isinstance(self.l1_weight, (int, float)) and math.isfinite(self.l1_weight) and self.l1_weight >= 0):
+            raise ValueError(f"--l1-weight: must be a finite number >= 0, got {self.l1_weight!r}")
         n_channels(self.conditioning)
         for name in ("iterations", "batch", "checkpoint_every", "preview_every", "frames_out"):
             v = getattr(self, name)

@@ -441,6 +441,21 @@ def test_cli_trains_and_samples(tiny, tmp_path):
     assert rc == 0 and open_dataset(tmp_path / "s.h5").n_sequences == 2
 
 
+def test_cli_l1_weight_reaches_the_checkpoint_and_bad_values_are_refused(tiny, tmp_path):
+    """--l1-weight (the paired recipe's L1 against the adversarial term) is stored with
+    the run's settings; a negative or non-finite weight is refused before training."""
+    rc = cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "run"), "--iterations", "1", "--batch", "2",
+                   "--width", "0.25", "--recipe", "paired", "--l1-weight", "25"])
+    assert rc == 0
+    assert load_config(tmp_path / "run" / "checkpoint")["settings"]["l1_weight"] == 25.0
+    for bad in ("-1", "nan", "inf"):
+        with pytest.raises(ValueError, match="--l1-weight"):
+            TrainSettings(recipe="paired", l1_weight=float(bad))
+        assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / f"bad{bad}"), "--iterations", "1",
+                         "--l1-weight", bad]) == 2
+        assert not (tmp_path / f"bad{bad}").exists()
+
+
 # -------------------------------------------------------------------- evaluate
 from neural_gen import evaluate as ev  # noqa: E402
 from neural_gen.metrics import nearest_rms  # noqa: E402
