@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 import fmcw_sim as fs
-from compare.defaults import config, reference_workers
+from compare.defaults import config, reference_chunk_sequences, reference_workers
 
 
 def main() -> None:
@@ -36,7 +36,7 @@ def main() -> None:
         one = time.perf_counter() - t
         t = time.perf_counter()
         fs.render_dataset_parallel(cfg, Path(tmp) / "ref.zarr", workers=w,
-                                   chunk_sequences=max(1, min(12, n // (4 * w))))
+                                   chunk_sequences=reference_chunk_sequences(n, w))
         many = time.perf_counter() - t
         shutil.rmtree(Path(tmp) / "ref.zarr", ignore_errors=True)
     frames = n * cfg.frames

@@ -79,6 +79,13 @@ def reference_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def reference_chunk_sequences(n_sequences: int, workers: int) -> int:
+    """Sequences per chunk of the reference store: at most 12 (~8 MiB of maps), at least
+    4 chunks per worker (the sequences' costs differ several-fold, and the job ends with
+    its last chunk)."""
+    return max(1, min(12, n_sequences // (4 * workers)))
+
+
 def _complete(store: Path) -> bool:
     """Whether ``store`` holds a finished dataset (an unfinished store does not open)."""
     from fmcw_sim.dataset import DatasetError, open_dataset
@@ -107,10 +114,8 @@ def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Pa
     if not _complete(p):
         n, workers = SIZES["reference"][1 if quick else 0], reference_workers()
         log(f"rendering the reference set: {n} sequences on {workers} worker(s) ({p})")
-        # chunks of at most 12 sequences (~8 MiB), at least 4 per worker: the
-        # sequences' costs differ several-fold, and the job ends with its last chunk
         fs.render_dataset_parallel(fs.dataset_config_from_dict(config("reference", n)), p, workers=workers,
-                                   chunk_sequences=max(1, min(12, n // (4 * workers))), progress=not quick)
+                                   chunk_sequences=reference_chunk_sequences(n, workers), progress=not quick)
     paths["reference"] = p
     for name in ("fast", "chirp"):
         n = SIZES[name][1 if quick else 0]
