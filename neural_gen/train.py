@@ -166,6 +166,10 @@ class Trainer:
         self.iteration = 0
         self.losses: list[list[float]] = []  # per iteration: d, g, (l1), p
         self.seconds = 0.0
+        #: what this run's weights started from (a fine-tune's pretrained checkpoint, and
+        #: that one's own history): its iterations and training seconds count towards the
+        #: totals that the config reports, so that a chain of runs states its whole cost
+        self.lineage = lineage_of(base, init) if base is not None else None
         if base is not None:
             for name, net in self.networks.items():
                 load_weights(init, name, net)
@@ -181,6 +185,7 @@ class Trainer:
             self.iteration = int(prior["iteration"])
             self.losses = state["losses"].tolist()
             self.seconds = float(prior.get("train_seconds", 0.0))
+            self.lineage = prior.get("init")
             self.log(f"resuming {self.out} at iteration {self.iteration}")
         self.bce = nn.BCEWithLogitsLoss()
 
@@ -263,6 +268,9 @@ class Trainer:
             "box_sizes": self.source.box_sizes(), "data_seed": self.s.seed, "iteration": self.iteration,
             "data": [p.name for p in self.source.paths], "settings": s, "train_seconds": self.seconds,
             "frame_period_s": self.source.radar.frame_period_s,
+            "init": self.lineage,
+            "total_iterations": self.iteration + (self.lineage["iterations"] if self.lineage else 0),
+            "total_train_seconds": self.seconds + (self.lineage["train_seconds"] if self.lineage else 0.0),
         }
 
     def save(self) -> Path:
@@ -349,6 +357,16 @@ class Trainer:
         fig.tight_layout()
         fig.savefig(png, dpi=80)
         plt.close(fig)
+
+
+def lineage_of(config: dict, path) -> dict:
+    """The part of a pretrained checkpoint's config that a run started from it carries:
+    where it came from, its total iterations and training seconds (its own and, for a
+    checkpoint that was itself fine-tuned, its ancestors'), and its provenance text."""
+    return {"checkpoint": str(path), "recipe": config["recipe"], "package_version": config.get("package_version"),
+            "iterations": int(config.get("total_iterations", config["iteration"])),
+            "train_seconds": float(config.get("total_train_seconds", config.get("train_seconds", 0.0))),
+            "data": list(config.get("data", [])), "provenance": config.get("provenance")}
 
 
 def losses_finite(losses) -> bool:

@@ -611,6 +611,28 @@ def test_init_starts_from_a_pretrained_checkpoint(checkpoint, tiny, tmp_path):
     assert tr.iteration == 0
 
 
+def test_a_fine_tune_states_the_whole_cost_of_its_chain(checkpoint, tiny, tmp_path):
+    """A run started with --init adds its pretrained checkpoint's iterations and training
+    seconds to its own (totals that `evaluate` and `sample` report), names where it came
+    from, and keeps that lineage when it is resumed."""
+    base = load_config(checkpoint)
+    ft = tmp_path / "ft"
+    Trainer([tiny], ft, TrainSettings(recipe="paper", iterations=2, **SMALL), init=checkpoint,
+            log=lambda *_: None).run()
+    cfg = load_config(ft / "checkpoint")
+    assert cfg["iteration"] == 2 and cfg["init"]["iterations"] == base["iteration"] == 2
+    assert cfg["total_iterations"] == 4
+    assert cfg["total_train_seconds"] == pytest.approx(cfg["train_seconds"] + base["train_seconds"])
+    assert cfg["init"]["checkpoint"] == str(checkpoint) and base["init"] is None
+    Trainer([tiny], ft, TrainSettings(recipe="paper", iterations=3, **SMALL), resume=True, log=lambda *_: None).run()
+    again = load_config(ft / "checkpoint")
+    assert again["init"] == cfg["init"] and again["total_iterations"] == 5
+    # a second fine-tune counts the whole chain
+    Trainer([tiny], tmp_path / "ft2", TrainSettings(recipe="paper", iterations=1, **SMALL), init=ft / "checkpoint",
+            log=lambda *_: None).run()
+    assert load_config(tmp_path / "ft2" / "checkpoint")["total_iterations"] == 6
+
+
 def test_a_box_file_without_boxes_is_refused(checkpoint, tmp_path):
     scene = fs.scene_from_dict({"radar": TINY_RADAR, "frames": 2, "targets": [], "fidelity": "rd-direct"})
     empty = fs.render_to_file(scene, tmp_path / "empty.h5")
