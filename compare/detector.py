@@ -109,14 +109,16 @@ def train_denoiser(noisy_unit: np.ndarray, clean_unit: np.ndarray, settings: Den
     rng = np.random.default_rng(seed)
     x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)     # (S F, 3, H, W)
     y = clean_unit.reshape(-1, 1, *clean_unit.shape[-2:]).astype(np.float32)      # (S F, 1, H, W)
-    net = Denoiser(settings.width).to(device)
+    # channels-last memory: 1.6x faster training steps on CPU (oneDNN; benchmarks/detector_cost.py)
+    net = Denoiser(settings.width).to(device, memory_format=torch.channels_last)
     opt = torch.optim.Adam(net.parameters(), lr=settings.learning_rate)
     for epoch in range(settings.epochs):
         order = rng.permutation(len(x))
         total = 0.0
         for i in range(0, len(order), settings.batch):
             j = order[i:i + settings.batch]
-            xb, yb = torch.from_numpy(x[j]).to(device), torch.from_numpy(y[j]).to(device)
+            xb = torch.from_numpy(x[j]).to(device).contiguous(memory_format=torch.channels_last)
+            yb = torch.from_numpy(y[j]).to(device).contiguous(memory_format=torch.channels_last)
             w = 1.0 + (settings.foreground_weight - 1.0) * (yb > 0).float()
             loss = nn.functional.binary_cross_entropy_with_logits(net(xb), yb, weight=w)
             opt.zero_grad()
@@ -134,8 +136,9 @@ def denoise(net: Denoiser, noisy_unit: np.ndarray, *, batch: int = 64,
             device: str | torch.device = "cpu") -> np.ndarray:
     """Clean frames in [0, 1] (S, F, H, W) from noisy sequences in [0, 1] (S, F, H, W)."""
     x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)
-    out = [torch.sigmoid(net(torch.from_numpy(x[i:i + batch]).to(device))).cpu().numpy()
-           for i in range(0, len(x), batch)]
+    net = net.to(memory_format=torch.channels_last)
+    out = [torch.sigmoid(net(torch.from_numpy(x[i:i + batch]).to(device).contiguous(
+        memory_format=torch.channels_last))).cpu().numpy() for i in range(0, len(x), batch)]
     return np.concatenate(out)[:, 0].reshape(noisy_unit.shape)
 
 
