@@ -1,8 +1,8 @@
 """Where one of the compare report's detector runs spends its time, stage by stage.
 
-    python benchmarks/detector_cost.py [--train-sequences 200] [--test-sequences 250] [--steps 300]
+    python benchmarks/detector_cost.py [--train-sequences 200] [--test-sequences 250] [--steps 40]
 
-A report run trains the paper's denoiser for ``steps`` optimiser steps, denoises the
+A report run trains the paper's denoiser for 300-400 optimiser steps, denoises the
 held-out test split, runs the MOG detector on every denoised frame, and scores PSNR and
 SSIM per frame. This times each stage on maps rendered by ``fmcw_sim`` at the paper's
 preset (rd-direct, the report's fast source), the denoiser in its default layout
@@ -70,7 +70,6 @@ def main() -> None:
     x = np.concatenate([triplets(s) for s in nu[tr]]).astype(np.float32)
     y = cu[tr].reshape(-1, 1, *cu.shape[-2:]).astype(np.float32)
     rows = [("render the maps (fast, %d sequences)" % n, render_s, "")]
-    torch.manual_seed(0)
     step = {}
     for name, fmt in (("contiguous", torch.contiguous_format), ("channels_last", torch.channels_last)):
         torch.manual_seed(0)

@@ -117,6 +117,14 @@ def load_config(directory: str | Path) -> dict:
     return config
 
 
+def chain_totals(config: dict) -> tuple[int, float]:
+    """A checkpoint's training iterations and seconds, with those of the runs it was
+    fine-tuned from (``total_*``, written since 0.7.1; a checkpoint without them: its
+    own run's)."""
+    return (int(config.get("total_iterations", config["iteration"])),
+            float(config.get("total_train_seconds", config.get("train_seconds", 0.0))))
+
+
 def load_weights(directory: str | Path, name: str, net: torch.nn.Module) -> None:
     """Load ``name``.safetensors into ``net`` (strict: every tensor, the right shapes)."""
     path = Path(directory) / f"{name}.safetensors"

@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
+
+from .checkpoint import chain_totals
 from .conditioning import box_directions
 from .metrics import (DILATE_BINS, box_energy_fraction, box_peak_db, copying_banks, copying_distances,
                       drift_bins_per_frame, extents, psnr_db, range_centroid, ssim)
@@ -91,8 +93,7 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
         r = {"dynamic_range": dr.to_dict(), "n_sequences": len(seqs), "recipe": config["recipe"],
              "width": config["width"], "conditioning": config["conditioning"], "iteration": config["iteration"],
              # a fine-tuned checkpoint records its whole history beside this run's
-             "iterations_total": int(config.get("total_iterations", config["iteration"])),
-             "train_seconds_total": float(config.get("total_train_seconds", config.get("train_seconds", 0.0)))}
+             **dict(zip(("iterations_total", "train_seconds_total"), chain_totals(config)))}
         r["psnr_db"] = [float(np.mean([psnr_db(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
         r["ssim"] = [float(np.mean([ssim(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
         r["box_energy_generated"] = float(np.nanmedian([box_energy_fraction(gen[i, 0], boxes[i], dr.floor_db)

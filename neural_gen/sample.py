@@ -34,7 +34,7 @@ from fmcw_sim.db import MAP_FLOOR_DB, DynamicRange
 import fmcw_sim as fs
 
 from . import __version__
-from .checkpoint import CheckpointError, load_config, load_weights
+from .checkpoint import CheckpointError, chain_totals, load_config, load_weights
 from .conditioning import CLASS_CHANNELS, box_directions, box_map, n_channels
 from .networks import Generator, Predictor
 from .train import pick_device
@@ -201,8 +201,7 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
     attrs = DatasetAttrs(source="neural", backend="neural", fidelity="neural", power_unit=config["power_unit"],
                          radar=radar, generator=f"neural_gen {__version__} sample", seed=seed,
                          extra={"checkpoint": str(Path(checkpoint).name), "checkpoint_iteration": config["iteration"],
-                                "checkpoint_train_seconds": float(config.get("total_train_seconds",
-                                                                             config.get("train_seconds", 0.0))),
+                                "checkpoint_train_seconds": chain_totals(config)[1],
                                 "recipe": config["recipe"], "conditioning": config["conditioning"],
                                 "boxes": "random" if boxes == "random" else Path(boxes).name,
                                 "noise": "simulated" if noise == "simulated" else Path(noise).name,

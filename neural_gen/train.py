@@ -45,8 +45,8 @@ from fmcw_sim.db import DynamicRange
 from torch import nn
 
 from . import __version__
-from .checkpoint import (FORMAT, FORMAT_VERSION, CheckpointError, load_config, load_training, load_weights,
-                         save_checkpoint)
+from .checkpoint import (FORMAT, FORMAT_VERSION, CheckpointError, chain_totals, load_config, load_training,
+                         load_weights, save_checkpoint)
 from .conditioning import n_channels
 from .data import GeneratorPairs, MapSource, PredictorSequences
 from .networks import Discriminator, Generator, Predictor
@@ -363,10 +363,10 @@ def lineage_of(config: dict, path) -> dict:
     """The part of a pretrained checkpoint's config that a run started from it carries:
     where it came from, its total iterations and training seconds (its own and, for a
     checkpoint that was itself fine-tuned, its ancestors'), and its provenance text."""
+    iterations, seconds = chain_totals(config)
     return {"checkpoint": str(path), "recipe": config["recipe"], "package_version": config.get("package_version"),
-            "iterations": int(config.get("total_iterations", config["iteration"])),
-            "train_seconds": float(config.get("total_train_seconds", config.get("train_seconds", 0.0))),
-            "data": list(config.get("data", [])), "provenance": config.get("provenance")}
+            "iterations": iterations, "train_seconds": seconds, "data": list(config.get("data", [])),
+            "provenance": config.get("provenance")}
 
 
 def losses_finite(losses) -> bool:
