@@ -143,7 +143,10 @@ def _train_and_test(train: Source, test: Source, dr: DynamicRange, st: ReportSet
             "denoiser_target": target_kind, "_denoised": den}
 
 
-def _cached_run(out: Path, name: str, seed: int, key: str, compute) -> dict:
+def _cached_run(out: Path, name: str, seed: int, key: str, compute, example: int = 0) -> dict:
+    """A detector run, reused from ``OUT/runs`` when the same one finished before. Only
+    the denoised frames of the held-out sequence ``example`` (the examples figure) are
+    kept beside the scores; a kept run of another example sequence is run again."""
     import hashlib
 
     d = out / "runs"
@@ -151,18 +154,26 @@ def _cached_run(out: Path, name: str, seed: int, key: str, compute) -> dict:
     js, npy = d / f"{stem}.json", d / f"{stem}.npy"
     if js.exists() and npy.exists():
         r = json.loads(js.read_text())
-        r["_denoised"] = np.load(npy, allow_pickle=False)
-        return r
+        if r.get("example_sequence", 0) == example:
+            r["_denoised"] = np.load(npy, allow_pickle=False)
+            return r
     r = compute()
+    r["example_sequence"] = example
     d.mkdir(parents=True, exist_ok=True)
     tmp = npy.with_suffix(".tmp.npy")
-    np.save(tmp, r["_denoised"][0].astype(np.float32))
+    np.save(tmp, r["_denoised"][example].astype(np.float32))
     tmp.replace(npy)
     tmp = js.with_suffix(".tmp")
     tmp.write_text(json.dumps({k: v for k, v in r.items() if k != "_denoised"}, default=_json_default))
     tmp.replace(js)
-    r = dict(r, _denoised=r["_denoised"][0])
+    r = dict(r, _denoised=r["_denoised"][example])
     return r
+
+
+def example_sequence(src: Source) -> int:
+    """The first sequence of ``src`` with an object in its first frame (0 if none): the
+    one every figure of example maps shows."""
+    return next((i for i in range(src.n_sequences) if len(src.frame_boxes(i, 0))), 0)
 
 
 def _mean_std(runs: list[dict], key: str) -> tuple[float, float]:
@@ -274,7 +285,7 @@ def _realism(sources: dict[str, Source], test: Source, test_train: Source, dr: D
              "floor_histogram_db": bracket(lambda x: M.floor_distance_db(x, fl_b), fl.get, "floor").to_dict(),
              "frechet": bracket(lambda x: M.frechet_distance(x, f_b), fe.get, "fd").to_dict(),
              "kid": bracket(lambda x: M.kid(x, f_b, subset_size=min(100, len(f_b))), fe.get, "kid").to_dict()}
-        r["box_energy"] = _box_energy(src, dr)
+        r["box_energy"], r["box_energy_by_frame"] = _box_energy(src, dr)
         r["envelope"] = _envelope(src)
         r["copying_ratio"] = {"value": _median(_copying_ratio(copying, dr.to_unit(frames(src)))),
                               "held_out": held_out_ratio, "bank_maps": int(len(copying[0][0])) if copying[0] else 0}
@@ -324,14 +335,23 @@ def _median(x: np.ndarray) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
-def _box_energy(src: Source, dr: DynamicRange) -> float | None:
-    maps = src.clean if src.clean is not None else None
-    if maps is None:
-        return None
-    vals = [M.box_energy_fraction(maps[s, f], src.frame_boxes(s, f), dr.floor_db)
-            for s in range(src.n_sequences) for f in range(maps.shape[1]) if len(src.frame_boxes(s, f))]
-    vals = [v for v in vals if np.isfinite(v)]
-    return float(np.median(vals)) if vals else None
+def _box_energy(src: Source, dr: DynamicRange) -> tuple[float | None, list[float | None]]:
+    """Median fraction of the clean maps' above-floor power inside the (dilated) boxes:
+    over every frame, and per frame of the sequence (a predictor's later frames can
+    spread power that its first frame keeps in the boxes)."""
+    if src.clean is None:
+        return None, []
+    maps = src.clean
+    per: list[list[float]] = [[] for _ in range(maps.shape[1])]
+    for s in range(src.n_sequences):
+        for f in range(maps.shape[1]):
+            b = src.frame_boxes(s, f)
+            if len(b):
+                v = M.box_energy_fraction(maps[s, f], b, dr.floor_db)
+                if np.isfinite(v):
+                    per[f].append(v)
+    every = [v for p in per for v in p]
+    return (float(np.median(every)) if every else None), [float(np.median(p)) if p else None for p in per]
 
 
 def _envelope(src: Source) -> list[float] | None:
@@ -406,16 +426,18 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     key = json.dumps({"settings": results["settings"], "dynamic_range": dr.to_dict(),
                       "sources": {n: [str(s.path), source_identity(s.path)] for n, s in {**srcs, tst.name: tst}.items()}},
                      sort_keys=True)
+    ex_k = example_sequence(test_test)
     jobs = [(name, s, None) for name, s in srcs.items()]
     order = np.random.default_rng(1).permutation(len(train_idx))
     jobs += [(f"{tst.name} x {b}", test_train.subset(np.sort(order[:b])), b) for b in st.budgets]
     for k, (name, train, budget) in enumerate(jobs):
         runs = []
         for seed in range(st.seeds):
-            r = _cached_run(out, name, seed, key, lambda: _train_and_test(train, test_test, dr, st, seed, log))
+            r = _cached_run(out, name, seed, key, lambda: _train_and_test(train, test_test, dr, st, seed, log),
+                            example=ex_k)
             if seed == 0:
                 examples[name] = r["_denoised"]
-            runs.append({k2: v for k2, v in r.items() if k2 != "_denoised"})
+            runs.append({k2: v for k2, v in r.items() if k2 not in ("_denoised", "example_sequence")})
             log(f"detector {k + 1}/{len(jobs)} {name} seed {seed}: detection {r['detection_rate']:.3f}, "
                 f"{r['false_alarms_per_frame']:.2f} FA/frame, PSNR {r['psnr_db']:.2f} dB ({r['train_seconds']:.0f} s)")
         summary = {key: _mean_std(runs, key) for key in ("detection_rate", "false_alarms_per_frame",
@@ -491,10 +513,11 @@ def _figures(out: Path, srcs, tst, test_test, examples, results, dr) -> dict[str
     fig.tight_layout()
     figs["budget_curve"] = _save(fig, out / "budget_curve.png")
     # example maps of every source
-    allsrc = {**srcs, tst.name: tst}
+    # the test source's column is the held-out frame that the detectors' row denoises
+    allsrc = {**srcs, tst.name: test_test}
     fig, axes = plt.subplots(3, len(allsrc), figsize=(2.4 * len(allsrc), 7.2), squeeze=False)
     for j, (name, s) in enumerate(allsrc.items()):
-        k = next((i for i in range(s.n_sequences) if len(s.frame_boxes(i, 0))), 0)
+        k = example_sequence(s)
         rows = [(s.noisy[k, 0], "noisy"), (s.clean[k, 0] if s.clean is not None else None, "clean")]
         for i, (m, label) in enumerate(rows):
             ax = axes[i, j]
@@ -504,7 +527,7 @@ def _figures(out: Path, srcs, tst, test_test, examples, results, dr) -> dict[str
                     ax.add_patch(plt.Rectangle((b[Box.RANGE_LO] - .5, b[Box.DOPPLER_LO] - .5),
                                                b[Box.RANGE_HI] - b[Box.RANGE_LO] + 1,
                                                b[Box.DOPPLER_HI] - b[Box.DOPPLER_LO] + 1, fill=False, ec="w", lw=.6))
-            ax.set_title(f"{name}: {label}", fontsize=7)
+            ax.set_title(f"{name}{' (held out)' if s is test_test else ''}: {label}", fontsize=7)
             ax.set_axis_off()
         ax = axes[2, j]
         ex = examples.get(name)
@@ -622,13 +645,16 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
             v = m[key]
             row.append(f"{_f(v['value'], '.3g')} / {_f(v['floor'], '.3g')} / {_f(v['ceiling'], '.3g')} "
                        f"({_f(v['relative'], '.2f')})")
-        row.append(_f(m["box_energy"]))
+        by_frame = [x for x in m.get("box_energy_by_frame", []) if x is not None]
+        row.append(_f(m["box_energy"]) + (f" ({_f(by_frame[0], '.2f')} to {_f(by_frame[-1], '.2f')})"
+                                          if len(by_frame) > 1 else ""))
         nn = m.get("copying_ratio")
         row.append(f"{_f(nn['value'], '.3f')} (held out {_f(nn['held_out'], '.3f')})" if nn else "")
         rows.append(row)
     b.append(("table", ["source", "range spectrum RMS (dB)", "Doppler spectrum RMS (dB)", "floor histogram W1 (dB)",
-                        "Frechet distance", "KID", "box energy", "copying ratio"], rows))
-    b.append(("img", figs["examples"], "One frame of every source (noisy, clean, and denoised by its detector)."))
+                        "Frechet distance", "KID", "box energy (first to last frame)", "copying ratio"], rows))
+    b.append(("img", figs["examples"], f"One frame of every source (noisy and clean), and the held-out {tst.name} "
+                                       "frame of the last column as each source's detector denoises it."))
     b.append(("img", figs["marginals"], "Marginal spectra of the noisy maps."))
     if "envelope" in figs:
         rows = [[n, *(_f(x, ".2f") for x in m["envelope"])] for n, m in re["sources"].items() if m["envelope"]]

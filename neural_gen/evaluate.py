@@ -100,6 +100,13 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
                                                         for i in range(len(seqs))]))
         r["box_energy_simulated"] = float(np.nanmedian([box_energy_fraction(sim[i, 0], boxes[i], dr.floor_db)
                                                         for i in range(len(seqs))]))
+        # the predictor's frames, against the simulator's boxes of the same frame (the
+        # objects move): power it spreads outside them shows here, not in frame t
+        for name, maps in (("generated", gen), ("simulated", sim)):
+            per = [[box_energy_fraction(maps[i, h], ds.frame_boxes(s, h), dr.floor_db)
+                    for i, s in enumerate(seqs) if len(ds.frame_boxes(s, h))] for h in range(frames)]
+            r[f"box_energy_{name}_by_horizon"] = [float(np.nanmedian(v)) if np.isfinite(v).any() else None
+                                                  for v in map(np.asarray, per)]
         per_class: dict[str, dict[str, list[float]]] = {}
         drifts = []
         for i, b in enumerate(boxes):
@@ -217,7 +224,7 @@ def side_by_side(results: dict) -> list[str]:
     """One row per checkpoint: the cross-check's headline numbers (Markdown lines)."""
     classes = sorted({k for r in results.values() for k in r["extent_ratio"]})
     head = ["checkpoint", "recipe", "width", "iterations", "training (min)", "PSNR t+0 / t+4 (dB)",
-            "SSIM t+0 / t+4", "box energy"]
+            "SSIM t+0 / t+4", "box energy t+0 / t+4"]
     head += [f"{c} Doppler / range extent, peak (dB)" for c in classes]
     head += ["drift generated / simulated (bins / frame)", "copying ratio"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -226,7 +233,7 @@ def side_by_side(results: dict) -> list[str]:
         row = [Path(ck).parent.name if Path(ck).name == "checkpoint" else Path(ck).name, r["recipe"],
                f"{r['width']:g}", str(r["iterations_total"]), f"{r['train_seconds_total'] / 60:.1f}",
                f"{r['psnr_db'][0]:.2f} / {r['psnr_db'][-1]:.2f}", f"{r['ssim'][0]:.3f} / {r['ssim'][-1]:.3f}",
-               f"{r['box_energy_generated']:.3f}"]
+               f"{r['box_energy_generated']:.3f} / {_fmt(r.get('box_energy_generated_by_horizon', [None])[-1], '.3f')}"]
         for c in classes:
             e = r["extent_ratio"].get(c)
             row.append("" if e is None else f"{e['doppler']:.2f} / {e['range']:.2f}, {e['peak_db_difference']:+.1f} "
@@ -252,10 +259,14 @@ def _report(results: dict, heldout: str) -> str:
                   "| horizon | " + " | ".join(f"t+{h}" for h in range(len(r["psnr_db"]))) + " |",
                   "|---|" + "---|" * len(r["psnr_db"]),
                   "| PSNR (dB) | " + " | ".join(f"{x:.2f}" for x in r["psnr_db"]) + " |",
-                  "| SSIM | " + " | ".join(f"{x:.3f}" for x in r["ssim"]) + " |", "",
-                  f"Box energy (above-floor power inside the boxes dilated by {DILATE_BINS} bins, median): "
-                  f"generated {r['box_energy_generated']:.3f}, simulated {r['box_energy_simulated']:.3f} "
-                  "(asked: >= 0.9).", "",
+                  "| SSIM | " + " | ".join(f"{x:.3f}" for x in r["ssim"]) + " |",
+                  "| box energy, generated | " + " | ".join(_fmt(x, ".3f") for x in r["box_energy_generated_by_horizon"])
+                  + " |",
+                  "| box energy, simulated | " + " | ".join(_fmt(x, ".3f") for x in r["box_energy_simulated_by_horizon"])
+                  + " |", "",
+                  f"Box energy (above-floor power inside the boxes dilated by {DILATE_BINS} bins, median; each "
+                  f"frame against the simulator's boxes of that frame): generated frame t "
+                  f"{r['box_energy_generated']:.3f}, simulated {r['box_energy_simulated']:.3f} (asked: >= 0.9).", "",
                   "| class | objects | Doppler extent ratio | range extent ratio | peak level, generated - simulated "
                   "(dB) |", "|---|---|---|---|---|"]
         lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} |"

@@ -72,8 +72,23 @@ def test_report_on_tiny_data_holds_numbers(data, tmp_path):
     for key in ("range_profile_db", "frechet", "kid", "floor_histogram_db"):
         v = res["realism"]["sources"]["a"][key]
         assert all(math.isfinite(v[k]) for k in ("value", "floor", "ceiling"))
+    # box energy per frame of the sequence, and over every frame (simulated clean maps
+    # keep their power in their boxes)
+    be = res["realism"]["sources"]["a"]
+    assert len(be["box_energy_by_frame"]) == res["test"]["frames_per_sequence"]
+    assert be["box_energy"] > 0.9 and all(x is None or x > 0.9 for x in be["box_energy_by_frame"])
+    assert "box energy (first to last frame)" in md
     assert res["cost"]["a"]["ms_per_frame"] > 0
     json.loads((tmp_path / "r" / "results.json").read_text())
+    # the examples figure's denoised frames are of a held-out sequence with objects, kept
+    # beside each run; a rerun reuses every run
+    kept = [json.loads(p.read_text()) for p in (tmp_path / "r" / "runs").glob("*.json")]
+    assert len(kept) == 2 * 4 and len({k["example_sequence"] for k in kept}) == 1
+    again = run_report({"a": data["a"], "b": data["b"]}, ("test", data["test"]), tmp_path / "r",
+                       ReportSettings(**TINY), log=None)
+    for name, d in res["detection"].items():  # the same runs: even their training times
+        assert [(r["detection_rate"], r["train_seconds"]) for r in again["detection"][name]["runs"]] == \
+            [(r["detection_rate"], r["train_seconds"]) for r in d["runs"]]
     assert "ca-cfar" in res["cfar"] and "os-cfar" in res["cfar"]
 
 

@@ -595,7 +595,13 @@ def test_evaluate_puts_checkpoints_side_by_side(checkpoint, tiny, tmp_path):
         assert cells[1] == res["recipe"] and float(cells[2]) == res["width"]
         assert int(cells[3]) == res["iterations_total"] == res["iteration"]
         assert cells[5] == f"{res['psnr_db'][0]:.2f} / {res['psnr_db'][-1]:.2f}"
-        assert cells[7] == f"{res['box_energy_generated']:.3f}"
+        assert cells[7] == (f"{res['box_energy_generated']:.3f} / "
+                            f"{res['box_energy_generated_by_horizon'][-1]:.3f}")
+        # frame t's box energy is the first of the per-horizon ones; the simulator's own
+        # maps keep (almost) all their power in their own boxes at every horizon
+        assert res["box_energy_generated_by_horizon"][0] == pytest.approx(res["box_energy_generated"])
+        assert len(res["box_energy_simulated_by_horizon"]) == len(res["psnr_db"])
+        assert min(res["box_energy_simulated_by_horizon"]) > 0.9
     assert rows[0].split(" | ")[0] == "| " + Path(checkpoint).parent.name and rows[1].startswith("| other |")
 
 
