@@ -421,17 +421,19 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     # ---- detectors: every source, every budget, every seed
     examples = {}
     detection: dict[str, dict] = {}
-    # finished detector runs are kept under OUT/runs and reused by a rerun of the same
-    # report (same settings, same sources): a long report resumes
-    key = json.dumps({"settings": results["settings"], "dynamic_range": dr.to_dict(),
-                      "sources": {n: [str(s.path), source_identity(s.path)] for n, s in {**srcs, tst.name: tst}.items()}},
-                     sort_keys=True)
+    # finished detector runs are kept under OUT/runs and reused by a rerun: each is keyed
+    # by the settings, the test source and what it trained on (a source's content, or
+    # the budget of the test source's training part), so that a report with one source
+    # changed runs that source's detectors only
+    base = {"settings": results["settings"], "dynamic_range": dr.to_dict(),
+            "test": source_identity(tst.path), "split": [int(i) for i in test_idx]}
     ex_k = example_sequence(test_test)
-    jobs = [(name, s, None) for name, s in srcs.items()]
+    jobs = [(name, s, None, {"source": source_identity(s.path)}) for name, s in srcs.items()]
     order = np.random.default_rng(1).permutation(len(train_idx))
-    jobs += [(f"{tst.name} x {b}", test_train.subset(np.sort(order[:b])), b) for b in st.budgets]
-    for k, (name, train, budget) in enumerate(jobs):
+    jobs += [(f"{tst.name} x {b}", test_train.subset(np.sort(order[:b])), b, {"budget": b}) for b in st.budgets]
+    for k, (name, train, budget, what) in enumerate(jobs):
         runs = []
+        key = json.dumps({**base, "train": what}, sort_keys=True)
         for seed in range(st.seeds):
             r = _cached_run(out, name, seed, key, lambda: _train_and_test(train, test_test, dr, st, seed, log),
                             example=ex_k)

@@ -85,17 +85,14 @@ def load_source(name: str, path: str | Path, *, flag: str = "--source", max_sequ
 
 
 def source_identity(path: Path) -> str:
-    """What a finished detector run of the report is keyed on besides the path: a
-    file's size, or a Zarr store's manifest (which holds every chunk's checksum; a
-    folder's own size says nothing of its content)."""
-    path = Path(path)
-    if path.is_dir():
-        import hashlib
+    """What a finished detector run of the report is keyed on: the dataset's content
+    digest (from the checksums stored in it: every frame's CRC, every table's, the
+    attributes), so that a source sampled or rendered again into the same path, even
+    of the same size, is not taken for the old one."""
+    from fmcw_sim.dataset import open_dataset
 
-        manifest = path / "manifest.json"
-        digest = hashlib.sha256(manifest.read_bytes()).hexdigest()[:16] if manifest.exists() else "no manifest"
-        return f"store {digest}"
-    return f"file {path.stat().st_size}"
+    with open_dataset(path) as ds:
+        return ds.content_digest()
 
 
 def check_compatible(sources: list[Source]) -> None:

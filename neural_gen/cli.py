@@ -35,13 +35,17 @@ def _train(args) -> int:
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
                              preview_every=args.preview_every, device=args.device,
                              time_limit_min=args.time_limit_min, foreground_weight=args.foreground_weight,
-                             l1_weight=args.l1_weight)
+                             l1_weight=args.l1_weight, train=args.train,
+                             predictor_on_generated=args.predictor_on_generated)
     trainer = Trainer(args.data, args.out, settings, resume=args.resume, init=args.init, log=print)
     every = max(1, settings.iterations // 50)
 
     def progress(it, total, losses):
         if it % every == 0 or it == total:
             d, g, l1, p = losses
+            if settings.train == "predictor":
+                print(f"iteration {it}/{total}: predictor {p:.5f}", flush=True)
+                return
             extra = f" L1 {l1:.4f}" if settings.recipe == "paired" else ""
             print(f"iteration {it}/{total}: D {d:.4f} G {g:.4f}{extra} predictor {p:.5f}", flush=True)
 
@@ -93,6 +97,12 @@ def main(argv=None) -> int:
                    help="extra weight of above-floor bins in the L1 and predictor losses (default: 0 paper, 20 paired)")
     t.add_argument("--l1-weight", type=float, default=100.0,
                    help="weight of the paired recipe's L1 term against the adversarial one (default 100, pix2pix's)")
+    t.add_argument("--train", default="all", choices=("all", "predictor"),
+                   help="all networks (default), or the predictor alone (fine-tuning a pretrained checkpoint's "
+                        "predictor on its generator's frames: with --init)")
+    t.add_argument("--predictor-on-generated", type=float, default=0.0,
+                   help="probability that a predictor input is the generator's frame for the window's boxes "
+                        "instead of the simulator's (default 0, the paper's)")
     t.add_argument("--time-limit-min", type=float, default=None,
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)

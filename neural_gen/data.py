@@ -102,6 +102,14 @@ class MapSource:
         return out
 
 
+def _mirror_labels(boxes: np.ndarray, dirs: np.ndarray, n_doppler: int) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes and directions of a map mirrored in Doppler (``mirror_doppler``): on an
+    even axis a box that starts at row 0 and spans more becomes two (row 0 is its own
+    mirror), and each keeps its object's direction, negated."""
+    counts = [2 if (n_doppler % 2 == 0 and b[Box.DOPPLER_LO] == 0 and b[Box.DOPPLER_HI] > 0) else 1 for b in boxes]
+    return mirror_boxes(boxes, n_doppler), -np.repeat(dirs, counts)
+
+
 class GeneratorPairs(torch.utils.data.Dataset):
     """(box map, clean frame) pairs: ``(C, D, R)`` float32 and ``(1, D, R)`` in [-1, 1].
 
@@ -135,9 +143,7 @@ class GeneratorPairs(torch.utils.data.Dataset):
             boxes, dirs = np.concatenate([boxes, b2]), np.concatenate([dirs, d2])
         if self.mirror and rng.random() < 0.5:
             clean = mirror_doppler(clean, axis=0)
-            n = clean.shape[0]
-            counts = [2 if (n % 2 == 0 and b[Box.DOPPLER_LO] == 0 and b[Box.DOPPLER_HI] > 0) else 1 for b in boxes]
-            boxes, dirs = mirror_boxes(boxes, n), -np.repeat(dirs, counts)
+            boxes, dirs = _mirror_labels(boxes, dirs, clean.shape[0])
         cond = box_map(boxes, clean.shape, self.conditioning, directions=dirs, classes=self.source.classes)
         unit = self.source.dynamic_range.to_unit(clean)
         return cond, (2.0 * unit - 1.0)[None].astype(np.float32)
@@ -152,8 +158,11 @@ class PredictorSequences(torch.utils.data.Dataset):
     """(frame t, frames t .. t + frames_out - 1) of clean maps in [0, 1]: ``(1, D, R)``
     and ``(frames_out, D, R)``, every window inside a sequence."""
 
-    def __init__(self, source: MapSource, *, frames_out: int = 5, mirror: bool = False, seed: int = 0):
+    def __init__(self, source: MapSource, *, frames_out: int = 5, mirror: bool = False, seed: int = 0,
+                 conditioning: str = "paper"):
+        n_channels(conditioning)
         self.source, self.frames_out, self.mirror, self.seed = source, frames_out, mirror, seed
+        self.conditioning = conditioning
         self.windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
                         for f in range(r.n_frames - frames_out + 1)]
         if not self.windows:
@@ -165,13 +174,24 @@ class PredictorSequences(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return len(self.windows)
 
-    def item(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    def item(self, i: int, rng: np.random.Generator, *, with_boxes: bool = False) -> tuple[np.ndarray, ...]:
+        """Window ``i`` (mirrored as drawn from ``rng``): frame t and the sequence; with
+        ``with_boxes`` also frame t's box map (mirrored with it), the generator's input
+        for that frame."""
         k, s, f = self.windows[i]
         seq = np.stack([self.source.clean_db(k, s, f + j) for j in range(self.frames_out)])
-        if self.mirror and rng.random() < 0.5:
+        mirrored = self.mirror and rng.random() < 0.5
+        if mirrored:
             seq = mirror_doppler(seq, axis=-2)
         unit = self.source.dynamic_range.to_unit(seq)
-        return unit[:1].astype(np.float32), unit.astype(np.float32)
+        out = (unit[:1].astype(np.float32), unit.astype(np.float32))
+        if not with_boxes:
+            return out
+        boxes = self.source.boxes(k, s, f)
+        dirs = self.source.directions(k, s, f, boxes)
+        if mirrored:
+            boxes, dirs = _mirror_labels(boxes, dirs, seq.shape[-2])
+        return (*out, box_map(boxes, seq.shape[-2:], self.conditioning, directions=dirs, classes=self.source.classes))
 
     def __getitem__(self, i: int):
         rng = np.random.default_rng([self.seed, int(i), self.epoch])

@@ -58,6 +58,8 @@ RECIPES = ("paper", "paired")
 #: the dynamic range over it (1 dB of the default 60 dB): the foreground weight covers it
 DRAWN = 1.0 / 60.0
 _DRAWN_LOGIT = math.log(DRAWN / (1.0 - DRAWN))
+#: what a run trains (``TrainSettings.train``)
+TRAINED = ("all", "predictor")
 
 
 @dataclass
@@ -86,6 +88,14 @@ class TrainSettings:
     device: str = "auto"
     #: stop (with a checkpoint) once this many minutes of training have passed; None: no limit
     time_limit_min: float | None = None
+    #: "all" (discriminator, generator and predictor steps) or "predictor" (its steps only:
+    #: fine-tuning the predictor of a pretrained checkpoint, ``--init``, on its generator)
+    train: str = "all"
+    #: probability that a predictor sample's input is the generator's frame for that
+    #: window's boxes (in eval mode, as ``sample`` makes it) instead of the simulator's
+    #: frame t; the targets stay the simulator's sequence. 0: the paper's predictor,
+    #: which only ever sees true frames and at sampling time gets generated ones
+    predictor_on_generated: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -106,6 +116,11 @@ class TrainSettings:
                 raise ValueError(f"--{name.replace('_', '-')}: must be an integer >= 1, got {v!r}")
         if not (isinstance(self.width, (int, float)) and 0 < self.width <= 4):
             raise ValueError(f"--width: must be in (0, 4], got {self.width!r}")
+        if self.train not in TRAINED:
+            raise ValueError(f"--train: unknown {self.train!r}; allowed: {', '.join(TRAINED)}")
+        p = self.predictor_on_generated
+        if isinstance(p, bool) or not (isinstance(p, (int, float)) and 0.0 <= p <= 1.0):
+            raise ValueError(f"--predictor-on-generated: a probability in [0, 1], got {p!r}")
 
 
 def pick_device(device: str) -> torch.device:
@@ -148,7 +163,10 @@ class Trainer:
         self.pairs = GeneratorPairs(self.source, conditioning=settings.conditioning, mirror=settings.mirror,
                                     combine=settings.combine, seed=settings.seed)
         self.seqs = PredictorSequences(self.source, frames_out=settings.frames_out, mirror=settings.mirror,
-                                       seed=settings.seed)
+                                       seed=settings.seed, conditioning=settings.conditioning)
+        if settings.train == "predictor" and init is None and not resume:
+            raise ValueError("--train predictor: fine-tunes the predictor of a pretrained generator; give --init "
+                             "CHECKPOINT")
         torch.manual_seed(settings.seed)
         self.G = Generator(map_size=n_d, width=settings.width, in_channels=c).to(self.device)
         self.D = Discriminator(map_size=n_d, width=settings.width,
@@ -203,18 +221,31 @@ class Trainer:
             raise CheckpointError(f"--resume: the run was made with --seed {prior['data_seed']}, not {s.seed}")
 
     # ------------------------------------------------------------------ batches
-    def _batch(self, dataset, rng: np.random.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    def _batch(self, dataset, rng: np.random.Generator, **kw) -> tuple[torch.Tensor, ...]:
         idx = rng.integers(len(dataset), size=self.s.batch)
-        xs, ys = zip(*(dataset.item(int(i), rng) for i in idx))
+        columns = zip(*(dataset.item(int(i), rng, **kw) for i in idx))
         return tuple(torch.from_numpy(np.stack(a)).to(self.device).contiguous(memory_format=self.memory_format)
-                     for a in (xs, ys))
+                     for a in columns)
 
     def step(self) -> list[float]:
         """One iteration: discriminator, generator, predictor. Returns the losses."""
         rng = np.random.default_rng([self.s.seed, self.iteration])
+        self.G.train(), self.D.train(), self.P.train()
+        if self.s.train == "all":
+            losses = self._gan_step(rng)
+        else:  # the predictor alone; the generator is as loaded
+            self.G.eval()
+            losses = [math.nan, math.nan, math.nan]
+        loss_p = self._predictor_step(rng)
+        self.iteration += 1
+        out = [*losses, loss_p]
+        self.losses.append(out)
+        return out
+
+    def _gan_step(self, rng: np.random.Generator) -> list[float]:
+        """One discriminator step and one generator step: (d, adversarial, L1) losses."""
         cond, real = self._batch(self.pairs, rng)
         paired = self.s.recipe == "paired"
-        self.G.train(), self.D.train(), self.P.train()
 
         def judge(x):
             return self.D(torch.cat([x, cond], 1) if paired else x)
@@ -238,8 +269,27 @@ class Trainer:
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.opt["generator"].step()
+        return [loss_d.item(), loss_adv.item(), loss_l1.item()]
 
-        x0, seq = self._batch(self.seqs, rng)
+    def _predictor_step(self, rng: np.random.Generator) -> float:
+        """One predictor step; some of its inputs the generator's frames
+        (``predictor_on_generated``). Returns the loss."""
+        fg = self.s.foreground_weight
+        paired = self.s.recipe == "paired"
+        p_gen = self.s.predictor_on_generated
+        if p_gen > 0:
+            x0, seq, cond = self._batch(self.seqs, rng, with_boxes=True)
+            use = torch.from_numpy(rng.random(len(x0)) < p_gen).to(self.device)
+            if bool(use.any()):
+                was_training = self.G.training
+                self.G.eval()  # as sample() makes the frames the predictor gets
+                with torch.no_grad():
+                    g = (self.G(cond[use]) + 1.0) / 2.0
+                self.G.train(was_training)
+                x0 = x0.clone()
+                x0[use] = g
+        else:
+            x0, seq = self._batch(self.seqs, rng)
         self.opt["predictor"].zero_grad(set_to_none=True)
         z = self.P(x0, logits=True)
         # as the generator's: bins above the floor in the true or the predicted sequence
@@ -251,10 +301,7 @@ class Trainer:
             loss_p = torch.mean(w_seq * (torch.sigmoid(z) - seq) ** 2) / (torch.mean(w_seq) if fg else 1.0)
         loss_p.backward()
         self.opt["predictor"].step()
-        self.iteration += 1
-        out = [loss_d.item(), loss_adv.item(), loss_l1.item(), loss_p.item()]
-        self.losses.append(out)
-        return out
+        return loss_p.item()
 
     # -------------------------------------------------------------- checkpoints
     def config(self) -> dict:
@@ -347,7 +394,7 @@ class Trainer:
         fig, ax = plt.subplots(figsize=(7, 3.5))
         p_loss = "predictor (BCE)" if self.s.recipe == "paired" else "predictor (MSE)"
         for k, label in enumerate(("discriminator (BCE)", "generator (BCE)", "generator L1", p_loss)):
-            if k == 2 and self.s.recipe != "paired":
+            if (k == 2 and self.s.recipe != "paired") or (k < 3 and self.s.train == "predictor"):
                 continue
             w = max(1, len(a) // 100)
             smooth = np.convolve(a[:, k], np.ones(w) / w, mode="valid")

@@ -192,20 +192,33 @@ def test_quick_report_end_to_end(quick_report):
         assert 0.6 < r["copying_ratio"]["value"] < 1.6 and 0.6 < r["copying_ratio"]["held_out"] < 1.6, name
 
 
-def test_a_run_is_keyed_on_a_stores_manifest_and_a_files_size(tmp_path):
-    """A finished detector run is reused only for the same sources: a file by its size,
-    a Zarr store by its manifest (a folder's own size does not change with its chunks)."""
+def test_a_run_is_keyed_on_what_its_sources_hold(data, tmp_path):
+    """A finished detector run is reused only for the same content: a copy of a source
+    elsewhere is the same source; one rendered again into the same path (same size,
+    other maps) is not, and only its own detectors are run again."""
+    import shutil
+
     from compare.sources import source_identity
 
-    f = tmp_path / "a.h5"
-    f.write_bytes(b"x" * 10)
-    assert source_identity(f) == "file 10"
-    a, b = tmp_path / "a.zarr", tmp_path / "b.zarr"
-    for store, text in ((a, '{"chunks": {"0": "sha-1"}}'), (b, '{"chunks": {"0": "sha-2"}}')):
-        store.mkdir()
-        (store / "manifest.json").write_text(text)
-    assert source_identity(a) != source_identity(b)
-    assert source_identity(a).startswith("store ")
+    copy = tmp_path / "copy.h5"
+    shutil.copy(data["b"], copy)
+    assert source_identity(copy) == source_identity(data["b"])
+    b = tmp_path / "b.h5"
+    fs.render_dataset_to_file(fs.dataset_config_from_dict(tiny_config(2, fidelity="frame")), b)
+    first = run_report({"a": data["a"], "b": b}, ("test", data["test"]), tmp_path / "r1",
+                       ReportSettings(**{**TINY, "budgets": (2,)}), log=None)
+    b.unlink()
+    fs.render_dataset_to_file(fs.dataset_config_from_dict(tiny_config(9, fidelity="frame")), b)
+    assert source_identity(b) != source_identity(copy)
+    (tmp_path / "r1" / "report.md").unlink()  # make the report again over the kept runs
+    again = run_report({"a": data["a"], "b": b}, ("test", data["test"]), tmp_path / "r1",
+                       ReportSettings(**{**TINY, "budgets": (2,)}), log=None)
+
+    def times(res, name):
+        return [r["train_seconds"] for r in res["detection"][name]["runs"]]
+
+    assert times(again, "a") == times(first, "a") and times(again, "test x 2") == times(first, "test x 2")
+    assert times(again, "b") != times(first, "b")
 
 
 def _chromium() -> str | None:

@@ -639,6 +639,75 @@ def test_a_fine_tune_states_the_whole_cost_of_its_chain(checkpoint, tiny, tmp_pa
     assert load_config(tmp_path / "ft2" / "checkpoint")["total_iterations"] == 6
 
 
+def test_the_predictor_alone_fine_tunes_on_its_generators_frames(checkpoint, tiny, tmp_path, monkeypatch):
+    """--train predictor: the generator and discriminator keep their pretrained weights,
+    only the predictor learns; with --predictor-on-generated 1 every predictor input is
+    the generator's frame (eval mode, as sample() makes it) for the window's boxes, and
+    a resumed run takes the same steps."""
+    s = dict(recipe="paper", train="predictor", predictor_on_generated=1.0, **{**SMALL, "checkpoint_every": 2})
+    inputs = []
+    tr = Trainer([tiny], tmp_path / "p", TrainSettings(iterations=4, **s), init=checkpoint, log=lambda *_: None)
+    forward = tr.P.forward
+
+    def spy(x, *a, **kw):
+        if tr.P.training:
+            inputs.append(x.detach().clone())
+        return forward(x, *a, **kw)
+
+    monkeypatch.setattr(tr.P, "forward", spy)
+    before = {n: {k: v.clone() for k, v in net.state_dict().items()} for n, net in tr.networks.items()}
+    tr.run()
+    for name in ("generator", "discriminator"):
+        assert all(torch.equal(v, tr.networks[name].state_dict()[k]) for k, v in before[name].items()), name
+    assert not all(torch.equal(v, tr.P.state_dict()[k]) for k, v in before["predictor"].items())
+    a = np.asarray(tr.losses)
+    assert np.isnan(a[:, :3]).all() and np.isfinite(a[:, 3]).all()
+    # the inputs of the last step: what the (frozen, eval-mode) generator draws for its boxes
+    rng = np.random.default_rng([SMALL["seed"], 3])
+    _, _, cond = tr._batch(tr.seqs, rng, with_boxes=True)
+    tr.G.eval()
+    with torch.no_grad():
+        want = (tr.G(cond) + 1) / 2
+    assert torch.allclose(inputs[-1], want)
+    # resumed: the same predictor to the last bit
+    b = Trainer([tiny], tmp_path / "b", TrainSettings(iterations=2, **s), init=checkpoint, log=lambda *_: None)
+    b.run()
+    b2 = Trainer([tiny], tmp_path / "b", TrainSettings(iterations=4, **s), resume=True, log=lambda *_: None)
+    b2.run()
+    assert all(torch.equal(v, b2.P.state_dict()[k]) for k, v in tr.P.state_dict().items())
+    assert load_config(tmp_path / "p" / "checkpoint")["settings"]["train"] == "predictor"
+
+
+def test_predictor_windows_carry_the_box_map_of_their_first_frame(tiny):
+    """with_boxes: frame t's box map, mirrored with the window, the same map as the
+    generator's pairs give for that frame; the other outputs and the draws unchanged."""
+    src = MapSource([tiny])
+    seqs = PredictorSequences(src, frames_out=5, mirror=True, conditioning="class")
+    pairs = GeneratorPairs(src, conditioning="class", mirror=True)
+    seen = set()
+    for i in range(len(seqs)):
+        for seed in range(6):
+            x, y = seqs.item(i, np.random.default_rng(seed))
+            x2, y2, cond = seqs.item(i, np.random.default_rng(seed), with_boxes=True)
+            assert np.array_equal(x, x2) and np.array_equal(y, y2)
+            j = next(n for n, w in enumerate(src.frames) if tuple(w) == tuple(seqs.windows[i]))
+            seen.add(not np.array_equal(y[0], src.dynamic_range.to_unit(src.clean_db(*seqs.windows[i]))))
+            # combine off, the pair's first draw is its mirroring too
+            c_pair, t = pairs.item(j, np.random.default_rng(seed))
+            assert np.allclose((t[0] + 1) / 2, y[0], atol=1e-6) and np.array_equal(cond, c_pair)
+    assert seen == {True, False}
+
+
+def test_train_and_predictor_on_generated_are_checked(tiny, tmp_path):
+    with pytest.raises(ValueError, match="--train: unknown 'gan'"):
+        TrainSettings(train="gan")
+    for bad in (-0.1, 1.5, True, "x"):
+        with pytest.raises(ValueError, match="--predictor-on-generated"):
+            TrainSettings(predictor_on_generated=bad)
+    with pytest.raises(ValueError, match="--train predictor: .* give --init"):
+        Trainer([tiny], tmp_path / "r", TrainSettings(train="predictor", iterations=1, **SMALL))
+
+
 def test_a_box_file_without_boxes_is_refused(checkpoint, tmp_path):
     scene = fs.scene_from_dict({"radar": TINY_RADAR, "frames": 2, "targets": [], "fidelity": "rd-direct"})
     empty = fs.render_to_file(scene, tmp_path / "empty.h5")

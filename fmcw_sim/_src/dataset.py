@@ -741,6 +741,27 @@ class DatasetReader:
         except (OSError, RuntimeError, KeyError) as exc:
             raise DatasetError(f"{self.path}: corrupt data in '{name}' ({exc})") from None
 
+    def content_digest(self) -> str:
+        """A SHA-256 (hex) of what the dataset holds, from the checksums stored in it:
+        the CRC-32 of every frame's maps (``frame_crc``), of every table, and the
+        attributes. No map is read (a format-1 file, which has no frame CRCs, is hashed
+        whole). Two datasets with the same digest hold the same maps, labels and
+        metadata, wherever they lie and whatever their storage; a dataset rendered or
+        sampled again gets a new one (its timings differ), even with the same size.
+        For keying work done on a dataset (``compare report``'s detector runs)."""
+        h = hashlib.sha256()
+        h.update(json.dumps(self.attrs.to_hdf5(), sort_keys=True, default=str).encode())
+        h.update(str(self._checksums).encode())
+        f = self._file()
+        if self._has_crc:
+            h.update(np.ascontiguousarray(f["frame_crc"][...], dtype="<u4").tobytes())
+        else:
+            for name in _FRAME_ARRAYS:
+                if name in f:
+                    for s in range(f[name].shape[0]):
+                        h.update(np.ascontiguousarray(f[name][s]).tobytes())
+        return h.hexdigest()
+
     #: frame_crc tables up to this many entries are held in memory after the first read
     #: (an HDF5 read per map would halve the reading rate); larger ones are read per request
     _CRC_IN_MEMORY = 1 << 22
@@ -809,6 +830,7 @@ class DatasetReader:
             raise DatasetError(f"{p}: an unfinished render (it still has the resume state of a .partial file)")
         raw_attrs = dict(f.attrs)
         checksums = raw_attrs.pop("checksums", None)
+        self._checksums = checksums
         self.attrs = DatasetAttrs.from_hdf5(raw_attrs, p)
         tables = {}  # read once: checked against their CRC, then used
         for name in _checked_tables(f):
