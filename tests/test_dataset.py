@@ -61,6 +61,31 @@ def test_same_seed_same_file_and_other_seed_other_noise(tmp_path, scene):
     assert np.array_equal(a.rd_clean_db, c.rd_clean_db)
 
 
+def test_content_digest_follows_the_content_not_the_file(tmp_path, scene):
+    """Dataset.content_digest(): a copy elsewhere has the same digest; a render of other
+    maps (other noise, the same shapes: a size within bytes) has another; a format-2 file is digested
+    from its stored CRCs (no map is read: damage to a map's bytes is the reader's
+    checks' business, the digest of what was written stays)."""
+    import shutil
+
+    a = fs.render_to_file(scene, tmp_path / "a.h5")
+    copy = tmp_path / "sub" / "copy.h5"
+    copy.parent.mkdir()
+    shutil.copy(a, copy)
+    other = fs.render_to_file(scene.with_overrides(seed=4), tmp_path / "o.h5")
+    with fs.open_dataset(a) as da, fs.open_dataset(copy) as dc, fs.open_dataset(other) as do:
+        assert da.content_digest() == dc.content_digest() != do.content_digest()
+        assert len(da.content_digest()) == 64
+    with h5py.File(copy, "r+") as f:  # a map's bytes changed, its CRC not
+        f["rd_db"][0, 0, 0, 0] += 1.0
+    with fs.open_dataset(copy) as dc, fs.open_dataset(a) as da:
+        assert dc.content_digest() == da.content_digest()
+    with h5py.File(copy, "r+") as f:  # the tables' checksums are part of it
+        f.attrs["checksums"] = f.attrs["checksums"].replace("{", '{"x": 1, ', 1)
+    with fs.open_dataset(copy) as dc, fs.open_dataset(a) as da:
+        assert dc.content_digest() != da.content_digest()
+
+
 def test_crash_leaves_no_output_and_rerun_resumes(tmp_path, scene, monkeypatch):
     out = tmp_path / "a.h5"
     out.write_bytes(b"an older file the failed run must not destroy")
