@@ -341,15 +341,7 @@ def _box_energy(src: Source, dr: DynamicRange) -> tuple[float | None, list[float
     spread power that its first frame keeps in the boxes)."""
     if src.clean is None:
         return None, []
-    maps = src.clean
-    per: list[list[float]] = [[] for _ in range(maps.shape[1])]
-    for s in range(src.n_sequences):
-        for f in range(maps.shape[1]):
-            b = src.frame_boxes(s, f)
-            if len(b):
-                v = M.box_energy_fraction(maps[s, f], b, dr.floor_db)
-                if np.isfinite(v):
-                    per[f].append(v)
+    per = M.box_energy_by_frame(src.clean, src.frame_boxes, dr.floor_db)
     every = [v for p in per for v in p]
     return (float(np.median(every)) if every else None), [float(np.median(p)) if p else None for p in per]
 

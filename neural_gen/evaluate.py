@@ -39,7 +39,7 @@ from fmcw_sim.dataset import DatasetError, open_dataset
 
 from .checkpoint import chain_totals
 from .conditioning import box_directions
-from .metrics import (DILATE_BINS, box_energy_fraction, box_peak_db, copying_banks, copying_distances,
+from .metrics import (DILATE_BINS, box_energy_by_frame, box_peak_db, copying_banks, copying_distances,
                       drift_bins_per_frame, extents, psnr_db, range_centroid, ssim)
 from .sample import clean_frames, load_system
 
@@ -96,17 +96,13 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
              **dict(zip(("iterations_total", "train_seconds_total"), chain_totals(config)))}
         r["psnr_db"] = [float(np.mean([psnr_db(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
         r["ssim"] = [float(np.mean([ssim(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
-        r["box_energy_generated"] = float(np.nanmedian([box_energy_fraction(gen[i, 0], boxes[i], dr.floor_db)
-                                                        for i in range(len(seqs))]))
-        r["box_energy_simulated"] = float(np.nanmedian([box_energy_fraction(sim[i, 0], boxes[i], dr.floor_db)
-                                                        for i in range(len(seqs))]))
-        # the predictor's frames, against the simulator's boxes of the same frame (the
-        # objects move): power it spreads outside them shows here, not in frame t
+        # every horizon against the simulator's boxes of that frame (the objects move):
+        # power the predictor spreads outside them shows here, not in frame t
         for name, maps in (("generated", gen), ("simulated", sim)):
-            per = [[box_energy_fraction(maps[i, h], ds.frame_boxes(s, h), dr.floor_db)
-                    for i, s in enumerate(seqs) if len(ds.frame_boxes(s, h))] for h in range(frames)]
-            r[f"box_energy_{name}_by_horizon"] = [float(np.nanmedian(v)) if np.isfinite(v).any() else None
-                                                  for v in map(np.asarray, per)]
+            per = box_energy_by_frame(maps, lambda i, h: ds.frame_boxes(seqs[i], h), dr.floor_db)
+            by_h = [float(np.median(v)) if v else None for v in per]
+            r[f"box_energy_{name}_by_horizon"] = by_h
+            r[f"box_energy_{name}"] = float("nan") if by_h[0] is None else by_h[0]  # frame t: the check
         per_class: dict[str, dict[str, list[float]]] = {}
         drifts = []
         for i, b in enumerate(boxes):

@@ -50,6 +50,21 @@ def box_energy_fraction(x_db: np.ndarray, boxes: np.ndarray, floor_db: float) ->
     return float(p[dilated_mask(boxes, p.shape)].sum() / total) if total > 0 else float("nan")
 
 
+def box_energy_by_frame(maps_db, boxes_of, floor_db: float) -> list[list[float]]:
+    """:func:`box_energy_fraction` of every frame of sequences of maps ``(n, F, D, R)``
+    against ``boxes_of(i, f)``, the boxes of sequence ``i``'s frame ``f``: one list per
+    frame of the finite values (frames without boxes, or without power, left out)."""
+    per: list[list[float]] = [[] for _ in range(np.shape(maps_db)[1])]
+    for i in range(len(maps_db)):
+        for f, out in enumerate(per):
+            b = boxes_of(i, f)
+            if len(b):
+                v = box_energy_fraction(maps_db[i, f], b, floor_db)
+                if np.isfinite(v):
+                    out.append(v)
+    return per
+
+
 def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> tuple[int, int]:
     """(Doppler rows, range columns) of the dilated box holding a bin within ``level_db``
     of the box's peak."""

@@ -230,11 +230,11 @@ class Trainer:
     def step(self) -> list[float]:
         """One iteration: discriminator, generator, predictor. Returns the losses."""
         rng = np.random.default_rng([self.s.seed, self.iteration])
-        self.G.train(), self.D.train(), self.P.train()
+        self.P.train()
         if self.s.train == "all":
+            self.G.train(), self.D.train()
             losses = self._gan_step(rng)
         else:  # the predictor alone; the generator is as loaded
-            self.G.eval()
             losses = [math.nan, math.nan, math.nan]
         loss_p = self._predictor_step(rng)
         self.iteration += 1

@@ -458,6 +458,7 @@ def test_cli_l1_weight_reaches_the_checkpoint_and_bad_values_are_refused(tiny, t
 
 # -------------------------------------------------------------------- evaluate
 from neural_gen import evaluate as ev  # noqa: E402
+from neural_gen import metrics as nm  # noqa: E402
 from neural_gen.metrics import nearest_rms  # noqa: E402
 
 
@@ -474,10 +475,10 @@ def test_cross_check_metrics_on_maps_with_known_answers():
     x = np.full((32, 32), floor)
     box = np.array([[0, 0, 0, 1, 10, 12, 5, 8]], np.int32)
     x[10:13, 5:9] = -60.0
-    assert ev.box_energy_fraction(x, box, floor) == pytest.approx(1.0)
+    assert nm.box_energy_fraction(x, box, floor) == pytest.approx(1.0)
     y = x.copy()
     y[25:28, 20:24] = -60.0  # as much power far outside
-    assert ev.box_energy_fraction(y, box, floor) == pytest.approx(0.5)
+    assert nm.box_energy_fraction(y, box, floor) == pytest.approx(0.5)
     assert ev.extents(x, box[0]) == (3, 4)
     from neural_gen.metrics import box_peak_db
 
@@ -496,6 +497,20 @@ def test_cross_check_metrics_on_maps_with_known_answers():
     assert ev.drift_bins_per_frame(frames) == pytest.approx(1.0)
     bank = rng.random((10, 4, 4))
     assert nearest_rms(bank[:3], bank) == pytest.approx(np.zeros(3))
+
+
+def test_box_energy_by_frame_keeps_each_frame_apart_and_leaves_out_what_has_no_answer():
+    """Two sequences of two frames, 20 x 20 maps at the floor but for two 1 mW bins: one
+    inside the box, one far outside (0.5), or both inside (1.0). Sequence 1's second
+    frame has no box, sequence 0's second frame no power: both left out."""
+    floor = -100.0
+    maps = np.full((2, 2, 20, 20), -200.0)
+    box = np.array([[0, 0, 0, 1, 2, 4, 2, 4]])  # a pedestrian: Doppler rows 2-4, range bins 2-4
+    maps[0, 0, 3, 3] = maps[0, 0, 18, 18] = 0.0  # half inside
+    maps[1, 0, 3, 3] = maps[1, 0, 4, 4] = 0.0    # all inside
+    maps[1, 1, 3, 3] = 0.0                        # power, but no box in that frame
+    per = nm.box_energy_by_frame(maps, lambda i, f: box if (i, f) != (1, 1) else box[:0], floor)
+    assert len(per) == 2 and sorted(per[0]) == pytest.approx([0.5, 1.0]) and per[1] == []
 
 
 def test_copying_ratio_tells_copies_from_fainter_maps():
