@@ -140,6 +140,17 @@ def test_phase_noise_keeps_power_and_grows_with_range():
     assert spread(8.0) - spread(2.0) == pytest.approx(20 * np.log10(4.0), abs=3.0)
 
 
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_phase_noise_with_nothing_in_view_adds_nothing(preset):
+    """An empty scene has no path for the LO's phase to modulate: the noisy map is the
+    thermal one alone, drawn as without phase noise (a drawn front end with phase noise
+    and a sequence of 0 objects once raised here)."""
+    pn = {"dbc_hz_at_100khz": -80.0}
+    with_pn = fs.render_frame(scene(preset, thermal=True, phase_noise=pn), 0)
+    plain = fs.render_frame(fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1, "fidelity": "chirp"}), 0)
+    np.testing.assert_array_equal(with_pn.rd_db, plain.rd_db)
+
+
 def test_phase_noise_of_a_later_frame_follows_the_target_there():
     """Frame k's phase noise acts on the paths at t = k T_f: a point leaving 2 m at
     4 m/s is at 2 + 4 k T_f in frame k (4.0 m in frame 10 of the paper preset,

@@ -191,6 +191,9 @@ def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarr
     """
     radar, cfg = scene.radar, scene.impairments.phase_noise
     fs, n_s, n_c = radar.sample_rate_hz, radar.samples_per_chirp, radar.chirps_per_frame
+    if paths.delay_s.shape[-1] == 0:  # nothing in view and no static return: the LO modulates nothing
+        shape = (radar.n_channels, n_c, n_s)
+        return np.zeros(shape) if radar.sampling == "real" else np.zeros(shape, np.complex128)
     n_rx = radar.n_rx
     dt = chirp_offsets_s(radar)  # (n_tx, n_chirps)
     idx = np.rint(dt * fs).astype(np.int64)[..., None] + np.arange(n_s)  # grid index of every sample
