@@ -10,6 +10,9 @@ Sources (the paper's population, compare.defaults.POPULATION, each with its own 
   figure, no impairments), as in the default report;
 * ``drawn``: the same population at ``frame`` with a front end drawn per sequence from
   scenes/front_ends_dataset.yaml's distributions;
+* ``fast-drawn``: the cheapest level, ``rd-direct``, with front ends drawn from
+  scenes/front_ends_fast_dataset.yaml (rd-direct's map model of a front end: the floor from
+  the noise figure, dithered ADCs only, leakage and DC as tones; no phase noise);
 * ``matched``: the same population at ``frame`` with the test radar's own front end (what a
   user who knew the radar would render: the upper bound);
 * test ``unseen``: the same population at ``chirp`` with one fixed front end that ``drawn``
@@ -22,8 +25,8 @@ Two reports on the same sets: the paper's fixed-range input (``--normalise range
 input shifted to each map's own floor (``--normalise floor``), budgets of the test source's
 own training part beside them. Everything is kept under ``--out``: a rerun renders nothing
 already rendered and retrains no finished detector. Prints detection at 0.3 false alarms per
-frame and AP with their 95 % intervals, and the paired gaps ``matched - drawn`` and
-``matched - fast``.
+frame and AP with their 95 % intervals, and the paired gaps between ``matched`` and each
+other source.
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ UNSEEN = {
     "impairments": {"adc": {"bits": 9, "full_scale_dbm": -18.0}, "leakage": {"power_dbm": -45.0, "range_m": 0.08},
                     "dc_offset_dbm": -80.0, "phase_noise": {"dbc_hz_at_100khz": -92.0}},
 }
-SEEDS = {"drawn": 23, "matched": 29, "unseen": 31}
+SEEDS = {"drawn": 23, "fast-drawn": 37, "matched": 29, "unseen": 31}
 
 
 def set_config(name: str, n: int) -> dict:
@@ -58,6 +61,10 @@ def set_config(name: str, n: int) -> dict:
         return config("fast", n)
     c = copy.deepcopy(POPULATION)
     c.update(n_sequences=n, seed=SEEDS[name], fidelity="chirp" if name == "unseen" else "frame")
+    if name == "fast-drawn":
+        c = yaml.safe_load((ROOT / "scenes" / "front_ends_fast_dataset.yaml").read_text())
+        c.update(n_sequences=n, seed=SEEDS[name])
+        return c
     if name == "drawn":
         drawn = yaml.safe_load((ROOT / "scenes" / "front_ends_dataset.yaml").read_text())
         c["radar"].update(antenna_pattern="gaussian", azimuth_beamwidth_deg=120.0, elevation_beamwidth_deg=30.0)
@@ -97,7 +104,7 @@ def summary(results: dict[str, dict]) -> str:
     for k, r in results.items():
         for d in r["evaluation"]["differences"]:
             pair = {d["a"], d["b"]}
-            if d["metric"] in ("detection_at_0.3", "ap") and "matched" in pair and pair & {"drawn", "fast"}:
+            if d["metric"] in ("detection_at_0.3", "ap") and "matched" in pair and pair & {"drawn", "fast", "fast-drawn"}:
                 other = (pair - {"matched"}).pop()
                 sign = 1.0 if d["a"] == "matched" else -1.0
                 lo, hi = sorted((sign * d["lo"], sign * d["hi"]))
@@ -118,7 +125,7 @@ def main() -> None:
     data = args.out / "data"
     data.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    paths = {name: render(name, args.sequences, data, args.workers) for name in ("fast", "drawn", "matched")}
+    paths = {name: render(name, args.sequences, data, args.workers) for name in ("fast", "fast-drawn", "drawn", "matched")}
     test = render("unseen", args.test_sequences, data, args.workers)
     results = {}
     for norm in ("range", "floor"):

@@ -161,19 +161,19 @@ def test_backend_auto_takes_the_ray_tracer_exactly_for_a_scene_with_an_environme
     assert isinstance(resolution.backend_for(free), AnalyticBackend)
 
 
-def test_auto_with_impairments_skips_rd_direct_and_says_why():
-    """rd-direct writes spectra without IF samples, so a scene with front-end
-    impairments cannot take it: ``fidelity: auto`` picks among the other levels and
-    its reason says so, after the pick's own reason."""
+def test_auto_with_phase_noise_skips_rd_direct_and_says_why():
+    """rd-direct writes spectra without IF samples, so a scene with phase noise cannot
+    take it: ``fidelity: auto`` picks among the other levels and its reason says so,
+    after the pick's own reason."""
     from fmcw_sim._src.prediction import predict_errors
 
     radar = fs.load_preset("tef810x-paper")
     scene = point_scene("tef810x-paper", [on_boresight(radar, 5.0, 0.0)]).with_overrides(
-        fidelity="auto", tolerance_db=3.0, impairments={"dc_offset_dbm": -80.0})
+        fidelity="auto", tolerance_db=3.0, impairments={"phase_noise": {"dbc_hz_at_100khz": -90.0}})
     res = fs.resolve(scene)
     level, why = predict_errors(scene).pick(3.0, levels=LEVELS[1:])
     assert res.level == level != "rd-direct"
-    assert res.level_reason == why + " (rd-direct makes no IF samples for the impairments)"
+    assert res.level_reason == why + " (rd-direct skipped: phase noise acts on IF samples)"
 
 
 def test_a_scene_without_targets_has_no_paths():
@@ -415,8 +415,7 @@ class _Hiding:
         return self.inner.static_cube(scene)
 
 
-@pytest.mark.parametrize("level, noise", [(lv, n) for lv in LEVELS for n in ("none", "thermal", "impairments")
-                                          if (lv, n) != ("rd-direct", "impairments")])  # no IF samples to impair
+@pytest.mark.parametrize("level, noise", [(lv, n) for lv in LEVELS for n in ("none", "thermal", "impairments")])
 def test_a_target_no_path_reaches_keeps_its_truth_row_but_gets_no_box(level, noise):
     """The backend's visible set reaches the labels at every level, whatever the noise
     (none, thermal, or front-end impairments, each a branch of its own): a shadowed

@@ -5,12 +5,17 @@ drawn front end (the thermal floor dB for dB with the noise figure: k T0 F B).""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
 
 import fmcw_sim as fs
 from fmcw_sim import ConfigError
+from fmcw_sim._src.core.impairments import quantization_error_power, quantize
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 TINY_RADAR = {"preset": "tef810x-paper", "samples_per_chirp": 64, "sample_rate_hz": 640000.0,
               "chirps_per_frame": 32, "range_bins": 32}
@@ -60,9 +65,11 @@ def test_each_impairment_appears_at_its_probability():
     assert bits == {8, 12, 16}
     never = fs.dataset_config_from_dict(config({"adc": {"probability": 0.0, "bits": 8, "full_scale_dbm": -20}}))
     assert all(never.sequence_scene(s).impairments is None for s in range(6))
-    # with no impairment drawn at rd-direct is fine: a drawn noise figure acts at every level
-    rd = fs.dataset_config_from_dict(config({"noise_figure_db": 12.5}, fidelity="rd-direct"))
-    assert rd.sequence_scene(0).radar.noise_figure_db == 12.5
+    # a drawn noise figure acts at every level, and rd-direct takes leakage, DC and an ADC it can model
+    rd = fs.dataset_config_from_dict(config({"noise_figure_db": 12.5, "leakage": {"power_dbm": -60},
+                                             "adc": {"bits": 14, "full_scale_dbm": -40}}, fidelity="rd-direct"))
+    assert rd.sequence_scene(0).radar.noise_figure_db == 12.5 and rd.sequence_scene(0).impairments.adc.bits == 14
+    assert fs.load_dataset_config(SCENES / "front_ends_fast_dataset.yaml").fidelity == "rd-direct"
 
 
 @pytest.mark.parametrize("front_end, over, field, message", [
@@ -80,7 +87,11 @@ def test_each_impairment_appears_at_its_probability():
     ({"iq_imbalance": {"gain_db": 0.5}}, {}, "front_end.iq_imbalance", "complex"),
     ({"phase_noise": {"dbc_hz_at_100khz": {"uniform": [-100, -80]}, "floor_dbc_hz": -90}}, {},
      "front_end.phase_noise.floor_dbc_hz", "below the close-in"),
-    ({"leakage": {"power_dbm": -40}}, {"fidelity": "rd-direct"}, "front_end", "rd-direct"),
+    ({"phase_noise": {"dbc_hz_at_100khz": -90}}, {"fidelity": "rd-direct"}, "front_end.phase_noise", "rd-direct"),
+    ({"adc": {"bits": {"choice": [8, 12]}, "full_scale_dbm": -20}}, {"fidelity": "rd-direct"}, "front_end.adc",
+     "does not dither"),
+    ({"adc": {"bits": 14, "full_scale_dbm": -40}, "leakage": {"power_dbm": {"uniform": [-60, -30]}}},
+     {"fidelity": "rd-direct"}, "front_end.adc", "clips"),
     ({"leakage": {"power_dbm": -40}}, {"impairments": {"dc_offset_dbm": -70}}, "front_end", "not in both"),
     ({"azimuth_beamwidth_deg": 60}, {"radar": {**TINY_RADAR, "antenna_pattern": "isotropic"}},
      "front_end.azimuth_beamwidth_deg", "antenna_pattern: gaussian"),
@@ -126,3 +137,86 @@ def test_rendered_floors_follow_each_sequences_drawn_front_end(tmp_path):
     bits = np.asarray(bits)
     assert set(bits) == {8, 16}
     assert floors[bits == 8].min() > floors[bits == 16].max() + 3.0, (bits, floors)
+
+
+# ---------------------------------------------------------------- rd-direct's map model of a front end
+@pytest.mark.parametrize("bits, sigma, closed", [
+    (10, 0.05, "bennett"),   # many steps: Delta^2 / 12 (Bennett 1948)
+    (8, 1e-4, "sub-step"),   # far below a step: the mid-rise output is +-Delta/2
+    (8, 0.003, None),        # about a step: neither limit
+    (4, 0.6, None),          # past full scale: the clipped tails add
+    (20, 3.0, None),         # a fine quantiser driven far past full scale (the few-cells branch)
+])
+def test_quantisation_error_power_is_the_gaussian_inputs(bits, sigma, closed):
+    """quantization_error_power, summed in closed form cell by cell, against the quantiser
+    itself on 2e6 Gaussian samples (1 % at this sample size), and against Bennett's
+    Delta^2/12 and the sub-step Delta^2/4 - Delta sigma sqrt(2/pi) + sigma^2 in their limits."""
+    rng = np.random.default_rng(5)
+    x = rng.normal(0.0, sigma, 2_000_000)
+    mc = np.mean((quantize(x, bits=bits, full_scale=1.0) - x) ** 2)
+    got = quantization_error_power(sigma, bits=bits, full_scale=1.0)
+    assert got == pytest.approx(mc, rel=0.01)
+    step = 2.0 / 2**bits
+    if closed == "bennett":
+        assert got == pytest.approx(step**2 / 12, rel=1e-9)
+    elif closed == "sub-step":
+        assert got == pytest.approx(step**2 / 4 - step * sigma * np.sqrt(2 / np.pi) + sigma**2, rel=1e-6)
+    assert quantization_error_power(0.0, bits=bits, full_scale=1.0) == pytest.approx(step**2 / 4)
+
+
+def _scene(preset, level, targets=(), thermal=False, seed=0, **imp):
+    return fs.scene_from_dict({"radar": {"preset": preset}, "frames": 1, "fidelity": level, "seed": seed,
+                               "noise": {"thermal": thermal}, "targets": list(targets), "impairments": imp})
+
+
+TARGET = [{"type": "point", "position_m": [4.0, 0.5, 1.0], "velocity_mps": [-2.0, 0.0, 0.0], "rcs_dbsm": 10.0}]
+
+
+@pytest.mark.parametrize("preset, imp", [
+    ("tef810x-paper", {"dc_offset_dbm": -60.0}),
+    ("tef810x-paper", {"leakage": {"power_dbm": -50.0, "range_m": 0.05}, "dc_offset_dbm": -70.0}),
+    ("openradar-xwr", {"leakage": {"power_dbm": -50.0, "range_m": 0.07}, "dc_offset_dbm": -70.0}),
+    ("openradar-xwr", {"iq_imbalance": {"gain_db": 1.0, "phase_deg": 5.0}, "leakage": {"power_dbm": -50.0},
+                       "dc_offset_dbm": -70.0}),
+])
+def test_rd_direct_writes_the_front_ends_tones_as_frame_does(preset, imp):
+    """Leakage, DC offset and IQ imbalance are linear in the IF signal: rd-direct writes them
+    as tones (and, with IQ imbalance, every tone's image at K2/K1), so its noisy map is
+    frame's to within the target's own rd-direct error (0.05 dB over the map's top 60 dB)."""
+    a = fs.render_frame(_scene(preset, "rd-direct", TARGET, **imp), 0)
+    b = fs.render_frame(_scene(preset, "frame", TARGET, **imp), 0)
+    top = b.rd_db > b.rd_db.max() - 60.0
+    assert np.abs(a.rd_db - b.rd_db)[top].max() < 0.05
+    plain = fs.render_frame(_scene(preset, "rd-direct", TARGET), 0)
+    assert np.abs(a.rd_db - plain.rd_db)[top].max() > 20.0  # the impairments are there
+    np.testing.assert_array_equal(a.rd_clean_db, plain.rd_clean_db)  # and the clean map stays the targets'
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+@pytest.mark.parametrize("steps_per_sigma", [2.0, 8.0])
+def test_rd_direct_adc_floor_is_frames_where_the_noise_dithers_it(preset, steps_per_sigma):
+    """An ADC whose step is at most 2 sigma of the thermal noise: its error is white of
+    Delta^2/12 (plus the thermal noise's own), which rd-direct adds as noise: the floor of
+    an empty and of a target's map (4 seeds) within 0.25 dB of frame's, and the ADC's own
+    share visible (the floor 1.2 dB up at a step of 2 sigma)."""
+    radar = fs.load_preset(preset)
+    sigma = np.sqrt(radar.noise_power_w if radar.sampling == "real" else radar.noise_power_w / 2.0)
+    bits = 14
+    # the full scale whose step is 1/steps_per_sigma of the noise's sigma: A = step 2^bits / 2
+    amp = sigma / steps_per_sigma * 2**bits / 2.0
+    adc = {"bits": bits, "full_scale_dbm": float(10 * np.log10(amp**2 / 2.0) + 30.0)}
+    for targets in ((), TARGET):
+        floors = {lv: np.mean([np.median(fs.render_frame(_scene(preset, lv, targets, True, seed, adc=adc), 0).rd_db)
+                               for seed in range(4)]) for lv in ("rd-direct", "frame")}
+        assert floors["rd-direct"] == pytest.approx(floors["frame"], abs=0.25), floors
+    plain = np.mean([np.median(fs.render_frame(_scene(preset, "rd-direct", (), True, seed), 0).rd_db)
+                     for seed in range(4)])
+    rise = 10 * np.log10(1 + (1 / steps_per_sigma) ** 2 / 12)  # Delta^2/12 over sigma^2
+    assert floors["rd-direct"] - plain == pytest.approx(rise, abs=0.15)
+
+
+def test_rd_direct_warns_where_a_target_would_clip_its_adc():
+    """A return above full scale clips the ADC: frame makes its harmonics, rd-direct cannot and says so."""
+    adc = {"bits": 14, "full_scale_dbm": -70.0}  # the target reads -64 dBm per sample
+    with pytest.warns(RuntimeWarning, match="clips"):
+        fs.render_frame(_scene("tef810x-paper", "rd-direct", TARGET, True, adc=adc), 0)

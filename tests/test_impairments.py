@@ -80,8 +80,11 @@ def test_impairments_are_off_unless_asked_and_auto_skips_rd_direct():
                                 "targets": [{"type": "point", "position_m": [6.0, 0.0, 1.0]}],
                                 "impairments": {"dc_offset_dbm": -80.0}})
     assert fs.predict_errors(still).pick(0.5)[0] == "rd-direct"
-    res = fs.resolve(still)
-    assert res.level == "frame" and "rd-direct makes no IF samples" in res.level_reason
+    assert fs.resolve(still).level == "rd-direct"  # a DC offset is a tone rd-direct writes itself
+    for imp, why in (({"phase_noise": {"dbc_hz_at_100khz": -90.0}}, "phase noise acts on IF samples"),
+                     ({"adc": {"bits": 8, "full_scale_dbm": -10.0}}, "the thermal noise")):
+        res = fs.resolve(still.with_overrides(impairments=imp))
+        assert res.level == "frame" and f"(rd-direct skipped: {why}" in res.level_reason
 
 
 @pytest.mark.parametrize("imp, extra, field", [
@@ -92,7 +95,8 @@ def test_impairments_are_off_unless_asked_and_auto_skips_rd_direct():
      "impairments.iq_imbalance.phase_deg"),
     ({"leakage": {"power_dbm": -40.0, "range_m": -1.0}}, {}, "impairments.leakage.range_m"),
     ({"dc_offset_dbm": float("nan")}, {}, "impairments.dc_offset_dbm"),
-    ({"dc_offset_dbm": -60.0}, {"fidelity": "rd-direct"}, "fidelity"),
+    ({"phase_noise": {"dbc_hz_at_100khz": -90.0}}, {"fidelity": "rd-direct"}, "impairments.phase_noise"),
+    ({"adc": {"bits": 8, "full_scale_dbm": -10.0}}, {"fidelity": "rd-direct"}, "impairments.adc"),
     ({"phase_noise": {"slope_db_per_decade": 10.0}}, {}, "impairments.phase_noise.slope_db_per_decade"),
     ({"phase_noise": {"dbc_hz_at_100khz": -90.0, "floor_dbc_hz": -80.0}}, {}, "impairments.phase_noise.floor_dbc_hz"),
     ({"phase_noise": {"dbc_hz_at_100khz": 0.0}}, {}, "impairments.phase_noise.dbc_hz_at_100khz"),

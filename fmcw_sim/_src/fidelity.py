@@ -32,14 +32,15 @@ whatever the precision. The docs' fidelity evidence page gives what float32 cost
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import constants
 
 from .backend import Backend, PathSet
-from .core.impairments import (full_scale_amplitude, iq_imbalance, phase_noise_spectrum, quantize,
-                               residual_phase, residual_phase_variance)
+from .core.impairments import (full_scale_amplitude, iq_imbalance, phase_noise_spectrum, quantization_error_power,
+                               quantize, residual_phase, residual_phase_variance)
 from .core.processing import power_db, range_doppler_spectrum
 from .core.rd_direct import rd_direct_spectrum, spectral_noise
 from .core.synthesis import (if_lowpass, sweep_start_hz, synthesize_if, synthesize_if_frame,
@@ -125,9 +126,50 @@ def rd_direct_spectra(scene: Scene, frame: int, backend: Backend, label_paths: P
     ``label_paths`` (the analytic backend's paths at the label chirps, which include
     the middle chirp) saves evaluating the kinematics again.
     """
+    tones, visible = rd_direct_tones(scene, frame, backend, label_paths)
+    return _tone_spectrum(scene, tones), visible
+
+
+@dataclass(frozen=True)
+class Tones:
+    """Frame-constant complex tones of the IF signal (what ``rd-direct`` writes into the map):
+    per channel and tone, amplitude (sqrt(W), after the IF low-pass) and the phase at sample 0
+    of chirp 0, the advance per chirp and per sample (cycles). Shapes (n_channels, n_tones)."""
+
+    amplitude: np.ndarray
+    phase0: np.ndarray
+    mu: np.ndarray
+    nu: np.ndarray
+
+    def conj(self) -> Tones:
+        """The complex conjugate of the signal: every tone mirrored."""
+        return Tones(np.conj(self.amplitude), -self.phase0, -self.mu, -self.nu)
+
+    def __add__(self, other: Tones) -> Tones:
+        return Tones(*(np.concatenate([a, b], axis=1) for a, b in
+                       zip((self.amplitude, self.phase0, self.mu, self.nu),
+                           (other.amplitude, other.phase0, other.mu, other.nu))))
+
+
+def _tones_of(radar, tau: np.ndarray, fd: np.ndarray, a: np.ndarray) -> Tones:
+    """The tones of paths at delay ``tau`` and Doppler ``fd`` held over the frame (mid-chirp values)."""
+    f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, radar.samples_per_chirp,
+                        radar.sample_rate_hz)
+    taudot = -fd / radar.carrier_frequency_hz
+    a = if_lowpass(a, tau, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
+                   sampling=radar.sampling)
+    # the phase at each chirp's centre advances at the sweep's centre frequency f_c
+    mu = radar.carrier_frequency_hz * taudot * radar.chirp_interval_s  # cycles per chirp
+    nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample
+    phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau - mu * (radar.chirps_per_frame // 2)
+    return Tones(a, phase0, mu, nu)
+
+
+def rd_direct_tones(scene: Scene, frame: int, backend: Backend, label_paths: PathSet | None = None
+                    ) -> tuple[Tones, frozenset | None]:
+    """Every path of one frame as a frame-constant tone (its range and velocity at the middle
+    chirp), and the targets the paths reached (None: all)."""
     radar = scene.radar
-    n_c = radar.chirps_per_frame
-    ref = n_c // 2
     if label_paths is not None:
         i = label_mid_index(radar)
         lp = label_paths.paths
@@ -138,19 +180,83 @@ def rd_direct_spectra(scene: Scene, frame: int, backend: Backend, label_paths: P
         p = ps.paths
         tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
         visible = ps.visible
-    f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, radar.samples_per_chirp,
-                        radar.sample_rate_hz)
-    taudot = -fd / radar.carrier_frequency_hz
-    a = if_lowpass(a, tau, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
-                   sampling=radar.sampling)
-    # the phase at each chirp's centre advances at the sweep's centre frequency f_c
-    mu = radar.carrier_frequency_hz * taudot * radar.chirp_interval_s  # cycles per chirp
-    nu = (radar.slope_hz_per_s * tau + f0 * taudot) / radar.sample_rate_hz  # cycles per sample
-    phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau - mu * ref
-    spec = rd_direct_spectrum(a, phase0, mu, nu, window_name=radar.window, n_chirps=n_c,
-                              n_samples=radar.samples_per_chirp, range_bins=radar.range_bins,
-                              sampling=radar.sampling, dtype=_dtype(scene))
-    return spec, visible
+    return _tones_of(radar, tau, fd, a), visible
+
+
+def _tone_spectrum(scene: Scene, t: Tones) -> np.ndarray:
+    radar = scene.radar
+    return rd_direct_spectrum(t.amplitude, t.phase0, t.mu, t.nu, window_name=radar.window,
+                              n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,
+                              range_bins=radar.range_bins, sampling=radar.sampling, dtype=_dtype(scene))
+
+
+def front_end_tones(scene: Scene) -> Tones | None:
+    """TX-to-RX leakage and the DC offset as the tones `impair` adds to the IF samples
+    (leakage: a static return of its power at its range; DC: a constant of its power per
+    sample, split equally between I and Q for complex sampling); None when there is neither."""
+    imp, radar = scene.impairments, scene.radar
+    n_ch = radar.n_channels
+    out = None
+    if imp.leakage is not None:
+        tau = np.full((n_ch, 1), 2.0 * imp.leakage.range_m / constants.c)
+        amp = np.full((n_ch, 1), np.sqrt(10.0 ** ((imp.leakage.power_dbm - 30.0) / 10.0)))
+        out = _tones_of(radar, tau, np.zeros_like(tau), amp)
+    if imp.dc_offset_dbm is not None:
+        c = np.sqrt(10.0 ** ((imp.dc_offset_dbm - 30.0) / 10.0))
+        # real: sqrt(2) Re(a) = c; complex: a = c (1 + j) / sqrt(2)
+        a = c / np.sqrt(2.0) if radar.sampling == "real" else c * (1.0 + 1.0j) / np.sqrt(2.0)
+        zero = np.zeros((n_ch, 1))
+        dc = Tones(np.full((n_ch, 1), a), zero, zero, zero)
+        out = dc if out is None else out + dc
+    return out
+
+
+def rd_direct_impaired(scene: Scene, clean: np.ndarray, tones: Tones, rng: np.random.Generator) -> np.ndarray:
+    r"""The noisy spectrum of an ``rd-direct`` frame through the scene's front end, without IF samples.
+
+    Leakage and the DC offset enter as the tones they are (`front_end_tones`); IQ imbalance
+    is linear, :math:`K_1 x + K_2 x^*`, so every tone gets its image and the thermal noise
+    the power :math:`(|K_1|^2 + |K_2|^2) N`; the ADC's error enters as white noise of the
+    power :func:`quantization_error_power` gives for a Gaussian input of the signal's power
+    per real channel (thermal noise, every tone, leakage and DC: Bennett's
+    :math:`\Delta^2/12` once the input spans several steps, up to :math:`\Delta^2/4` below one,
+    clipped tails above full scale). What this leaves out: the clipping's harmonics and the
+    targets' compression under it, the quantiser's spurs when the input is a pure tone
+    below the thermal floor's step, and phase noise (refused at ``rd-direct``). The error
+    against ``frame`` with the same front end is measured by ``benchmarks/front_end_floor.py``.
+    """
+    imp, radar = scene.impairments, scene.radar
+    extra = front_end_tones(scene)
+    all_tones = tones if extra is None else tones + extra
+    noisy = clean if extra is None else clean + _tone_spectrum(scene, extra)
+    noise_w = radar.noise_power_w if scene.noise.thermal else 0.0
+    if imp.iq_imbalance is not None:
+        g = 10.0 ** (imp.iq_imbalance.gain_db / 20.0)
+        phi = np.deg2rad(imp.iq_imbalance.phase_deg)
+        k1, k2 = (1.0 + g * np.exp(-1j * phi)) / 2.0, (1.0 - g * np.exp(1j * phi)) / 2.0
+        noisy = k1 * noisy + k2 * _tone_spectrum(scene, all_tones.conj())
+        noise_w *= abs(k1) ** 2 + abs(k2) ** 2
+        all_tones = Tones(np.concatenate([k1 * all_tones.amplitude, k2 * np.conj(all_tones.amplitude)], axis=1),
+                          *(np.concatenate([x, -x], axis=1) for x in (all_tones.phase0, all_tones.mu, all_tones.nu)))
+    if imp.adc is not None:
+        # power per sample of the input: tones' powers add (incoherently over the chirp), mean over channels
+        p_in = noise_w + float(np.mean(np.sum(np.abs(all_tones.amplitude) ** 2, axis=1)))
+        per_channel = p_in if radar.sampling == "real" else p_in / 2.0  # I and Q each
+        full = full_scale_amplitude(imp.adc.full_scale_dbm)
+        peak = float(np.max(np.sum(np.abs(all_tones.amplitude), axis=1))) * (np.sqrt(2.0) if radar.sampling == "real"
+                                                                            else 1.0)
+        if peak > full:
+            warnings.warn(f"rd-direct: the IF signal's tones reach {20 * np.log10(peak / full):+.1f} dB re the ADC's "
+                          f"full scale ({imp.adc.full_scale_dbm:g} dBm): the ADC clips, whose harmonics and compression "
+                          "rd-direct does not model (it adds the clipped power as noise); render this scene at frame",
+                          RuntimeWarning, stacklevel=2)
+        q = quantization_error_power(np.sqrt(per_channel), bits=imp.adc.bits, full_scale=full)
+        noise_w += q if radar.sampling == "real" else 2.0 * q
+    if noise_w > 0.0:
+        noisy = noisy + spectral_noise(clean.shape, noise_power_w=noise_w, n_chirps=radar.chirps_per_frame,
+                                       n_samples=radar.samples_per_chirp, rng=rng, dtype=clean.dtype,
+                                       window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
+    return noisy
 
 
 def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, backend: Backend
@@ -267,9 +373,12 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
     radar = scene.radar
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     if level == "rd-direct":
-        clean, visible = rd_direct_spectra(scene, frame, backend, label_paths)
+        tones, visible = rd_direct_tones(scene, frame, backend, label_paths)
+        clean = _tone_spectrum(scene, tones)
         noisy = clean
-        if scene.noise.thermal:
+        if scene.impairments is not None and scene.impairments.any:
+            noisy = rd_direct_impaired(scene, clean, tones, frame_rng(scene.seed, sequence, frame))
+        elif scene.noise.thermal:
             noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
                                            n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,
                                            rng=frame_rng(scene.seed, sequence, frame), dtype=clean.dtype, **kw)

@@ -301,10 +301,33 @@ class FrontEndDist(BaseModel):
             if support(self.phase_noise.floor_dbc_hz)[1] > support(self.phase_noise.dbc_hz_at_100khz)[0]:
                 raise FieldValueError("front_end.phase_noise.floor_dbc_hz", "draws can lie above the level at "
                                       "100 kHz: a floor lies below the close-in noise (make the ranges disjoint)")
-        if self.impairments and fidelity == "rd-direct":
-            raise FieldValueError("front_end", f"draws impairments ({', '.join(self.impairments)}) that act on IF "
-                                  "samples, which rd-direct does not make: use frame, chirp or sample (a drawn "
-                                  "noise_figure_db works at every level)")
+        if "adc" in self.impairments and fidelity == "rd-direct":
+            self._check_rd_direct_adc(radar)
+        if "phase_noise" in self.impairments and fidelity == "rd-direct":
+            raise FieldValueError("front_end.phase_noise", "acts on IF samples, which rd-direct does not make (it "
+                                  "models the ADC, leakage, DC offset and IQ imbalance in the map): use frame, "
+                                  "chirp or sample, or give phase_noise probability 0")
+
+    def _check_rd_direct_adc(self, radar: RadarConfig) -> None:
+        """At ``rd-direct`` every drawable ADC must be one its map model holds for
+        (`fmcw_sim._src.scene.rd_direct_adc_problem`): checked at the worst corner of the
+        supports (the lowest noise figure, fewest bits, highest full scale, strongest
+        leakage and DC offset)."""
+        from .scene import rd_direct_adc_problem
+
+        noise_w = radar.noise_power_w
+        if self.noise_figure_db is not None:
+            noise_w *= 10.0 ** ((support(self.noise_figure_db)[0] - radar.noise_figure_db) / 10.0)
+        bits = (self.adc.bits,) if isinstance(self.adc.bits, int) else self.adc.bits.choice
+        leak = None if self.leakage is None or self.leakage.probability == 0 else support(self.leakage.power_dbm)[1]
+        dc = None if self.dc_offset is None or self.dc_offset.probability == 0 else support(self.dc_offset.level_dbm)[1]
+        why = rd_direct_adc_problem(noise_w, radar.sampling, thermal=True, bits=min(bits),
+                                    full_scale_dbm=support(self.adc.full_scale_dbm)[1], leakage_dbm=leak,
+                                    dc_offset_dbm=dc)
+        if why:
+            raise FieldValueError("front_end.adc", "at rd-direct every draw must be an ADC the map model holds for; "
+                                  f"at the corner of the ranges given (fewest bits, highest full scale, lowest "
+                                  f"noise figure, strongest leakage and DC) {why}")
 
     def draw(self, rng: np.random.Generator) -> tuple[dict, dict]:
         """One front end: (radar fields that replace the radar's, impairments as a scene's

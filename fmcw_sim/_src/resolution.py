@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from .backend import AnalyticBackend, Backend
 from .prediction import LEVELS, predict_errors
 from .raytrace.backend import RaytraceBackend, retrace_choice
-from .scene import Scene
+from .scene import Scene, rd_direct_adc_problem_of
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,10 @@ def resolve(scene: Scene) -> Resolution:
     if scene.fidelity != "auto":
         return Resolution(backend, scene.fidelity, k, backend_why, "set in the scene", k_why)
     level, why = pred.pick(scene.tolerance_db)
-    if level == "rd-direct" and scene.impairments is not None and scene.impairments.any:
-        level, why = pred.pick(scene.tolerance_db, levels=LEVELS[1:])
-        why += " (rd-direct makes no IF samples for the impairments)"
+    if level == "rd-direct" and scene.impairments is not None:
+        skip = ("phase noise acts on IF samples" if scene.impairments.phase_noise is not None
+                else rd_direct_adc_problem_of(scene))
+        if skip:
+            level, why = pred.pick(scene.tolerance_db, levels=LEVELS[1:])
+            why += f" (rd-direct skipped: {skip})"
     return Resolution(backend, level, k, backend_why, why, k_why)

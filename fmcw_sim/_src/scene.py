@@ -131,9 +131,12 @@ class PhaseNoiseConfig(BaseModel):
 
 class ImpairmentsConfig(BaseModel):
     """Receiver front-end impairments, each off unless given; applied to the noisy IF
-    samples (the clean maps stay the targets' own), so they need a cube level
-    (``frame``, ``chirp``, ``sample``). ``dc_offset_dbm``: power of a constant added to
-    every sample (for complex sampling split equally between I and Q)."""
+    samples (the clean maps stay the targets' own) at the cube levels (``frame``,
+    ``chirp``, ``sample``). ``rd-direct``, which makes no IF samples, models them in the
+    map (leakage and DC as the tones they are, IQ imbalance's images, the ADC's error as
+    white noise of its power; `fmcw_sim._src.fidelity.rd_direct_impaired`), all but
+    phase noise. ``dc_offset_dbm``: power of a constant added to every sample (for
+    complex sampling split equally between I and Q)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
     adc: AdcConfig | None = None
@@ -481,6 +484,50 @@ def scene_from_dict(data: Any, *, base_dir: str | Path | None = None) -> Scene:
     return scene
 
 
+#: ``rd-direct`` models an ADC's error as white noise only where the thermal noise dithers the
+#: quantiser: its standard deviation per real channel at least this many steps (Widrow's
+#: condition; measured by benchmarks/front_end_floor.py: floors within 0.3 dB of ``frame``)
+RD_DIRECT_MIN_DITHER_STEPS = 0.5
+
+
+def rd_direct_adc_problem(noise_power_w: float, sampling: str, *, thermal: bool, bits: int, full_scale_dbm: float,
+                          leakage_dbm: float | None = None, dc_offset_dbm: float | None = None) -> str | None:
+    """Why ``rd-direct`` cannot stand in for an ADC (None when it can).
+
+    Its model, white error noise of the power a Gaussian input gives, holds when the thermal
+    noise dithers the quantiser (sigma >= `RD_DIRECT_MIN_DITHER_STEPS` steps) and the static
+    tones (leakage, DC offset) with the noise stay below full scale. A coarser step's error
+    follows the signal: with a target or leakage in view it goes into the tones' harmonics,
+    not the floor (``frame``'s floor then lies up to 10 dB below the white model's), and a
+    clipping ADC compresses everything; both need IF samples.
+    """
+    from .core.impairments import full_scale_amplitude
+
+    amp = full_scale_amplitude(full_scale_dbm)
+    step = 2.0 * amp / 2**bits
+    sigma = math.sqrt(noise_power_w if sampling == "real" else noise_power_w / 2.0) if thermal else 0.0
+    if sigma < RD_DIRECT_MIN_DITHER_STEPS * step:
+        if not thermal:
+            return "needs thermal noise to dither the quantiser at rd-direct (noise.thermal is false); use frame"
+        max_fs = 10.0 * math.log10((sigma / RD_DIRECT_MIN_DITHER_STEPS) ** 2 * 4.0**bits / 8.0) + 30.0
+        return (f"the thermal noise ({20.0 * math.log10(sigma / step):+.1f} dB re one step of {bits} bits at "
+                f"{full_scale_dbm:g} dBm) does not dither the quantiser: its error then follows the signal (the "
+                "tones' harmonics, not a floor) and needs IF samples; rd-direct takes a step of at most "
+                f"{1 / RD_DIRECT_MIN_DITHER_STEPS:g} sigma (full_scale_dbm <= {max_fs:.1f} at {bits} bits, or more "
+                "bits); or use frame")
+    peak = 0.0
+    if leakage_dbm is not None:
+        p = 10.0 ** ((leakage_dbm - 30.0) / 10.0)
+        peak += math.sqrt(2.0 * p if sampling == "real" else p)
+    if dc_offset_dbm is not None:
+        p = 10.0 ** ((dc_offset_dbm - 30.0) / 10.0)
+        peak += math.sqrt(p if sampling == "real" else p / 2.0)
+    if peak + 4.0 * sigma > amp:
+        return (f"the leakage and DC offset with the noise reach the ADC's full scale ({full_scale_dbm:g} dBm): it "
+                "clips, and clipping's harmonics and compression need IF samples; use frame")
+    return None
+
+
 def _check_impairments(scene: Scene) -> None:
     imp = scene.impairments
     if imp is None or not imp.any:
@@ -488,9 +535,25 @@ def _check_impairments(scene: Scene) -> None:
     if imp.iq_imbalance is not None and scene.radar.sampling != "complex":
         raise ConfigError("impairments.iq_imbalance", "needs complex (I/Q) sampling; the radar samples "
                           f"{scene.radar.sampling!r}")
-    if scene.fidelity == "rd-direct":
-        raise ConfigError("fidelity", "rd-direct makes no IF samples for impairments to act on; use frame, chirp, "
-                          "sample or auto (which then picks among those)")
+    if scene.fidelity == "rd-direct" and imp.phase_noise is not None:
+        raise ConfigError("impairments.phase_noise", "needs IF samples, which rd-direct does not make (its ADC, "
+                          "leakage, DC offset and IQ imbalance are modelled in the map); use frame, chirp, sample "
+                          "or auto (which then picks among those)")
+    if scene.fidelity == "rd-direct" and imp.adc is not None:
+        why = rd_direct_adc_problem_of(scene)
+        if why:
+            raise ConfigError("impairments.adc", why)
+
+
+def rd_direct_adc_problem_of(scene: Scene) -> str | None:
+    """`rd_direct_adc_problem` for a scene's radar, noise and impairments (None without an ADC)."""
+    imp = scene.impairments
+    if imp is None or imp.adc is None:
+        return None
+    return rd_direct_adc_problem(scene.radar.noise_power_w, scene.radar.sampling, thermal=scene.noise.thermal,
+                                 bits=imp.adc.bits, full_scale_dbm=imp.adc.full_scale_dbm,
+                                 leakage_dbm=None if imp.leakage is None else imp.leakage.power_dbm,
+                                 dc_offset_dbm=imp.dc_offset_dbm)
     if scene.noise.empty_maps is not None:
         raise ConfigError("impairments", "act on IF samples; noise.empty_maps adds measured maps, which hold the "
                           "receiver's own impairments already")

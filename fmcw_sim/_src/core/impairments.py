@@ -15,6 +15,8 @@ Each acts on a cube of IF samples in sqrt(W) (``|x|^2`` is power, as the synthes
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -34,6 +36,64 @@ def quantize(x: np.ndarray, *, bits: int, full_scale: float) -> np.ndarray:
     if np.iscomplexobj(x):
         return (q(x.real) + 1j * q(x.imag)).astype(x.dtype)
     return q(x).astype(x.dtype)
+
+
+_ERF = np.frompyfunc(math.erf, 1, 1)
+#: cells of the quantiser summed exactly; a finer quantiser (relative to the input's spread)
+#: has the error Delta^2 / 12 inside its range to within exp(-2 pi^2 (sigma / Delta)^2)
+_MAX_CELLS = 1 << 16
+
+
+def _gauss_moments(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mass, first and second moment of the standard normal over [lo, hi] (inf allowed)."""
+    def cdf(z):
+        return 0.5 * (1.0 + np.asarray(_ERF(np.asarray(z, np.float64) / math.sqrt(2.0)), np.float64))
+
+    def pdf_z(z):  # z phi(z), 0 at +-inf
+        z = np.asarray(z, np.float64)
+        with np.errstate(invalid="ignore"):
+            out = z * np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+        return np.where(np.isfinite(z), out, 0.0)
+
+    def pdf(z):
+        return np.exp(-0.5 * np.asarray(z, np.float64) ** 2) / math.sqrt(2.0 * math.pi)
+
+    mass = cdf(hi) - cdf(lo)
+    return mass, pdf(lo) - pdf(hi), mass + pdf_z(lo) - pdf_z(hi)
+
+
+def quantization_error_power(sigma: float, *, bits: int, full_scale: float) -> float:
+    r"""Mean squared error of :func:`quantize` (one real channel) for a zero-mean Gaussian
+    input of standard deviation ``sigma``, clipping included: :math:`\sum_k \int_{\text{cell }k}
+    (c_k - x)^2 \phi_\sigma(x)\,dx` with :math:`c_k = (k + 1/2)\Delta`, the end cells open
+    to +-infinity. In closed form per cell (the normal's mass and first two moments).
+
+    Bennett's :math:`\Delta^2/12` is its limit for :math:`\Delta \ll \sigma \ll A_{fs}`; an
+    input below a step reads :math:`\Delta^2/4 - \Delta\sigma\sqrt{2/\pi} + \sigma^2` (the
+    mid-rise quantiser outputs +-Delta/2), an input past full scale adds its clipped tails.
+    """
+    step = 2.0 * full_scale / 2**bits
+    lo, hi = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+    if sigma <= 0.0:
+        return step * step / 4.0
+    span = 12.0 * sigma / step
+    k0, k1 = max(lo, math.floor(-span) - 1), min(hi, math.ceil(span) + 1)
+    if k1 - k0 + 1 > _MAX_CELLS:  # fine cells: Delta^2 / 12 inside, the clipped tails exactly
+        inner = step * step / 12.0 * float(_gauss_moments((lo + 1) * step / sigma, hi * step / sigma)[0])
+        k = np.array([lo, hi])
+        a = np.array([-np.inf, hi * step]) / sigma
+        b = np.array([(lo + 1) * step, np.inf]) / sigma  # the two end cells, open to +-inf
+    else:
+        k = np.arange(k0, k1 + 1)
+        a, b = k * step / sigma, (k + 1) * step / sigma
+        if k0 == lo:
+            a[0] = -np.inf
+        if k1 == hi:
+            b[-1] = np.inf
+        inner = 0.0
+    c = (k + 0.5) * step
+    m0, m1, m2 = _gauss_moments(a, b)
+    return float(inner + np.sum(c * c * m0 - 2.0 * c * sigma * m1 + sigma * sigma * m2))
 
 
 def iq_imbalance(x: np.ndarray, *, gain_db: float, phase_deg: float) -> np.ndarray:
