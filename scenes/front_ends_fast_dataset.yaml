@@ -5,14 +5,14 @@
 # white noise of its power, which holds only where the thermal noise dithers the quantiser
 # (a step of at most 2 sigma: the load refuses any draw outside that) and nothing clips;
 # phase noise needs `frame`. A floor that fills the map therefore comes from the noise
-# figure here: 8 dB puts it at -145 dBm, 42 dB at about -111 dBm (the compare report's window
+# figure here: 8 dB puts it at -145 dBm, 40 dB at about -113 dBm (the compare report's window
 # is [-130, -70] dBm), spanning the floors scenes/front_ends_dataset.yaml's coarse ADCs make
 # at `frame`. Floors against `frame` with the same front ends: benchmarks/front_end_floor.py.
 #
-# Why these ranges: the noise figure as in front_ends_dataset.yaml, stretched to 42 dB to
-# reach the floors of its coarse ADCs; 12- and 14-bit ADCs whose full scale (-45 to -33 dBm)
-# keeps the thermal noise above half a step at the lowest noise figure, as a receiver's IF
-# gain is set; leakage up to -50 dBm, which such an ADC takes without clipping (a radar's IF
+# Why these ranges: the noise figure as in front_ends_dataset.yaml, stretched to 40 dB (the
+# plausibility limit a radar config warns past) to reach the floors of its coarse ADCs;
+# 12- and 14-bit ADCs whose full scale (-45 to -33 dBm) keeps the thermal noise above half a
+# step at the lowest noise figure, as a receiver's IF gain is set; leakage up to -50 dBm, which such an ADC takes without clipping (a radar's IF
 # high-pass keeps stronger leakage out of its ADC).
 radar: {preset: tef810x-paper, position_m: [0, 0, 1], antenna_pattern: gaussian, azimuth_beamwidth_deg: 120.0,
         elevation_beamwidth_deg: 30.0}
@@ -38,7 +38,7 @@ cyclist:
   coasting: 0.2
 noise: {thermal: true}
 front_end:
-  noise_figure_db: {uniform: [8.0, 42.0]}
+  noise_figure_db: {uniform: [8.0, 40.0]}
   azimuth_beamwidth_deg: {uniform: [60.0, 150.0]}
   elevation_beamwidth_deg: {uniform: [20.0, 60.0]}
   adc: {probability: 0.9, bits: {choice: [12, 14]}, full_scale_dbm: {uniform: [-45.0, -33.0]}}
