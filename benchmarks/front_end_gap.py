@@ -104,7 +104,8 @@ def summary(results: dict[str, dict]) -> str:
     for k, r in results.items():
         for d in r["evaluation"]["differences"]:
             pair = {d["a"], d["b"]}
-            if d["metric"] in ("detection_at_0.3", "ap") and "matched" in pair and pair & {"drawn", "fast", "fast-drawn"}:
+            others = pair & {"drawn", "fast", "fast-drawn"}
+            if d["metric"] in ("detection_at_0.3", "ap") and "matched" in pair and others:
                 other = (pair - {"matched"}).pop()
                 sign = 1.0 if d["a"] == "matched" else -1.0
                 lo, hi = sorted((sign * d["lo"], sign * d["hi"]))
@@ -125,7 +126,8 @@ def main() -> None:
     data = args.out / "data"
     data.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    paths = {name: render(name, args.sequences, data, args.workers) for name in ("fast", "fast-drawn", "drawn", "matched")}
+    paths = {name: render(name, args.sequences, data, args.workers)
+             for name in ("fast", "fast-drawn", "drawn", "matched")}
     test = render("unseen", args.test_sequences, data, args.workers)
     results = {}
     for norm in ("range", "floor"):

@@ -131,6 +131,51 @@ def _dataset_info(path: str) -> int:
     return 0
 
 
+#: keys only a dataset config has (a scene has none of them)
+_CONFIG_KEYS = {"n_sequences", "objects", "class_mix", "start_range_m", "azimuth_deg", "front_end",
+                "sequences_per_place"}
+
+
+def _is_dataset_config(path: str) -> bool:
+    """Whether a YAML file is a dataset config (it has a key only those have) rather than a scene."""
+    from ._src.scene import parse_yaml, read_text_limited
+
+    data = parse_yaml(read_text_limited(Path(path), "scene file"), source=path)
+    return isinstance(data, dict) and bool(_CONFIG_KEYS & set(data))
+
+
+def _config_info(path: str) -> int:
+    """``fmcw-sim info CONFIG``: sequences, places, front ends, and what the first sequence resolves to."""
+    from ._src.places import EnvironmentDist
+    from ._src.randomize import load_dataset_config
+    from ._src.resolution import resolve
+
+    cfg = load_dataset_config(path)
+    print(f"dataset config {path}: {cfg.n_sequences} sequences x {cfg.frames} frames, seed {cfg.seed}, "
+          f"fidelity {cfg.fidelity}, backend {cfg.backend}, {cfg.objects.min}-{cfg.objects.max} objects a sequence")
+    env = cfg.environment
+    if env is None:
+        print("places: free space (no environment)")
+    elif isinstance(env, EnvironmentDist) and cfg.n_places > 1:
+        print(f"places: {cfg.n_places} distinct places drawn (one per {cfg.sequences_per_place} sequence"
+              f"{'s' if cfg.sequences_per_place > 1 else ''}; place p from seed {cfg.seed} and p alone)")
+    else:
+        print("places: one (every sequence in the same environment)")
+    if cfg.front_end is not None:
+        drawn = [k for k in type(cfg.front_end).model_fields if getattr(cfg.front_end, k) is not None]
+        print(f"front end: drawn per sequence ({', '.join(drawn)})")
+    first = cfg.sequence_scene(0)
+    res = resolve(first)
+    print(f"sequence 0: {len(first.targets)} targets, backend {res.backend} ({res.backend_reason}), level "
+          f"{res.level} ({res.level_reason})")
+    if first.environment is not None:
+        e = first.environment
+        parts = ([f"ground ({e.ground.material})"] if e.ground else []) + [
+            f"{len(getattr(e, k))} {k}" for k in ("walls", "boxes", "cylinders", "meshes") if getattr(e, k)]
+        print(f"sequence 0's place: {', '.join(parts) or 'nothing'}")
+    return 0
+
+
 def _info(args) -> int:
     from ._src.prediction import predict_errors
     from ._src.resolution import resolve
@@ -138,6 +183,8 @@ def _info(args) -> int:
 
     if Path(args.scene).suffix.lower() in DATASET_SUFFIXES:
         return _dataset_info(args.scene)
+    if _is_dataset_config(args.scene):
+        return _config_info(args.scene)
     scene = load_scene(args.scene)
     radar = scene.radar
     print(f"scene {args.scene}: {scene.frames} frames, seed {scene.seed}, backend {scene.backend}, "
@@ -339,8 +386,9 @@ def _add_spectrogram(sub) -> None:
 def _add_info(sub) -> None:
     """The ``info`` command's arguments."""
     i = sub.add_parser("info", help="a scene: derived radar quantities, backend, level, warnings; "
+                                    "a dataset config: sequences, distinct places, front ends; "
                                     "a dataset (.h5): its attributes, shapes, labels and cost")
-    i.add_argument("scene", help="scene YAML file, or a dataset .h5 file")
+    i.add_argument("scene", help="scene YAML file, dataset config YAML file, or a dataset .h5 file")
     i.set_defaults(func=_info)
 
 

@@ -246,3 +246,48 @@ def test_leakage_is_the_if_of_a_static_return_at_its_range(preset):
     k = np.vdot(point, leak) / np.vdot(point, point)
     assert abs(k.imag) < 1e-5 * abs(k) and k.real > 0
     assert np.abs(leak - k * point).max() < 1e-5 * np.abs(leak).max()
+
+
+@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
+def test_static_paths_phase_noise_from_delay_nodes_is_the_direct_sum(preset):
+    """A street's thousand static returns share one evaluation of the LO's modulation,
+    interpolated between Chebyshev nodes of delay: against every path's term evaluated on
+    its own, the summed term's error power stays below 1e-6 of its own power (-60 dB),
+    moving paths (evaluated directly either way) included."""
+    from fmcw_sim._src.core.paths import Paths
+    from fmcw_sim._src.fidelity import _phase_noise_direct, phase_noise_delta
+
+    radar = fs.load_preset(preset)
+    sc = scene(preset, phase_noise={"dbc_hz_at_100khz": -80.0})
+    rng = np.random.default_rng(3)
+    n_ch, n_c, n_static, n_moving = radar.n_channels, radar.chirps_per_frame, 300, 3
+    tau_max = 0.45 * radar.sample_rate_hz / radar.slope_hz_per_s  # within the IF band
+    tau = np.concatenate([rng.uniform(0.05, 1.0, n_static), rng.uniform(0.1, 0.9, n_moving)]) * tau_max
+    amp = rng.uniform(1e-6, 1e-4, tau.size)
+    fd = np.concatenate([np.zeros(n_static), rng.uniform(-500.0, 500.0, n_moving)])
+    drift = np.zeros((n_c, tau.size))
+    drift[:, n_static:] = -fd[n_static:] / radar.carrier_frequency_hz * radar.chirp_interval_s * np.arange(n_c)[:, None]
+    shape = (n_ch, n_c, tau.size)
+    paths = Paths(np.broadcast_to(amp, shape).copy(), np.broadcast_to(tau + drift, shape).copy(),
+                  np.broadcast_to(fd, shape).copy())
+    got = phase_noise_delta(sc, paths, np.random.default_rng(9))
+    # the reference: every path directly, the same phase process (drawn from the same stream)
+    from fmcw_sim._src.core.impairments import phase_noise_spectrum
+    from fmcw_sim._src.core.synthesis import sweep_start_hz
+    from fmcw_sim._src.timing import chirp_offsets_s
+
+    fsr, n_s = radar.sample_rate_hz, radar.samples_per_chirp
+    idx = np.rint(chirp_offsets_s(radar) * fsr).astype(np.int64)[..., None] + np.arange(n_s)
+    n = 1 << int(np.ceil(np.log2(idx.max() + 1)))
+    pn = sc.impairments.phase_noise
+    spectrum, f = phase_noise_spectrum(n, fsr, np.random.default_rng(9), dbc_hz_at_100khz=pn.dbc_hz_at_100khz,
+                                       slope_db_per_decade=pn.slope_db_per_decade, floor_dbc_hz=pn.floor_dbc_hz)
+    f0 = sweep_start_hz(radar.carrier_frequency_hz, radar.slope_hz_per_s, n_s, fsr)
+    t, d = paths.delay_s, paths.doppler_hz
+    nu = (radar.slope_hz_per_s * t - d * (f0 / radar.carrier_frequency_hz)) / fsr
+    phase0 = f0 * t - 0.5 * radar.slope_hz_per_s * t * t
+    ref = _phase_noise_direct(spectrum, f, n, idx, np.arange(n_ch) // radar.n_rx, paths.amplitude, t, phase0, nu,
+                              n_c)
+    ref = np.sqrt(2.0) * ref.real if radar.sampling == "real" else ref
+    err = np.sum(np.abs(got - ref) ** 2) / np.sum(np.abs(ref) ** 2)
+    assert err < 1e-6, err

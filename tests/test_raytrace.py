@@ -608,3 +608,29 @@ def test_cli_takes_the_same_backend_and_level_choices_everywhere(tmp_path, capsy
     out = capsys.readouterr().out
     assert "backend: raytrace -> raytrace (set in the scene)" in out
     assert "fidelity: auto -> frame (predicted error" in out and "re-trace every 128 of 128 chirps" in out
+
+
+def test_a_pole_returns_from_the_face_toward_the_radar_and_pitch_keeps_the_paths():
+    """A metal pole (a 16-faced prism turned with a face to the radar, as a round pole's
+    specular point always is): a static path at the face's range, d - r cos(pi / 16), at
+    zero Doppler, and its peak on the map's zero-Doppler row there. Pitching the radar
+    changes the pattern's gains only, never the paths' delays."""
+    d, r = 5.0, 0.1
+    env = {"cylinders": [{"position_m": [d, 1.0, 0.0], "radius_m": r, "height_m": 3.0, "material": "metal"}]}
+    radar = {**RADAR, "antenna_pattern": "gaussian", "azimuth_beamwidth_deg": 120.0, "elevation_beamwidth_deg": 30.0}
+    scene = rt_scene([], env, radar=radar, raytrace={"clutter": True})
+    paths = backend_for(scene).paths(scene, 0.0).paths
+    a, tau, fd = paths.amplitude[0, 0], paths.delay_s[0, 0], paths.doppler_hz[0, 0]
+    live = np.abs(a) > 0
+    face = np.hypot(d, 1.0) - r * np.cos(np.pi / 16)
+    hit = np.isclose(tau[live] * constants.c / 2.0, face, atol=1e-3)
+    assert hit.any() and np.all(fd[live][hit] == 0.0)
+    rd = clean_map_db(scene, 0, "chirp")
+    j = int(np.argmin(np.abs(scene.radar.range_axis_m - face)))
+    zero = scene.radar.chirps_per_frame // 2
+    assert abs(int(np.argmax(rd[zero])) - j) <= 1
+    pitched = rt_scene([], env, radar={**radar, "pitch_deg": 8.0}, raytrace={"clutter": True})
+    p2 = backend_for(pitched).paths(pitched, 0.0).paths
+    live2 = np.abs(p2.amplitude[0, 0]) > 0
+    np.testing.assert_allclose(np.sort(p2.delay_s[0, 0][live2]), np.sort(tau[live]), rtol=0, atol=1e-15)
+    assert not np.allclose(np.abs(p2.amplitude[0, 0][live2]).max(), np.abs(a[live]).max())

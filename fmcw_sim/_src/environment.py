@@ -8,6 +8,8 @@
         - {position_m: [6, 2, 1.25], size_m: [12, 2.5], orientation_deg: [0, 0, 0], material: concrete}
       boxes:
         - {position_m: [5, 0, 0.5], size_m: [0.5, 2, 1], material: metal}
+      cylinders:
+        - {position_m: [4, -2, 0], radius_m: 0.05, height_m: 3, material: metal}
       meshes:
         - {file: car.ply, units: mm, position_m: [8, -2, 0], material: metal}
       materials:
@@ -24,6 +26,8 @@ Geometry (metres, degrees; the scene's x-y-z frame with z up):
   its centre.
 * ``boxes``: closed cuboids, ``size_m`` [x, y, z] before rotation, ``position_m`` the
   centre; they reflect on every face and shadow what is behind them.
+* ``cylinders``: upright closed cylinders (posts, poles): ``position_m`` the centre of
+  the base, ``radius_m``, ``height_m``, ``sections`` faces around (default 16).
 * ``meshes``: PLY / OBJ files read with trimesh. ``units`` is required (m, cm, mm,
   in, ft); the file's coordinates are scaled by it, then rotated and moved.
 
@@ -37,6 +41,7 @@ Validated without importing the ray tracer.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -49,6 +54,9 @@ from .types import Angles, Number, Position, Vec3
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 #: a mesh whose largest extent, in metres, falls outside this range has the wrong units
 MESH_EXTENT_M = (0.01, 2000.0)
+#: the most walls, boxes, cylinders or meshes an environment holds, each (the ray tracer
+#: builds one Sionna object per entry; a street needs tens)
+MAX_OBJECTS = 500
 
 
 class _Strict(BaseModel):
@@ -92,6 +100,18 @@ class Box(_Strict):
     scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
 
 
+class Cylinder(_Strict):
+    """An upright circular cylinder (a post, a pole, a bollard): ``position_m`` is the centre
+    of its base, closed top and bottom, ``sections`` flat faces around."""
+
+    position_m: Position
+    radius_m: Number = Field(gt=0.0, le=100.0)
+    height_m: Number = Field(gt=0.0, le=1000.0)
+    material: StrictStr
+    scattering_coefficient: Number = Field(default=0.0, ge=0.0, le=1.0)
+    sections: int = Field(default=16, ge=3, le=256)
+
+
 class MeshObject(_Strict):
     file: StrictStr
     units: Literal["m", "cm", "mm", "in", "ft"]
@@ -113,6 +133,8 @@ class Environment(_Strict):
         ``orientation_deg`` [yaw, pitch, roll] (degrees), material.
     boxes : tuple of Box
         Closed cuboids: ``size_m`` [x, y, z] (m) before rotation, ``position_m`` (m).
+    cylinders : tuple of Cylinder
+        Upright closed cylinders: ``position_m`` the base's centre, ``radius_m``, ``height_m``.
     meshes : tuple of MeshObject
         PLY / OBJ files read with trimesh, scaled from their ``units`` to m.
     materials : dict of str to CustomMaterial
@@ -126,22 +148,23 @@ class Environment(_Strict):
     """
 
     ground: Ground | None = None
-    walls: tuple[Wall, ...] = ()
-    boxes: tuple[Box, ...] = ()
-    meshes: tuple[MeshObject, ...] = ()
+    walls: tuple[Wall, ...] = Field(default=(), max_length=MAX_OBJECTS)
+    boxes: tuple[Box, ...] = Field(default=(), max_length=MAX_OBJECTS)
+    cylinders: tuple[Cylinder, ...] = Field(default=(), max_length=MAX_OBJECTS)
+    meshes: tuple[MeshObject, ...] = Field(default=(), max_length=MAX_OBJECTS)
     materials: dict[StrictStr, CustomMaterial] = {}
 
     @property
     def is_empty(self) -> bool:
-        """True when there is no ground, wall, box or mesh."""
-        return self.ground is None and not (self.walls or self.boxes or self.meshes)
+        """True when there is no ground, wall, box, cylinder or mesh."""
+        return self.ground is None and not (self.walls or self.boxes or self.cylinders or self.meshes)
 
     def surfaces(self):
         """(field path, object) of every surface, in a fixed order."""
         out = []
         if self.ground is not None:
             out.append(("environment.ground", self.ground))
-        for name in ("walls", "boxes", "meshes"):
+        for name in ("walls", "boxes", "cylinders", "meshes"):
             out.extend((f"environment.{name}[{i}]", o) for i, o in enumerate(getattr(self, name)))
         return out
 
@@ -153,6 +176,31 @@ def rotation_matrix(orientation_deg) -> np.ndarray:
     ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
     rx = np.array([[1, 0, 0], [0, np.cos(g), -np.sin(g)], [0, np.sin(g), np.cos(g)]])
     return rz @ ry @ rx
+
+
+def cylinder_mesh(c: Cylinder, facing=None) -> tuple[np.ndarray, np.ndarray]:
+    """A closed prism of ``c.sections`` faces standing on ``c.position_m``: (vertices, faces),
+    its faces outward.
+
+    ``facing`` (x, y): turn the prism so that one face's normal points there in plan. A
+    round pole always has a specular point toward a monostatic radar; a faceted one has one
+    only where a face looks straight at it, so the ray tracer turns a face to the radar.
+    """
+    n = c.sections
+    turn = 0.0
+    if facing is not None:  # face k's normal is at angle (2k + 1) pi / n; put face 0's at the bearing
+        turn = math.atan2(facing[1] - c.position_m[1], facing[0] - c.position_m[0]) - math.pi / n
+    a = 2.0 * np.pi * np.arange(n) / n + turn
+    ring = np.stack([c.radius_m * np.cos(a), c.radius_m * np.sin(a), np.zeros(n)], axis=1)
+    base = np.asarray(c.position_m, dtype=float)
+    verts = np.concatenate([ring + base, ring + base + [0.0, 0.0, c.height_m],
+                            [base, base + [0.0, 0.0, c.height_m]]])
+    i = np.arange(n)
+    j = (i + 1) % n
+    sides = np.concatenate([np.stack([i, j, n + j], 1), np.stack([i, n + j, n + i], 1)])
+    bottom = np.stack([np.full(n, 2 * n), j, i], 1)
+    top = np.stack([np.full(n, 2 * n + 1), n + i, n + j], 1)
+    return verts, np.concatenate([sides, bottom, top])
 
 
 def rectangle(centre, size_u: float, size_v: float, u, v) -> tuple[np.ndarray, np.ndarray]:

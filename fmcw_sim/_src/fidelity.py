@@ -247,8 +247,9 @@ def rd_direct_impaired(scene: Scene, clean: np.ndarray, tones: Tones, rng: np.ra
                                                                             else 1.0)
         if peak > full:
             warnings.warn(f"rd-direct: the IF signal's tones reach {20 * np.log10(peak / full):+.1f} dB re the ADC's "
-                          f"full scale ({imp.adc.full_scale_dbm:g} dBm): the ADC clips, whose harmonics and compression "
-                          "rd-direct does not model (it adds the clipped power as noise); render this scene at frame",
+                          f"full scale ({imp.adc.full_scale_dbm:g} dBm): the ADC clips, whose harmonics and "
+                          "compression rd-direct does not model (it adds the clipped power as noise); render this "
+                          "scene at frame",
                           RuntimeWarning, stacklevel=2)
         q = quantization_error_power(np.sqrt(per_channel), bits=imp.adc.bits, full_scale=full)
         noise_w += q if radar.sampling == "real" else 2.0 * q
@@ -288,10 +289,19 @@ PN_NEGLIGIBLE_FRACTION = 1e-3
 
 def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarray:
     r"""What LO phase noise adds to a frame's IF cube: :math:`\sum_p x_p(t)(e^{j\Delta\phi_p(t)} - 1)`
-    with :math:`\Delta\phi_p = \phi(t) - \phi(t - 	au_p)`, one phase process over the
+    with :math:`\Delta\phi_p = \phi(t) - \phi(t - \tau_p)`, one phase process over the
     whole frame (chirps share it: slow-time decorrelation spreads Doppler too) and
     each path's delay at the middle chirp (range correlation: a near return keeps
-    almost none of it). Exact in the phase; each path's IF is evaluated directly.
+    almost none of it). Each moving path's term is evaluated directly.
+
+    Static paths (the environment's own returns: the same amplitude, delay and zero
+    Doppler at every chirp; a ray-traced street has a thousand of them) share one
+    evaluation: :math:`e^{j\Delta\phi(t, \tau)} - 1` is smooth in :math:`\tau` (the phase
+    process is band-limited to :math:`f_s/2` and every delay lies within a few samples), so it
+    is interpolated between Chebyshev nodes of delay (`_pn_nodes`), and the sum over static
+    paths becomes a sum over nodes of :math:`M_k(t) \cdot \sum_p w_k(\tau_p) x_p(t)`, whose
+    inner sum does not depend on the chirp. ``tests/test_impairments.py`` holds it to the
+    direct sum (1e-6 of the term's power).
 
     Returns (n_channels, n_chirps, n_samples), real for real sampling.
     """
@@ -300,7 +310,6 @@ def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarr
     if paths.delay_s.shape[-1] == 0:  # nothing in view and no static return: the LO modulates nothing
         shape = (radar.n_channels, n_c, n_s)
         return np.zeros(shape) if radar.sampling == "real" else np.zeros(shape, np.complex128)
-    n_rx = radar.n_rx
     dt = chirp_offsets_s(radar)  # (n_tx, n_chirps)
     idx = np.rint(dt * fs).astype(np.int64)[..., None] + np.arange(n_s)  # grid index of every sample
     n = 1 << int(np.ceil(np.log2(idx.max() + 1)))
@@ -316,16 +325,74 @@ def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarr
             a, tau, fd = a[..., keep], tau[..., keep], fd[..., keep]
     nu = (radar.slope_hz_per_s * tau - fd * (f0 / radar.carrier_frequency_hz)) / fs
     phase0 = f0 * tau - 0.5 * radar.slope_hz_per_s * tau * tau
+    tx_of_channel = np.arange(tau.shape[0]) // radar.n_rx
+    static = (np.all(fd == 0.0, axis=(0, 1)) & np.all(tau == tau[:, :1], axis=(0, 1))
+              & np.all(a == a[:, :1], axis=(0, 1)))
+    out = np.zeros(tau.shape[:2] + (n_s,), np.complex128)
+    moving = ~static if static.sum() > _PN_NODES_MIN_PATHS else np.ones_like(static)
+    if moving.any():
+        out += _phase_noise_direct(spectrum, f, n, idx, tx_of_channel, a[..., moving], tau[..., moving],
+                                   phase0[..., moving], nu[..., moving], n_c)
+    if not moving.all():
+        out += _phase_noise_static(spectrum, f, n, idx, tx_of_channel, a[:, 0, ~moving], tau[:, 0, ~moving],
+                                   phase0[:, 0, ~moving], nu[:, 0, ~moving], fs)
+    return np.sqrt(2.0) * out.real if radar.sampling == "real" else out
+
+
+#: with more static paths than this, they share the node evaluation of `_phase_noise_static`
+_PN_NODES_MIN_PATHS = 32
+
+
+def _phase_noise_direct(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, n_c) -> np.ndarray:
+    """Each path's phase-noise term evaluated on its own, ``_PN_BLOCK`` paths at a time."""
+    n_s = idx.shape[-1]
     m = np.arange(n_s)
     out = np.zeros(tau.shape[:2] + (n_s,), np.complex128)
-    tx_of_channel = np.arange(tau.shape[0]) // n_rx
     for lo in range(0, tau.shape[-1], _PN_BLOCK):
         sl = slice(lo, lo + _PN_BLOCK)
         dphi = residual_phase(spectrum, f, n, tau[0, n_c // 2, sl])  # (block, n)
         mod = np.exp(1j * dphi[:, idx]) - 1.0  # (block, n_tx, n_chirps, n_samples)
         x = a[..., sl, None] * np.exp(2j * np.pi * np.mod(phase0[..., sl, None] + nu[..., sl, None] * m, 1.0))
         out += np.einsum("cnps,pcns->cns", x, mod[:, tx_of_channel])
-    return np.sqrt(2.0) * out.real if radar.sampling == "real" else out
+    return out
+
+
+def _pn_nodes(lo: float, hi: float, fs_hz: float) -> np.ndarray:
+    """Chebyshev nodes of delay over [lo, hi]: enough that e^{j 2 pi f tau} at every f up to
+    f_s / 2 is interpolated to ~1e-7 (the interval's half-width in radians at f_s / 2, q,
+    takes about 2q + 10 nodes), at most 64."""
+    q = np.pi * fs_hz * (hi - lo) / 2.0
+    k = int(min(64, max(4, np.ceil(2.0 * q + 10.0))))
+    return (lo + hi) / 2.0 + (hi - lo) / 2.0 * np.cos(np.pi * (2 * np.arange(k) + 1) / (2 * k))
+
+
+def _lagrange_weights(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """w[p, k] with sum_k w[p, k] g(nodes[k]) the polynomial interpolant of g at x[p]
+    (barycentric form; exact at the nodes)."""
+    diff = nodes[:, None] - nodes[None, :]
+    np.fill_diagonal(diff, 1.0)
+    bary = 1.0 / np.prod(diff, axis=1)  # barycentric weights
+    d = x[:, None] - nodes[None, :]
+    hit = d == 0.0
+    d = np.where(hit, 1.0, d)
+    w = bary[None, :] / d
+    w /= w.sum(axis=1, keepdims=True)
+    rows = hit.any(axis=1)
+    w[rows] = hit[rows].astype(float)
+    return w
+
+
+def _phase_noise_static(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, fs_hz) -> np.ndarray:
+    """The summed phase-noise term of paths that are the same at every chirp: arrays
+    (n_ch, n_paths); the modulation interpolated between delay nodes (see `phase_noise_delta`)."""
+    n_s = idx.shape[-1]
+    t_mid = tau[0]
+    nodes = _pn_nodes(float(t_mid.min()), float(t_mid.max()), fs_hz)
+    w = _lagrange_weights(nodes, t_mid)  # (n_paths, K)
+    mod = np.exp(1j * residual_phase(spectrum, f, n, nodes)[:, idx]) - 1.0  # (K, n_tx, n_chirps, n_samples)
+    x = a[..., None] * np.exp(2j * np.pi * np.mod(phase0[..., None] + nu[..., None] * np.arange(n_s), 1.0))
+    y = np.einsum("pk,cps->kcs", w, x)  # (K, n_ch, n_samples): the same at every chirp
+    return np.einsum("kcs,kcns->cns", y, mod[:, tx_of_channel])
 
 
 def negligible_phase_noise(amplitude: np.ndarray, delay_s: np.ndarray, noise_power_w: float, *, fs_hz: float, n: int,

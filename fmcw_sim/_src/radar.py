@@ -79,13 +79,16 @@ class RadarConfig(BaseModel):
     window : {"hann", "hamming", "blackman", "rect"}
         Window applied in both range and Doppler.
     position_m : (3,) float
-        Phase centre of the array (m); boresight is +x, z is up.
+        Phase centre of the array (m); boresight is +x (tilted by ``pitch_deg``), z is up.
     antenna_pattern : {"isotropic", "gaussian"}
         ``isotropic``: the peak gain in every direction; ``gaussian``: a main lobe of
         the given full -3 dB beamwidths about boresight.
     azimuth_beamwidth_deg, elevation_beamwidth_deg : float, optional
         Full -3 dB beamwidths (degrees) of the ``gaussian`` pattern (required with it,
         refused without).
+    pitch_deg : float
+        Tilt of the boresight about y (degrees, positive up, in [-60, 60]); the pattern
+        follows it.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -113,6 +116,9 @@ class RadarConfig(BaseModel):
     antenna_pattern: Literal["isotropic", "gaussian"] = "isotropic"
     azimuth_beamwidth_deg: Number | None = Field(default=None, gt=0.0, le=360.0)
     elevation_beamwidth_deg: Number | None = Field(default=None, gt=0.0, le=360.0)
+    #: boresight tilted from +x by this angle about y (degrees; positive up): the antenna
+    #: pattern follows it (the array stays along y, so the channels' geometry does not change)
+    pitch_deg: Number = Field(default=0.0, ge=-60.0, le=60.0)
 
     @model_validator(mode="after")
     def _pattern(self) -> RadarConfig:
@@ -145,6 +151,12 @@ class RadarConfig(BaseModel):
             return None
         from .core.antenna import gaussian_pattern
 
+        if self.pitch_deg:  # into the antenna's frame: boresight (cos p, 0, sin p) -> +x
+            p = math.radians(self.pitch_deg)
+            d = np.asarray(directions, dtype=float)
+            x, z = d[..., 0], d[..., 2]
+            directions = np.stack([math.cos(p) * x + math.sin(p) * z, d[..., 1], -math.sin(p) * x + math.cos(p) * z],
+                                  axis=-1)
         return gaussian_pattern(directions, azimuth_beamwidth_deg=self.azimuth_beamwidth_deg,
                                 elevation_beamwidth_deg=self.elevation_beamwidth_deg)
 

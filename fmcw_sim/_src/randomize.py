@@ -50,145 +50,15 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, StrictInt, Tag, ValidationError, model_validator
 
 from .core.walker import MAX_RELATIVE_VELOCITY, leg_length_m
+from .distributions import (_DIST_TAGS, _FROZEN, Dist, IntChoice, IntDist, Normal, Uniform,  # noqa: F401
+                            _check_feeds, draw, draw_int, support)
 from .errors import FieldValueError, from_pydantic
 from .radar import RadarConfig
 from .environment import Environment
+from .places import EnvironmentDist, environment_tag
 from .scene import (BackendChoice, Fidelity, ImpairmentsConfig, NoiseConfig, RaytraceConfig, Scene, environment_keys,
                     migrate_fidelity, scene_from_dict, split_radar)
 from .types import Number
-
-_FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-
-class Uniform(BaseModel):
-    model_config = _FROZEN
-    uniform: tuple[Number, Number]
-
-    @model_validator(mode="after")
-    def _order(self):
-        if self.uniform[1] < self.uniform[0]:
-            raise FieldValueError("uniform", f"needs [lo, hi] with lo <= hi, got {list(self.uniform)}")
-        return self
-
-    def sample(self, rng: np.random.Generator) -> float:
-        """One draw from [lo, hi]."""
-        return float(rng.uniform(*self.uniform))
-
-
-class Normal(BaseModel):
-    model_config = _FROZEN
-    normal: tuple[Number, Number]
-    clip: tuple[Number, Number] | None = None
-
-    @model_validator(mode="after")
-    def _std(self):
-        if self.normal[1] < 0:
-            raise FieldValueError("normal", f"needs [mean, std] with std >= 0, got {list(self.normal)}")
-        if self.clip is not None and self.clip[1] < self.clip[0]:
-            raise FieldValueError("clip", f"needs [lo, hi] with lo <= hi, got {list(self.clip)}")
-        return self
-
-    def sample(self, rng: np.random.Generator) -> float:
-        """One draw from the normal distribution, clipped to ``clip`` if given."""
-        x = float(rng.normal(*self.normal))
-        return float(np.clip(x, *self.clip)) if self.clip else x
-
-
-def _dist_tag(value: Any) -> str | None:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return "dist-number"
-    if isinstance(value, (Uniform, Normal)):
-        return "dist-uniform" if isinstance(value, Uniform) else "dist-normal"
-    if isinstance(value, dict) and "uniform" in value:
-        return "dist-uniform"
-    if isinstance(value, dict) and "normal" in value:
-        return "dist-normal"
-    return None
-
-
-#: a number, {uniform: [lo, hi]} or {normal: [mean, std], clip: [lo, hi]}
-Dist = Annotated[
-    Annotated[Number, Tag("dist-number")] | Annotated[Uniform, Tag("dist-uniform")]
-    | Annotated[Normal, Tag("dist-normal")],
-    Discriminator(_dist_tag, custom_error_type="distribution",
-                  custom_error_message="must be a number, {uniform: [lo, hi]} or "
-                                       "{normal: [mean, std], clip: [lo, hi]}"),
-]
-_DIST_TAGS = frozenset({"dist-number", "dist-uniform", "dist-normal", "int-number", "int-choice"})
-
-
-def draw(d: Dist, rng: np.random.Generator) -> float:
-    """One value of a distribution (a number is a constant)."""
-    return float(d) if isinstance(d, (int, float)) else d.sample(rng)
-
-
-def support(d: Dist) -> tuple[float, float]:
-    """The interval a distribution's draws can take: a number's value, a uniform's
-    bounds, a normal's clip (or the mean when std is 0; else unbounded)."""
-    if isinstance(d, (int, float)):
-        return float(d), float(d)
-    if isinstance(d, Uniform):
-        return d.uniform
-    if d.clip is not None:
-        return d.clip
-    return (d.normal[0], d.normal[0]) if d.normal[1] == 0 else (-math.inf, math.inf)
-
-
-def _field_limits(model, name: str) -> tuple[float, float, bool, bool]:
-    """(lo, hi, lo_open, hi_open) of a target model's numeric field, from its Field constraints."""
-    lo, hi, lo_open, hi_open = -math.inf, math.inf, False, False
-    for m in model.model_fields[name].metadata:
-        if getattr(m, "ge", None) is not None:
-            lo = m.ge
-        if getattr(m, "gt", None) is not None:
-            lo, lo_open = m.gt, True
-        if getattr(m, "le", None) is not None:
-            hi = m.le
-        if getattr(m, "lt", None) is not None:
-            hi, hi_open = m.lt, True
-    return lo, hi, lo_open, hi_open
-
-
-def _check_feeds(key: str, d: Dist, model, name: str, what: str) -> None:
-    """A distribution's support must lie inside the field of the scene it feeds."""
-    lo, hi = support(d)
-    f_lo, f_hi, lo_open, hi_open = _field_limits(model, name)
-    low_bad = lo < f_lo or (lo_open and lo <= f_lo)
-    high_bad = hi > f_hi or (hi_open and hi >= f_hi)
-    if low_bad or high_bad:
-        allowed = f"{'(' if lo_open else '['}{f_lo:g}, {f_hi:g}{')' if hi_open else ']'}"
-        hint = " (a normal without clip reaches any value: add clip: [lo, hi])" if math.isinf(lo) or math.isinf(hi) \
-            else ""
-        raise FieldValueError(key, f"draws can reach [{lo:g}, {hi:g}] but a {what}'s {name} must lie in "
-                              f"{allowed}{hint}")
-
-
-class IntChoice(BaseModel):
-    """One of a list of integers, each equally likely: ``{choice: [8, 10, 12]}``."""
-
-    model_config = _FROZEN
-    choice: tuple[StrictInt, ...] = Field(min_length=1)
-
-
-def _int_tag(value: Any) -> str | None:
-    if isinstance(value, int) and not isinstance(value, bool):
-        return "int-number"
-    if isinstance(value, (dict, IntChoice)):
-        return "int-choice"
-    return None
-
-
-#: an integer, or {choice: [integers]}
-IntDist = Annotated[
-    Annotated[StrictInt, Tag("int-number")] | Annotated[IntChoice, Tag("int-choice")],
-    Discriminator(_int_tag, custom_error_type="int_distribution",
-                  custom_error_message="must be an integer or {choice: [integers, ...]}"),
-]
-
-
-def draw_int(d: int | IntChoice, rng: np.random.Generator) -> int:
-    """One value of an integer distribution (an integer is a constant)."""
-    return int(d) if isinstance(d, int) else int(d.choice[int(rng.integers(len(d.choice)))])
 
 
 class _Maybe(BaseModel):
@@ -394,6 +264,13 @@ class CyclistDist(BaseModel):
     rcs_model: Literal["calibrated", "physical-optics", "chen-ellipsoid"] = "calibrated"
 
 
+#: a dataset config's ``environment``: one for every sequence, or distributions drawn per place
+DrawnOrPlain = Annotated[
+    Annotated[Environment, Tag("plain")] | Annotated[EnvironmentDist, Tag("drawn")],
+    Discriminator(environment_tag),
+]
+
+
 class DatasetConfig(BaseModel):
     """A validated randomised-dataset config: distributions -> one scene per sequence.
 
@@ -452,7 +329,8 @@ class DatasetConfig(BaseModel):
     backend: BackendChoice = "auto"
     tolerance_db: Number = Field(default=0.5, gt=0.0, le=60.0)
     precision: Literal["float64", "float32"] = "float64"
-    environment: Environment | None = None
+    environment: DrawnOrPlain | None = None
+    sequences_per_place: StrictInt = Field(default=1, ge=1, le=10_000_000)
     raytrace: RaytraceConfig = RaytraceConfig()
     #: folder that relative mesh paths are resolved against (the config file's)
     base_dir: str = "."
@@ -482,6 +360,12 @@ class DatasetConfig(BaseModel):
         if max(abs(a_lo), abs(a_hi)) > ANGLE_LIMIT_DEG:
             raise FieldValueError("azimuth_deg", f"draws can reach [{a_lo:g}, {a_hi:g}] deg; allowed within "
                                   f"+-{ANGLE_LIMIT_DEG:g}")
+        if isinstance(self.environment, EnvironmentDist):
+            self.environment.check(self.radar.carrier_frequency_hz, self.base_dir)
+        elif self.sequences_per_place != 1:
+            raise FieldValueError("sequences_per_place", "groups sequences in one drawn place, and this config draws "
+                                  "no environment (give environment as distributions: walls: {count: ...}, cars, "
+                                  "poles, ground: {material: {choice: [...]}})")
         if self.front_end is not None:
             self.front_end.check(self.radar, self.fidelity)
             if self.front_end.impairments and self.impairments is not None and self.impairments.any:
@@ -525,6 +409,30 @@ class DatasetConfig(BaseModel):
             A value that is not allowed.
         """
         return with_overrides(self, **changes)
+
+    def place_of(self, s: int) -> int:
+        """The place of sequence s: ``s // sequences_per_place``.
+
+        Parameters
+        ----------
+        s : int
+            Sequence index.
+
+        Returns
+        -------
+        int
+        """
+        return s // self.sequences_per_place
+
+    @property
+    def n_places(self) -> int:
+        """Distinct places the config gives: one per ``sequences_per_place`` sequences when
+        its environment is drawn (and can differ), else 1 (0 with no environment)."""
+        if self.environment is None:
+            return 0
+        if isinstance(self.environment, EnvironmentDist) and not self.environment.is_constant:
+            return -(-self.n_sequences // self.sequences_per_place)
+        return 1
 
     def sequence_scene(self, s: int) -> Scene:
         """The scene of sequence s, drawn from ``SeedSequence([seed, s])``.
@@ -571,6 +479,13 @@ class DatasetConfig(BaseModel):
                                 "crank_phase_deg": float(rng.uniform(0, 360)),
                                 "wheel_phase_deg": float(rng.uniform(0, 360)), "rcs_model": d.rcs_model})
         radar_doc = radar.model_dump(mode="json")
+        env_doc = None
+        if isinstance(self.environment, EnvironmentDist):
+            env_doc, radar_fields = self.environment.draw_place(self.seed, self.place_of(s), radar.position_m,
+                                                                self.base_dir)
+            radar_doc.update(radar_fields)
+        elif self.environment is not None:
+            env_doc = self.environment.model_dump(mode="json")
         impairments = None if self.impairments is None else self.impairments.model_dump(mode="json")
         if self.front_end is not None:
             fields, drawn = self.front_end.draw(np.random.default_rng(np.random.SeedSequence([self.seed, s, 1])))
@@ -581,11 +496,16 @@ class DatasetConfig(BaseModel):
                "targets": targets, "noise": self.noise.model_dump(), "fidelity": self.fidelity, "backend": self.backend,
                "tolerance_db": self.tolerance_db, "precision": self.precision,
                "raytrace": self.raytrace.model_dump(mode="json"), "base_dir": self.base_dir}
-        if self.environment is not None:
-            doc["environment"] = self.environment.model_dump(mode="json")
+        if env_doc is not None:
+            doc["environment"] = env_doc
         if impairments is not None:
             doc["impairments"] = impairments
         return scene_from_dict(doc)
+
+
+#: places drawn at load (beyond the first, which is built into a scene): an impossible layout
+#: fails there, not in the middle of a render
+_PLACES_CHECKED_AT_LOAD = 16
 
 
 def dataset_config_from_dict(data: Any, *, base_dir=None) -> DatasetConfig:
@@ -616,9 +536,13 @@ def dataset_config_from_dict(data: Any, *, base_dir=None) -> DatasetConfig:
     try:
         config = DatasetConfig.model_validate({"radar": radar, **data})
     except ValidationError as exc:
-        raise from_pydantic(exc, tags=_DIST_TAGS) from None
+        raise from_pydantic(exc, tags=_DIST_TAGS | {"plain", "drawn"}) from None
     if config.environment is not None:
         config.model_copy(update={"objects": Count(min=0, max=0)}).sequence_scene(0)  # raises ConfigError
+    if isinstance(config.environment, EnvironmentDist):
+        # an impossible layout fails here, not in the middle of a render
+        for p in range(1, min(config.n_places, _PLACES_CHECKED_AT_LOAD)):
+            config.environment.draw_place(config.seed, p, config.radar.position_m, config.base_dir)
     return config
 
 

@@ -72,7 +72,7 @@ def quantization_error_power(sigma: float, *, bits: int, full_scale: float) -> f
     input below a step reads :math:`\Delta^2/4 - \Delta\sigma\sqrt{2/\pi} + \sigma^2` (the
     mid-rise quantiser outputs +-Delta/2), an input past full scale adds its clipped tails.
     """
-    step = 2.0 * full_scale / 2**bits
+    step = full_scale / 2 ** (bits - 1)  # 2 A / 2^bits, as quantize's
     lo, hi = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
     if sigma <= 0.0:
         return step * step / 4.0

@@ -53,7 +53,7 @@ from scipy import constants
 from ..backend import PathSet, scene_scatterers
 from ..core.paths import Paths
 from ..core.synthesis import synthesize_if
-from ..environment import mesh_world, rectangle, rotation_matrix
+from ..environment import cylinder_mesh, mesh_world, rectangle, rotation_matrix
 from ..errors import ConfigError
 from ..materials import ITU_MATERIALS, material_properties
 from ..prediction import predict_errors
@@ -441,6 +441,9 @@ class _World:
             m = trimesh.creation.box(extents=b.size_m)
             v = np.asarray(m.vertices) @ rotation_matrix(b.orientation_deg).T + np.asarray(b.position_m)
             add(f"box_{i}", v, np.asarray(m.faces), b, 10.0)  # a closed solid: thickness unused
+        for i, c in enumerate(env.cylinders):
+            v, f = cylinder_mesh(c, facing=self.radar_pos[:2])  # a face toward the radar: its specular point
+            add(f"cylinder_{i}", v, f, c, 10.0)  # a closed solid: thickness unused
         for i, m in enumerate(env.meshes):
             try:
                 v, f = mesh_world(m, Path(self.scene.base_dir))
