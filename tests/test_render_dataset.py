@@ -103,7 +103,8 @@ def test_cli_render_dataset_with_overrides(tmp_path, capsys):
     ({"cyclist": {"n_spokes": 0}}, "cyclist.n_spokes"),
     ({"n_sequences": 0}, "n_sequences"),
     ({"colour": "red"}, "colour"),
-    ({"backend": "analytic", "environment": {"ground": {"material": "concrete"}}}, "backend"),
+    ({"backend": "analytic", "environment": {"meshes": [{"file": "car.ply", "units": "m", "material": "metal"}]}},
+     "backend"),
     # distributions are checked at load against the field they feed (named by the config's keys)
     ({"cyclist": {"gear_ratio": {"uniform": [0, 0]}}}, "cyclist.gear_ratio"),
     ({"cyclist": {"gear_ratio": {"uniform": [0.01, 1.0]}}}, "cyclist.gear_ratio"),  # 1.7e4 rpm at 6 m/s

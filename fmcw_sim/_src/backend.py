@@ -145,13 +145,25 @@ def scene_scatterers(scene: Scene, t0_s: float, dt_s: np.ndarray, *, with_veloci
 
 
 class AnalyticBackend:
-    """Point scatterers in free space, direct paths from the radar equation.
+    """Point scatterers, direct paths from the radar equation, and with an environment of
+    planes, boxes and cylinders its specular paths and static returns by the image method
+    (`fmcw_sim._src.images`).
 
     Positions are exact at every instant asked for; each path's Doppler is its
-    scatterer's radial velocity at that instant. No environment (free space only).
+    scatterer's radial velocity at that instant.
+
+    Parameters
+    ----------
+    environment : bool
+        Render the scene's environment; False: the targets' direct paths only (what the
+        labels and the fidelity prediction use, whatever backend renders the maps).
     """
 
     name = "analytic"
+
+    def __init__(self, environment: bool = True):
+        #: render the scene's environment (image method); False: the targets' direct paths only
+        self.environment = environment
 
     def paths(self, scene: Scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
               state_index: int | None = None, include_static: bool = True, rcs_hold: int = 1) -> PathSet:
@@ -183,7 +195,12 @@ class AnalyticBackend:
         tx, rx = radar.antenna_positions_m()
         groups, owners, states = scene_scatterers(scene, t0_s, dt, with_velocity=with_velocity,
                                                   state_index=state_index, rcs_hold=rcs_hold)
+        env = scene.environment if self.environment and scene.environment is not None else None
+        env = None if env is not None and env.is_empty else env
         items: list[Paths] = []
+        reflected: list[Paths] = []
+        seen = []
+        ref = dt.shape[1] // 2  # which paths exist: decided at the middle instant
         for sc in groups:
             p = point_scatterer_paths(
                 sc.positions_m, sc.velocities_mps, sc.rcs_m2, tx, rx,
@@ -193,11 +210,33 @@ class AnalyticBackend:
             g = radar.pattern_gain(sc.positions_m - np.asarray(radar.position_m))  # (n_tx, n_times, n) or None
             if g is not None:  # two-way: sqrt(g_tx g_rx) = g in amplitude, the same direction both ways
                 p = Paths(p.amplitude * np.repeat(g, radar.n_rx, axis=0), p.delay_s, p.doppler_hz)
-            items.append(p)
-        return PathSet(Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners, None, states)
+            if env is not None:
+                from .images import direct_visible, multipath_paths
 
-    def static_cube(self, scene: Scene) -> None:
-        """The IF cube of the scene's static surroundings: none for the analytic backend.
+                rcs = np.broadcast_to(sc.rcs_m2, sc.positions_m.shape[:-1])
+                vis = direct_visible(scene, sc.positions_m[0, ref])
+                p = Paths(p.amplitude * vis, p.delay_s, p.doppler_hz)  # a blocked direct path carries nothing
+                mp, reached = multipath_paths(scene, sc.positions_m, sc.velocities_mps, rcs, ref)
+                reflected.append(mp)
+                seen.append(vis | reached)
+            items.append(p)
+        if env is None:
+            return PathSet(Paths.concatenate(items, radar.n_channels, dt.shape[1]), owners, None, states)
+        from .images import static_paths
+
+        scat_seen = np.concatenate(seen) if seen else np.zeros(0, bool)
+        visible = frozenset(i for i, sl in enumerate(owners) if scat_seen[sl].any())
+        parts = items + reflected
+        if include_static:
+            st = static_paths(scene)
+            parts.append(Paths(*(np.repeat(x, dt.shape[1], axis=1) for x in (st.amplitude, st.delay_s,
+                                                                                st.doppler_hz))))
+        return PathSet(Paths.concatenate(parts, radar.n_channels, dt.shape[1]), owners, visible, states)
+
+    def static_cube(self, scene: Scene) -> np.ndarray | None:
+        """IF samples of the environment's static returns (image method: every specular
+        return of up to two bounces, the rough surfaces' diffuse clutter), or None in free
+        space.
 
         Parameters
         ----------
@@ -206,7 +245,10 @@ class AnalyticBackend:
 
         Returns
         -------
-        None
-            The analytic backend has no environment (the ray tracer returns its cube).
+        ndarray of complex, shape (n_channels, 1, n_samples), or None
         """
-        return None
+        if not self.environment or scene.environment is None or scene.environment.is_empty:
+            return None
+        from .images import static_cube
+
+        return static_cube(scene)

@@ -143,8 +143,10 @@ class Environment(_Strict):
 
     Notes
     -----
-    Only ``backend: raytrace`` renders an environment; the analytic backend warns
-    (``fmcw_sim.scene_warnings``) and ignores it.
+    ``backend: raytrace`` renders every environment (Sionna RT); ``backend: analytic``
+    renders one of planes, boxes and cylinders by the image method (`fmcw_sim._src.images`:
+    specular paths of up to two bounces, static returns, diffuse clutter) and refuses
+    meshes.
     """
 
     ground: Ground | None = None

@@ -14,25 +14,30 @@ from .scene import Scene
 from .timing import label_mid_index, label_offsets_s
 
 _ANALYTIC = AnalyticBackend()
+_DIRECT = AnalyticBackend(environment=False)
 
 
-def label_paths(scene: Scene, frame: int) -> PathSet:
-    """Direct paths of every target at the label instants of ``frame`` (with the
-    reference states at the middle chirp): what `frame_labels` needs.
+def label_paths(scene: Scene, frame: int, *, environment: bool = True) -> PathSet:
+    """Paths of every target at the label instants of ``frame`` (with the reference states
+    at the middle chirp): what `frame_labels` needs (the targets' own direct paths come
+    first, by ``owners``).
 
     Parameters
     ----------
     scene : Scene
     frame : int
         Frame index.
+    environment : bool
+        Also the environment's paths (image method), which rd-direct renders from when
+        the analytic backend renders the frame; without, the direct paths only.
 
     Returns
     -------
     PathSet
         Paths at `label_offsets_s` after the frame start."""
     radar = scene.radar
-    return _ANALYTIC.paths(scene, frame * radar.frame_period_s, label_offsets_s(radar),
-                           state_index=label_mid_index(radar))
+    return (_ANALYTIC if environment else _DIRECT).paths(scene, frame * radar.frame_period_s, label_offsets_s(radar),
+                                                         state_index=label_mid_index(radar))
 
 
 def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, paths: PathSet | None = None,

@@ -127,7 +127,7 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
         ``Prediction.pick`` chooses the cheapest level within a tolerance.
     """
     radar = scene.radar
-    backend = AnalyticBackend()
+    backend = AnalyticBackend(environment=False)  # the targets' own kinematics
     last = (radar.chirps_per_frame - 1) * radar.chirp_interval_s
     frames = np.unique(np.linspace(0, scene.frames - 1, min(n_frames, scene.frames)).round().astype(int))
     worst = dict.fromkeys(LEVELS, 0.0)
@@ -140,7 +140,7 @@ def predict_errors(scene: Scene, *, n_frames: int = 5, relevance_db: float = 20.
         p, owners = ps.paths, ps.owners
         per_target, weights = [], []
         for sl in owners:
-            pw = p.amplitude[0, :, sl].max(axis=0) ** 2  # (n_paths,)
+            pw = np.abs(p.amplitude[0, :, sl]).max(axis=0) ** 2  # (n_paths,); complex with multipath
             if pw.size == 0 or pw.max() == 0:
                 continue
             w = np.where(pw >= pw.max() * 10 ** (-relevance_db / 10), pw, 0.0)

@@ -131,8 +131,8 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; to store IF cubes use frame, "
                           "chirp or sample")
     backend = backend or backend_for(scene)
-    labelled = label_paths(scene, frame)
-    analytic = isinstance(backend, AnalyticBackend)  # its label paths are rd-direct's paths too
+    analytic = isinstance(backend, AnalyticBackend) and backend.environment  # its label paths are rd-direct's too
+    labelled = label_paths(scene, frame, environment=analytic)
     sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend,
                         label_paths=labelled if analytic else None)
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)

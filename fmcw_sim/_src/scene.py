@@ -587,9 +587,9 @@ def _check_environment(scene: Scene) -> Scene:
     env = scene.environment
     if env is None or env.is_empty:
         return scene
-    if scene.backend == "analytic":
-        raise ConfigError("backend", "'analytic' renders free space only; a scene with an environment needs "
-                          "backend: raytrace (or auto)")
+    if scene.backend == "analytic" and env.meshes:
+        raise ConfigError("backend", "'analytic' renders an environment of planes, boxes and cylinders by the "
+                          "image method; environment.meshes need backend: raytrace (or auto)")
     f_hz = scene.radar.carrier_frequency_hz
     for field, obj in env.surfaces():
         try:
