@@ -308,9 +308,10 @@ def multipath_paths(scene, positions: np.ndarray, velocities: np.ndarray, rcs: n
             if leg_a is not leg_b:  # the reverse pair (transmit via b, receive via a) is another path
                 pairs.append((leg_b, coef_b, leg_a, coef_a))
             for l_tx, c_tx, l_rx, c_rx in pairs:
+                ct = None if c_tx is None else c_tx[both]
+                cr = None if c_rx is None else c_rx[both]
                 a, tau, fd = _pair(scene, positions[:, :, both], velocities[:, :, both], rcs[:, :, both],
-                                   l_tx, None if c_tx is None else c_tx[both], l_rx, None if c_rx is None else c_rx[both],
-                                   radar_pos, p_ref[both], d_tx, d_rx, scale)
+                                   l_tx, ct, l_rx, cr, radar_pos, p_ref[both], d_tx, d_rx, scale)
                 amps.append(a)
                 taus.append(tau)
                 fds.append(fd)
