@@ -52,7 +52,9 @@ def radar_scale(sc):
 def test_two_ray_over_the_ground(material, x):
     """Four paths (direct and ground on each leg), each with the length to the radar's
     image and the half-space coefficient at its grazing angle (V polarisation: TM on the
-    ground), complex amplitudes to 1e-12."""
+    ground), complex amplitudes to 1e-12; a single-channel radar gets the two cross paths
+    (direct out, ground back, and the reverse: one delay, one Doppler) as one of twice the
+    amplitude."""
     pos, v = np.array([x, 0.3, 0.6]), np.array([-2.0, 0.0, 0.0])
     sc = scene([point(pos, v)], {"ground": {"height_m": 0.0, "material": material}})
     a, length, fd = live_paths(sc)
@@ -66,8 +68,10 @@ def test_two_ray_over_the_ground(material, x):
     expect = {(d_dir, d_dir): s / d_dir**2, (d_dir, d_gnd): s * gamma / (d_dir * d_gnd),
               (d_gnd, d_gnd): s * gamma**2 / d_gnd**2}
     got = sorted(zip(length, a), key=lambda t: t[0])
-    want = sorted([(2 * d_dir, expect[(d_dir, d_dir)]), (d_dir + d_gnd, expect[(d_dir, d_gnd)]),
-                   (d_dir + d_gnd, expect[(d_dir, d_gnd)]), (2 * d_gnd, expect[(d_gnd, d_gnd)])], key=lambda t: t[0])
+    assert sc.radar.n_channels == 1
+    want = sorted([(2 * d_dir, expect[(d_dir, d_dir)]), (d_dir + d_gnd, 2 * expect[(d_dir, d_gnd)]),
+                   (2 * d_gnd, expect[(d_gnd, d_gnd)])], key=lambda t: t[0])
+    assert len(got) == 3
     for (lg, ag), (lw, aw) in zip(got, want):
         assert lg == pytest.approx(lw, abs=1e-9)
         assert abs(ag - aw) <= 1e-12 * abs(aw) + 1e-300
@@ -82,7 +86,8 @@ def test_a_corner_of_two_walls_gives_the_second_order_path():
     """Two metal walls meeting at a right angle ahead: the leg radar -> wall A -> wall B ->
     target has the length to the radar's image in A then B, and the coefficient of each
     bounce (metal: -1 for the TE field a vertical wall sees); with the other leg direct it
-    is one path, and its reverse another, of the same length and amplitude."""
+    is one path, and its reverse another of the same length and amplitude (for one channel,
+    one path of twice the amplitude)."""
     env = {"walls": [{"position_m": [6.0, 2.0, 1.5], "size_m": [12.0, 3.0], "material": "metal"},
                      {"position_m": [12.0, -2.0, 1.5], "size_m": [8.0, 3.0], "orientation_deg": [90, 0, 0],
                       "material": "metal"}]}
@@ -94,7 +99,7 @@ def test_a_corner_of_two_walls_gives_the_second_order_path():
                  np.array([12.0, -2.0, 1.5]), np.array([1.0, 0.0, 0.0]))
     d_dir, d_2 = np.linalg.norm(pos - radar), np.linalg.norm(pos - img)
     hits = np.isclose(length, d_dir + d_2, atol=1e-9)
-    assert hits.sum() == 2  # transmit via the corner, receive direct; and the reverse
+    assert hits.sum() == 1  # transmit via the corner, receive direct, and the reverse: one path of twice it
     # the reflection points by unfolding: on B where the line target -> image crosses x = 12,
     # on A where the line from there to the radar's image in A crosses y = 2
     img_a = radar * [1, 1, 1] + [0, 2 * (2.0 - radar[1]), 0]
@@ -108,7 +113,7 @@ def test_a_corner_of_two_walls_gives_the_second_order_path():
     cos_b = abs(q2[0] - q1[0]) / np.linalg.norm(q2 - q1)  # on B (normal x)
     # both TE: the field is vertical, the walls vertical, the plane of incidence horizontal
     gamma = fresnel_half_space(eps, cos_a, "TE") * fresnel_half_space(eps, cos_b, "TE")
-    np.testing.assert_allclose(a[hits], radar_scale(sc) * gamma / (d_dir * d_2), rtol=1e-9)
+    np.testing.assert_allclose(a[hits], 2 * radar_scale(sc) * gamma / (d_dir * d_2), rtol=1e-9)
 
 
 def test_brewster_angle_on_a_lossless_dielectric_ground():
@@ -207,3 +212,14 @@ def test_analytic_refuses_meshes_naming_the_backend():
         fs.scene_from_dict({"radar": RADAR, "frames": 1, "backend": "analytic",
                             "environment": {"meshes": [{"file": "car.ply", "units": "m", "material": "metal"}]}})
     assert str(exc.value).startswith("backend")
+
+
+def test_a_multichannel_radar_keeps_the_reverse_paths_apart():
+    """With several virtual channels the two cross paths reach the array along different
+    directions, so they stay two paths (the same delay at the array's centre)."""
+    radar = {"preset": "openradar-xwr", "position_m": [0.0, 0.0, 1.0]}
+    sc = fs.scene_from_dict({"radar": radar, "frames": 1, "backend": "analytic", "targets": [point((5.0, 0.5, 0.6))],
+                             "noise": {"thermal": False}, "environment": {"ground": {"material": "concrete"}}})
+    assert sc.radar.n_channels > 1
+    p = backend_for(sc).paths(sc, 0.0, np.zeros((sc.radar.n_tx, 1)), include_static=False).paths
+    assert np.count_nonzero(np.abs(p.amplitude[0, 0]) > 0) == 4

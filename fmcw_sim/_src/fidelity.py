@@ -127,7 +127,19 @@ def rd_direct_spectra(scene: Scene, frame: int, backend: Backend, label_paths: P
     the middle chirp) saves evaluating the kinematics again.
     """
     tones, visible = rd_direct_tones(scene, frame, backend, label_paths)
-    return _tone_spectrum(scene, tones), visible
+    static = backend.static_cube(scene)
+    spec = _tone_spectrum(scene, tones)
+    return (spec if static is None else spec + static_spectrum(scene, static)), visible
+
+
+def static_spectrum(scene: Scene, cube: np.ndarray) -> np.ndarray:
+    """The RD spectrum of the static paths' IF samples (n_channels, 1, n_samples), the same at
+    every chirp: what rd-direct adds for them (exact: they do not move), one FFT a frame
+    instead of every static path's window response."""
+    radar = scene.radar
+    tiled = np.broadcast_to(cube, (cube.shape[0], radar.chirps_per_frame, cube.shape[-1]))
+    return range_doppler_spectrum(tiled, window_name=radar.window, sampling=radar.sampling,
+                                  range_bins=radar.range_bins).astype(_dtype(scene))
 
 
 @dataclass(frozen=True)
@@ -175,8 +187,8 @@ def rd_direct_tones(scene: Scene, frame: int, backend: Backend, label_paths: Pat
         lp = label_paths.paths
         tau, fd, a = lp.delay_s[:, i], lp.doppler_hz[:, i], lp.amplitude[:, i]
         visible = label_paths.visible
-    else:  # every path at the middle chirp, static ones included (they sit at zero Doppler)
-        ps = backend.paths(scene, frame * radar.frame_period_s, mid_chirp_offsets_s(radar))
+    else:  # every moving path at the middle chirp (the static ones: `static_spectrum`)
+        ps = backend.paths(scene, frame * radar.frame_period_s, mid_chirp_offsets_s(radar), include_static=False)
         p = ps.paths
         tau, fd, a = p.delay_s[:, 0], p.doppler_hz[:, 0], p.amplitude[:, 0]  # (n_ch, n_paths)
         visible = ps.visible
@@ -211,7 +223,8 @@ def front_end_tones(scene: Scene) -> Tones | None:
     return out
 
 
-def rd_direct_impaired(scene: Scene, clean: np.ndarray, tones: Tones, rng: np.random.Generator) -> np.ndarray:
+def rd_direct_impaired(scene: Scene, clean: np.ndarray, tones: Tones, rng: np.random.Generator,
+                       static: np.ndarray | None = None) -> np.ndarray:
     r"""The noisy spectrum of an ``rd-direct`` frame through the scene's front end, without IF samples.
 
     Leakage and the DC offset enter as the tones they are (`front_end_tones`); IQ imbalance
@@ -235,12 +248,16 @@ def rd_direct_impaired(scene: Scene, clean: np.ndarray, tones: Tones, rng: np.ra
         phi = np.deg2rad(imp.iq_imbalance.phase_deg)
         k1, k2 = (1.0 + g * np.exp(-1j * phi)) / 2.0, (1.0 - g * np.exp(1j * phi)) / 2.0
         noisy = k1 * noisy + k2 * _tone_spectrum(scene, all_tones.conj())
+        if static is not None:  # the static returns' image
+            noisy = noisy + k2 * static_spectrum(scene, np.conj(static))
         noise_w *= abs(k1) ** 2 + abs(k2) ** 2
         all_tones = Tones(np.concatenate([k1 * all_tones.amplitude, k2 * np.conj(all_tones.amplitude)], axis=1),
                           *(np.concatenate([x, -x], axis=1) for x in (all_tones.phase0, all_tones.mu, all_tones.nu)))
     if imp.adc is not None:
         # power per sample of the input: tones' powers add (incoherently over the chirp), mean over channels
         p_in = noise_w + float(np.mean(np.sum(np.abs(all_tones.amplitude) ** 2, axis=1)))
+        if static is not None:  # the static returns' power per sample
+            p_in += float(np.mean(np.abs(static) ** 2))
         per_channel = p_in if radar.sampling == "real" else p_in / 2.0  # I and Q each
         full = full_scale_amplitude(imp.adc.full_scale_dbm)
         peak = float(np.max(np.sum(np.abs(all_tones.amplitude), axis=1))) * (np.sqrt(2.0) if radar.sampling == "real"
@@ -441,10 +458,13 @@ def frame_signals(scene: Scene, frame: int, level: str, *, sequence: int = 0, ba
     kw = dict(window_name=radar.window, sampling=radar.sampling, range_bins=radar.range_bins)
     if level == "rd-direct":
         tones, visible = rd_direct_tones(scene, frame, backend, label_paths)
+        static = backend.static_cube(scene)
         clean = _tone_spectrum(scene, tones)
+        if static is not None:
+            clean = clean + static_spectrum(scene, static)
         noisy = clean
         if scene.impairments is not None and scene.impairments.any:
-            noisy = rd_direct_impaired(scene, clean, tones, frame_rng(scene.seed, sequence, frame))
+            noisy = rd_direct_impaired(scene, clean, tones, frame_rng(scene.seed, sequence, frame), static=static)
         elif scene.noise.thermal:
             noisy = clean + spectral_noise(clean.shape, noise_power_w=radar.noise_power_w,
                                            n_chirps=radar.chirps_per_frame, n_samples=radar.samples_per_chirp,

@@ -178,15 +178,32 @@ class LegType:
     image: np.ndarray
 
 
+def _corners(refl: Reflectors, i: int) -> np.ndarray:
+    hu, hv = refl.hu[i] * refl.u[i], refl.hv[i] * refl.v[i]
+    return refl.centre[i] + np.array([hu + hv, hu - hv, -hu + hv, -hu - hv])
+
+
+def _faces_part_of(refl: Reflectors, i: int, j: int) -> bool:
+    """Whether any part of rectangle j lies on reflector i's reflecting side."""
+    d = (_corners(refl, j) - refl.centre[i]) @ refl.n[i]
+    return bool(np.any(np.abs(d) > 1e-9)) if refl.two_sided[i] else bool(np.any(d > 1e-9))
+
+
 def leg_types(refl: Reflectors, radar_pos: np.ndarray, max_bounces: int = 2) -> list[LegType]:
-    """Every leg with 1..max_bounces reflections (consecutive reflectors distinct)."""
+    """Every leg with 1..max_bounces reflections (consecutive reflectors distinct) that can
+    exist for some end point: the radar in front of its first reflector (a box face seen
+    from behind reflects nothing), and each reflector of a pair with part of the other in
+    front of it (a ray between them leaves one's front and meets the other's)."""
     out = []
+    sees = [bool(_same_side(refl, i, radar_pos[None], radar_pos[None])[0]) for i in range(refl.count)]
     for i in range(refl.count):
+        if not sees[i]:
+            continue
         img = mirror(radar_pos, refl.centre[i], refl.n[i])
         out.append(LegType((i,), img))
         if max_bounces >= 2:
             for j in range(refl.count):
-                if j != i:
+                if j != i and _faces_part_of(refl, i, j) and _faces_part_of(refl, j, i):
                     out.append(LegType((i, j), mirror(img, refl.centre[j], refl.n[j])))
     return out
 
@@ -236,13 +253,45 @@ def _visible(occ: Occluders, vertices: list[np.ndarray], ok: np.ndarray) -> np.n
     return out
 
 
+def _co_pol(k: np.ndarray, pol: np.ndarray) -> np.ndarray:
+    """The antenna's field direction for rays along k (m, 3): its polarisation vector
+    projected normal to the ray, normalised (a V field along the ray's theta direction)."""
+    e = pol - np.sum(pol * k, axis=-1, keepdims=True) * k
+    n = np.linalg.norm(e, axis=-1, keepdims=True)
+    return np.where(n > 1e-12, e / np.maximum(n, 1e-12), 0.0)
+
+
 def leg_coefficient(refl: Reflectors, leg: LegType, vertices: list[np.ndarray], wavelength_m: float, pol: str
                     ) -> np.ndarray:
-    """The product of the leg's reflection coefficients at its vertices (m,)."""
-    coef = np.ones(vertices[0].shape[0], complex)
-    for k, i in enumerate(leg.order):
-        coef = coef * reflection_coefficient(refl, i, vertices[k + 1] - vertices[k], wavelength_m, pol)
-    return coef
+    """The leg's field coefficient (m,): the antenna's field followed through each bounce as
+    a vector, split at each into its TE part (along s = k_in x n) and its TM part (along
+    s x k_in before, s x k_out after: the ITU-R P.2040 basis, in which the two coefficients
+    agree at normal incidence), each scaled by its slab coefficient and sqrt(1 - S^2); at the
+    end, its projection on the antenna's field direction for the last segment. A vertical
+    field on the ground is TM, on a vertical wall TE; a ray that meets a wall from above
+    (after a ground bounce) is split between the two."""
+    e_pol = _polarization_vector(pol)
+    k = [None] * (len(vertices) - 1)
+    for s in range(len(vertices) - 1):
+        d = vertices[s + 1] - vertices[s]
+        k[s] = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-15)
+    field = _co_pol(k[0], e_pol)
+    for b, i in enumerate(leg.order):
+        k_in, k_out, n = k[b], k[b + 1], refl.n[i]
+        s = np.cross(k_in, n)
+        ns = np.linalg.norm(s, axis=-1, keepdims=True)
+        other = np.cross(k_in, np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0]))
+        s = np.where(ns > 1e-9, s / np.maximum(ns, 1e-15), other / np.linalg.norm(other, axis=-1, keepdims=True))
+        p_in, p_out = np.cross(s, k_in), np.cross(s, k_out)
+        cos_i = np.abs(np.sum(k_in * n, axis=-1))
+        kw = dict(thickness_m=float(refl.thickness[i]), wavelength_m=wavelength_m)
+        r_te = slab_reflection(complex(refl.eps[i]), cos_i, polarization="TE", **kw)
+        r_tm = slab_reflection(complex(refl.eps[i]), cos_i, polarization="TM", **kw)
+        rough = math.sqrt(max(0.0, 1.0 - refl.scattering[i] ** 2))
+        e_s = np.sum(field * s, axis=-1, keepdims=True)
+        e_p = np.sum(field * p_in, axis=-1, keepdims=True)
+        field = rough * (r_te[..., None] * e_s * s + r_tm[..., None] * e_p * p_out)
+    return np.sum(field * _co_pol(k[-1], e_pol), axis=-1)
 
 
 @lru_cache(maxsize=8)
@@ -304,15 +353,18 @@ def multipath_paths(scene, positions: np.ndarray, velocities: np.ndarray, rcs: n
             both = np.flatnonzero(ok_a & ok_b)
             if both.size == 0:
                 continue
-            pairs = [(leg_a, coef_a, leg_b, coef_b)]
+            pairs = [(leg_a, coef_a, leg_b, coef_b, 1.0)]
             if leg_a is not leg_b:  # the reverse pair (transmit via b, receive via a) is another path
-                pairs.append((leg_b, coef_b, leg_a, coef_a))
-            for l_tx, c_tx, l_rx, c_rx in pairs:
+                if radar.n_channels == 1:  # the same delay, Doppler, amplitude (reciprocity): one of twice it
+                    pairs = [(leg_a, coef_a, leg_b, coef_b, 2.0)]
+                else:  # the virtual channels see the two along different directions
+                    pairs.append((leg_b, coef_b, leg_a, coef_a, 1.0))
+            for l_tx, c_tx, l_rx, c_rx, weight in pairs:
                 ct = None if c_tx is None else c_tx[both]
                 cr = None if c_rx is None else c_rx[both]
                 a, tau, fd = _pair(scene, positions[:, :, both], velocities[:, :, both], rcs[:, :, both],
                                    l_tx, ct, l_rx, cr, radar_pos, p_ref[both], d_tx, d_rx, scale)
-                amps.append(a)
+                amps.append(a * weight)
                 taus.append(tau)
                 fds.append(fd)
     reached = np.zeros(n, bool)

@@ -37,7 +37,7 @@ def label_paths(scene: Scene, frame: int, *, environment: bool = True) -> PathSe
         Paths at `label_offsets_s` after the frame start."""
     radar = scene.radar
     return (_ANALYTIC if environment else _DIRECT).paths(scene, frame * radar.frame_period_s, label_offsets_s(radar),
-                                                         state_index=label_mid_index(radar))
+                                                         state_index=label_mid_index(radar), include_static=False)
 
 
 def frame_labels(scene: Scene, *, frame: int, sequence: int = 0, paths: PathSet | None = None,
