@@ -336,11 +336,13 @@ def multipath_paths(scene, positions: np.ndarray, velocities: np.ndarray, rcs: n
     # which legs reach each scatterer (direct: unless blocked)
     direct_ok = _visible(occ, [np.broadcast_to(radar_pos, p_ref.shape), p_ref], np.ones(n, bool))
     found = [(None, direct_ok, None)]
+    first = {None: _unit(p_ref - radar_pos)}  # each leg's direction from the radar to its first vertex
     for leg in legs:
         ok, verts = leg_vertices(refl, leg, radar_pos, p_ref)
         ok = _visible(occ, verts, ok)
         if ok.any():
             found.append((leg, ok, leg_coefficient(refl, leg, verts, lam, pol)))
+            first[leg.order] = _unit(verts[1] - radar_pos)
     tx, rx = radar.antenna_positions_m()
     d_tx, d_rx = tx - radar_pos, rx - radar_pos
     scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear * lam / (4.0 * math.pi) ** 1.5
@@ -362,8 +364,10 @@ def multipath_paths(scene, positions: np.ndarray, velocities: np.ndarray, rcs: n
             for l_tx, c_tx, l_rx, c_rx, weight in pairs:
                 ct = None if c_tx is None else c_tx[both]
                 cr = None if c_rx is None else c_rx[both]
+                dep = first[None if l_tx is None else l_tx.order][both]
+                arr = first[None if l_rx is None else l_rx.order][both]
                 a, tau, fd = _pair(scene, positions[:, :, both], velocities[:, :, both], rcs[:, :, both],
-                                   l_tx, ct, l_rx, cr, radar_pos, p_ref[both], d_tx, d_rx, scale)
+                                   l_tx, ct, l_rx, cr, radar_pos, dep, arr, d_tx, d_rx, scale)
                 amps.append(a * weight)
                 taus.append(tau)
                 fds.append(fd)
@@ -391,19 +395,14 @@ def _leg_geometry(leg, pos, vel, radar_pos):
     return length, rate
 
 
-def _first_direction(refl: Reflectors, leg, p_ref: np.ndarray, radar_pos: np.ndarray) -> np.ndarray:
-    """Unit direction (m, 3) from the radar to the leg's first vertex at the reference instant."""
-    if leg is None:
-        d = p_ref - radar_pos
-    else:
-        _, verts = leg_vertices(refl, leg, radar_pos, p_ref)
-        d = verts[1] - radar_pos
+def _unit(d: np.ndarray) -> np.ndarray:
     return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
 
 
-def _pair(scene, pos, vel, rcs, l_tx, c_tx, l_rx, c_rx, radar_pos, p_ref, d_tx, d_rx, scale):
+def _pair(scene, pos, vel, rcs, l_tx, c_tx, l_rx, c_rx, radar_pos, dep, arr, d_tx, d_rx, scale):
+    """One (transmit leg, receive leg) path of every scatterer given: amplitude, delay and
+    Doppler per virtual channel; ``dep``, ``arr`` the legs' directions at the radar (m, 3)."""
     radar = scene.radar
-    refl, _, _ = scene_geometry(scene)
     d1, r1 = _leg_geometry(l_tx, pos, vel, radar_pos)
     d2, r2 = _leg_geometry(l_rx, pos, vel, radar_pos)
     lam = radar.wavelength_m
@@ -411,7 +410,6 @@ def _pair(scene, pos, vel, rcs, l_tx, c_tx, l_rx, c_rx, radar_pos, p_ref, d_tx, 
     amp = scale * np.sqrt(np.maximum(rcs, 0.0)) / (np.maximum(d1, floor) * np.maximum(d2, floor))
     coef = (1.0 if c_tx is None else c_tx) * (1.0 if c_rx is None else c_rx)
     amp = amp * coef
-    dep, arr = _first_direction(refl, l_tx, p_ref, radar_pos), _first_direction(refl, l_rx, p_ref, radar_pos)
     g_dep, g_arr = radar.pattern_gain(dep), radar.pattern_gain(arr)
     if g_dep is not None:
         amp = amp * np.sqrt(g_dep * g_arr)

@@ -131,8 +131,10 @@ def render_frame(scene: Scene, frame: int, *, sequence: int = 0, with_adc: bool 
         raise ConfigError("fidelity", "rd-direct renders maps without an IF cube; to store IF cubes use frame, "
                           "chirp or sample")
     backend = backend or backend_for(scene)
-    analytic = isinstance(backend, AnalyticBackend) and backend.environment  # its label paths are rd-direct's too
-    labelled = label_paths(scene, frame, environment=analytic)
+    # the analytic backend's label paths are rd-direct's paths too (the environment's
+    # included); at the cube levels the labels need the targets' direct paths only
+    analytic = isinstance(backend, AnalyticBackend) and level == "rd-direct"
+    labelled = label_paths(scene, frame, environment=analytic and backend.environment)
     sig = frame_signals(scene, frame, level, sequence=sequence, backend=backend,
                         label_paths=labelled if analytic else None)
     rd_clean = power_db(sig.spec_clean)  # (n_doppler, range_bins)
