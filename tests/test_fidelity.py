@@ -133,10 +133,12 @@ def test_the_sample_level_bounds_its_working_memory(monkeypatch):
     np.testing.assert_array_equal(blocked, whole)
 
 
-def test_backend_auto_takes_the_ray_tracer_exactly_for_a_scene_with_an_environment(monkeypatch):
-    """``backend: auto`` resolves to the ray tracer when the scene has a (non-empty)
-    environment and to the analytic backend in free space (an empty environment is free
-    space); a backend set in the scene is kept, and the reasons say which rule chose.
+def test_backend_auto_takes_the_ray_tracer_where_the_image_method_cannot_serve(monkeypatch):
+    """``backend: auto`` resolves to the analytic backend in free space (an empty
+    environment is free space) and for an environment of planes, boxes and cylinders when
+    the image method's measured error meets the scene's tolerance; to the ray tracer for a
+    tighter tolerance (or meshes); a backend set in the scene is kept, and the reasons say
+    which rule chose.
     The ray tracer is built on the scene's ``raytrace.device``; its import is replaced
     here by a recorder, so that the test needs no Sionna."""
     from fmcw_sim._src import resolution
@@ -145,15 +147,18 @@ def test_backend_auto_takes_the_ray_tracer_exactly_for_a_scene_with_an_environme
     base = {"radar": {"preset": "tef810x-paper"}, "frames": 1}
     ground = {"ground": {"material": "concrete"}}
     free = fs.scene_from_dict(base)
-    env = fs.scene_from_dict({**base, "environment": ground, "raytrace": {"device": "cpu"}})
+    env = fs.scene_from_dict({**base, "environment": ground, "raytrace": {"device": "cpu"}, "tolerance_db": 0.1})
     empty = fs.scene_from_dict({**base, "environment": {}})
     assert resolution.resolve_backend(free) == ("analytic", "auto: free space")
     assert resolution.resolve_backend(empty) == ("analytic", "auto: free space")
-    assert resolution.resolve_backend(env) == ("raytrace", "auto: the scene has an environment")
+    tight = resolution.resolve_backend(env)
+    assert tight[0] == "raytrace" and "below the image method's measured" in tight[1]
+    loose = resolution.resolve_backend(env.with_overrides(tolerance_db=resolution.IMAGE_METHOD_ERROR_DB))
+    assert loose[0] == "analytic" and "the image method renders this environment" in loose[1]
     set_ = fs.scene_from_dict({**base, "backend": "raytrace"})
     assert resolution.resolve_backend(set_) == ("raytrace", "set in the scene")
     res = fs.resolve(env.with_overrides(fidelity="auto"))
-    assert res.backend == "raytrace" and res.backend_reason == "auto: the scene has an environment"
+    assert res.backend == "raytrace" and res.backend_reason == tight[1]
     assert res.retrace_every_chirps >= 1
     devices = []
     monkeypatch.setattr(rt, "import_sionna", devices.append)

@@ -391,7 +391,7 @@ def test_randomised_dataset_over_ground(tmp_path):
     cfg = dataset_config_from_dict({
         "radar": RADAR, "frames": 1, "n_sequences": 3, "seed": 4, "objects": {"min": 1, "max": 1},
         "class_mix": {"pedestrian": 1.0}, "start_range_m": {"uniform": [3.0, 8.0]}, "fidelity": "auto",
-        "environment": {"ground": {"material": "concrete"}},
+        "backend": "raytrace", "environment": {"ground": {"material": "concrete"}},
         "raytrace": {"retrace_every_chirps": 128, "clutter": False, "samples_per_point": 1000}})
     out = render_dataset_to_file(cfg, tmp_path / "d.h5")
     ds = fs.read_dataset(out)

@@ -44,22 +44,37 @@ class Resolution:
         return "; ".join(parts)
 
 
+#: the image method's error on the target region against the ray tracer (mean |dB| of the
+#: clean map over the targets' boxes at chirp; the 95th percentile over 50 drawn streets and
+#: the shipped environment scenes, `python benchmarks/analytic_multipath.py`, 2026-12-22)
+IMAGE_METHOD_ERROR_DB = 0.3
+
+
 def resolve_backend(scene: Scene) -> tuple[str, str]:
-    """The backend a scene renders with, and why: ``auto`` takes the ray tracer exactly
-    when the scene has an environment (free space needs no ray tracer)."""
+    """The backend a scene renders with, and why. ``auto``: free space is analytic; an
+    environment of planes, boxes and cylinders is analytic (the image method) when its
+    measured error against the ray tracer, `IMAGE_METHOD_ERROR_DB`, meets the scene's
+    ``tolerance_db``; meshes, or a tighter tolerance, take the ray tracer."""
     env = scene.environment
     has_env = env is not None and not env.is_empty
     if scene.backend != "auto":
         return scene.backend, "set in the scene"
-    if has_env:
-        return "raytrace", "auto: the scene has an environment"
-    return "analytic", "auto: free space"
+    if not has_env:
+        return "analytic", "auto: free space"
+    if env.meshes:
+        return "raytrace", "auto: the environment has meshes, which only the ray tracer renders"
+    if scene.tolerance_db >= IMAGE_METHOD_ERROR_DB:
+        return "analytic", (f"auto: the image method renders this environment of planes, boxes and cylinders "
+                            f"within {IMAGE_METHOD_ERROR_DB:g} dB of the ray tracer (measured) <= tolerance_db "
+                            f"{scene.tolerance_db:g} dB")
+    return "raytrace", (f"auto: tolerance_db {scene.tolerance_db:g} dB is below the image method's measured "
+                        f"{IMAGE_METHOD_ERROR_DB:g} dB against the ray tracer")
 
 
 def backend_for(scene: Scene) -> Backend:
-    """The backend a scene renders with (``backend: auto`` resolved): the ray tracer only
-    for a scene that asks for it or has an environment. Sionna RT is imported then, and
-    never for a free-space scene with the analytic backend.
+    """The backend a scene renders with (``backend: auto`` resolved, `resolve_backend`): the
+    ray tracer only for a scene that asks for it or needs it. Sionna RT is imported then,
+    and never for a scene the analytic backend renders.
 
     Parameters
     ----------

@@ -2,8 +2,9 @@
 
 A scene names a radar (a preset with optional overrides, or every field), the number
 of frames, a seed, the targets, the noise, the backend (what computes the paths:
-``analytic`` free space or ``raytrace`` through an ``environment``; ``auto`` picks
-the ray tracer exactly when there is an environment) and the fidelity level (how
+``analytic``, free space or an environment of planes, boxes and cylinders by the image
+method, or ``raytrace`` through any ``environment``; ``auto`` picks the ray tracer where
+the image method cannot serve) and the fidelity level (how
 finely time is sampled)::
 
     radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
