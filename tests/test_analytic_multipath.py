@@ -223,3 +223,34 @@ def test_a_multichannel_radar_keeps_the_reverse_paths_apart():
     assert sc.radar.n_channels > 1
     p = backend_for(sc).paths(sc, 0.0, np.zeros((sc.radar.n_tx, 1)), include_static=False).paths
     assert np.count_nonzero(np.abs(p.amplitude[0, 0]) > 0) == 4
+
+
+def test_extremes_stay_finite_and_labelled():
+    """The radar inside a box (every path blocked: a clean map of nothing, the target
+    unlabelled), a wall through the radar, a target behind a wall (its truth row kept, no
+    box): finite maps, no warning; more reflectors than the image method takes is an error
+    naming the environment, and auto takes the ray tracer for them."""
+    import warnings
+
+    from fmcw_sim._src.resolution import resolve_backend
+
+    tgt = [point((5.0, 0.0, 1.0), (-1.0, 0.0, 0.0))]
+    cases = {"inside a box": {"boxes": [{"position_m": [0, 0, 1], "size_m": [2, 2, 2], "material": "metal"}]},
+             "wall through the radar": {"walls": [{"position_m": [0, 0, 1], "size_m": [4, 3],
+                                                   "orientation_deg": [90, 0, 0], "material": "concrete"}]},
+             "behind a wall": {"walls": [{"position_m": [3, 0, 1], "size_m": [4, 3], "orientation_deg": [90, 0, 0],
+                                          "material": "concrete"}]}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name, env in cases.items():
+            f = fs.render_frame(scene(tgt, env, noise={"thermal": True}), 0)
+            assert np.isfinite(f.rd_db).all() and np.isfinite(f.rd_clean_db).all(), name
+            assert f.targets.shape[0] == 1
+            if name != "wall through the radar":
+                assert f.boxes.shape[0] == 0, name
+    many = {"boxes": [{"position_m": [5, 2 + 3 * i, 1], "size_m": [1, 1, 1], "material": "metal"} for i in range(22)]}
+    with pytest.raises(ConfigError, match="at most 128") as exc:
+        scene(tgt, many)
+    assert str(exc.value).startswith("environment")
+    auto = fs.scene_from_dict({"radar": RADAR, "frames": 1, "environment": many})
+    assert resolve_backend(auto)[0] == "raytrace"

@@ -57,6 +57,9 @@ MESH_EXTENT_M = (0.01, 2000.0)
 #: the most walls, boxes, cylinders or meshes an environment holds, each (the ray tracer
 #: builds one Sionna object per entry; a street needs tens)
 MAX_OBJECTS = 500
+#: the most flat reflectors the image method takes (its second order enumerates every
+#: ordered pair: 128 reflectors are 16 256 legs; a drawn street has about 30)
+MAX_IMAGE_REFLECTORS = 128
 
 
 class _Strict(BaseModel):
@@ -155,6 +158,12 @@ class Environment(_Strict):
     cylinders: tuple[Cylinder, ...] = Field(default=(), max_length=MAX_OBJECTS)
     meshes: tuple[MeshObject, ...] = Field(default=(), max_length=MAX_OBJECTS)
     materials: dict[StrictStr, CustomMaterial] = {}
+
+    @property
+    def n_reflectors(self) -> int:
+        """Flat reflectors the image method sees: the ground, each wall, each box's six faces,
+        each cylinder's face toward the radar."""
+        return (self.ground is not None) + len(self.walls) + 6 * len(self.boxes) + len(self.cylinders)
 
     @property
     def is_empty(self) -> bool:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from .backend import AnalyticBackend, Backend
 from .prediction import LEVELS, predict_errors
 from .raytrace.backend import RaytraceBackend, retrace_choice
+from .environment import MAX_IMAGE_REFLECTORS
 from .scene import Scene, rd_direct_adc_problem_of
 
 
@@ -63,6 +64,9 @@ def resolve_backend(scene: Scene) -> tuple[str, str]:
         return "analytic", "auto: free space"
     if env.meshes:
         return "raytrace", "auto: the environment has meshes, which only the ray tracer renders"
+    if env.n_reflectors > MAX_IMAGE_REFLECTORS:
+        return "raytrace", (f"auto: {env.n_reflectors} flat reflectors, more than the image method's "
+                            f"{MAX_IMAGE_REFLECTORS}")
     if scene.tolerance_db >= IMAGE_METHOD_ERROR_DB:
         return "analytic", (f"auto: the image method renders this environment of planes, boxes and cylinders "
                             f"within {IMAGE_METHOD_ERROR_DB:g} dB of the ray tracer (measured) <= tolerance_db "

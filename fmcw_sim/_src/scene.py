@@ -38,7 +38,7 @@ from .types import Number
 
 from .errors import ConfigError, FieldValueError, from_pydantic
 from .radar import RadarConfig, radar_from_dict
-from .environment import Environment, mesh_world
+from .environment import MAX_IMAGE_REFLECTORS, Environment, mesh_world
 from .materials import material_properties
 from .targets import TARGET_TYPES, PointTarget, Target
 
@@ -591,6 +591,10 @@ def _check_environment(scene: Scene) -> Scene:
     if scene.backend == "analytic" and env.meshes:
         raise ConfigError("backend", "'analytic' renders an environment of planes, boxes and cylinders by the "
                           "image method; environment.meshes need backend: raytrace (or auto)")
+    if scene.backend == "analytic" and env.n_reflectors > MAX_IMAGE_REFLECTORS:
+        raise ConfigError("environment", f"has {env.n_reflectors} flat reflectors (the ground, walls, 6 faces a "
+                          f"box, a face a cylinder); the image method takes at most {MAX_IMAGE_REFLECTORS} (its "
+                          "second order enumerates every pair); use backend: raytrace (or auto)")
     f_hz = scene.radar.carrier_frequency_hz
     for field, obj in env.surfaces():
         try:
