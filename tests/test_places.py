@@ -189,3 +189,18 @@ def test_info_says_how_many_places_a_config_gives(capsys):
     cfg = fs.load_dataset_config(SCENES / "streets_dataset.yaml")
     assert cfg.n_places == 200 and len({cfg.sequence_scene(5 * p).environment.model_dump_json()
                                         for p in range(20)}) == 20
+
+
+def test_drawn_streets_render_reproducibly_at_the_analytic_levels(tmp_path):
+    """render-dataset of drawn streets with the image method: the same seed gives the same
+    bytes in every table (maps, clean maps, boxes, truths, scenes; the timing attributes
+    differ), another seed other places and other maps."""
+    cfg = fs.load_dataset_config(SCENES / "streets_dataset.yaml").with_overrides(
+        n_sequences=2, frames=1, sequences_per_place=1, backend="analytic", fidelity="rd-direct")
+    runs = []
+    for name, c in (("a", cfg), ("b", cfg), ("c", cfg.with_overrides(seed=cfg.seed + 1))):
+        d = fs.read_dataset(fs.render_dataset_to_file(c, tmp_path / f"{name}.h5"))
+        runs.append((d.rd_db.tobytes(), d.rd_clean_db.tobytes(), d.boxes.tobytes(), d.targets.tobytes(),
+                     tuple(d.sequences["scene"])))
+    assert runs[0] == runs[1]
+    assert runs[0][0] != runs[2][0] and runs[0][4] != runs[2][4]
