@@ -167,6 +167,10 @@ def main() -> None:
               f"{100 * matched:.1f} % of all | {max(r['dl'] for r in st):.1e} (max) | "
               f"{max(r['dfd'] for r in st):.2f} (max) | {med('median'):.3f} / {med('p95'):.3f} | "
               f"{100 * med('within1'):.1f} % | {med('box_db'):.3f} / {med('map_db'):.3f} |")
+        box = np.asarray([r["box_db"] for r in st] + [r["box_db"] for _, r in rows[:len(SHIPPED)]])
+        box = box[np.isfinite(box)]
+        print(f"\nmap error over the targets' boxes, every scene: median {np.median(box):.3f}, 95th percentile "
+              f"{np.percentile(box, 95):.3f}, max {box.max():.3f} dB (resolution.IMAGE_METHOD_ERROR_DB)")
     print(f"\naccuracy over {len(scenes)} scenes in {time.perf_counter() - t0:.0f} s")
     if args.cost_sequences:
         c = cost(args.cost_sequences, args.frames)

@@ -233,6 +233,23 @@ class AnalyticBackend:
                                                                                 st.doppler_hz))))
         return PathSet(Paths.concatenate(parts, radar.n_channels, dt.shape[1]), owners, visible, states)
 
+    def static_paths(self, scene: Scene) -> Paths | None:
+        """The environment's static paths (n_channels, 1, n), or None in free space.
+
+        Parameters
+        ----------
+        scene : Scene
+
+        Returns
+        -------
+        Paths or None
+        """
+        if not self.environment or scene.environment is None or scene.environment.is_empty:
+            return None
+        from .images import static_paths
+
+        return static_paths(scene)
+
     def static_cube(self, scene: Scene) -> np.ndarray | None:
         """IF samples of the environment's static returns (image method: every specular
         return of up to two bounces, the rough surfaces' diffuse clutter), or None in free

@@ -39,6 +39,7 @@ import numpy as np
 from scipy import constants
 
 from .backend import Backend, PathSet
+from .core.paths import Paths
 from .core.impairments import (full_scale_amplitude, iq_imbalance, phase_noise_spectrum, quantization_error_power,
                                quantize, residual_phase, residual_phase_variance)
 from .core.processing import power_db, range_doppler_spectrum
@@ -67,7 +68,15 @@ def _radar_kw(radar) -> dict:
 def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[np.ndarray, frozenset | None]:
     """Noise-free IF cube (n_channels, n_chirps, n_samples) of one frame at a cube level,
     and the targets the backend's paths reached (None: all)."""
+    x, visible, _ = _frame_cube(scene, frame, level, backend)
+    return x, visible
+
+
+def _frame_cube(scene: Scene, frame: int, level: str, backend: Backend):
+    """`frame_cube`, and the moving paths at the chirp starts when the level asked for
+    exactly those (chirp, frame; None at sample), for the phase-noise step to reuse."""
     radar = scene.radar
+    at_chirps = None
     t0 = frame * radar.frame_period_s
     kw = _radar_kw(radar)
     if level == "chirp":
@@ -75,13 +84,13 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
         p = ps.paths
         x = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
                           dtype=_dtype(scene), **kw)
-        visible = ps.visible
+        visible, at_chirps = ps.visible, p
     elif level == "frame":
         ps = backend.paths(scene, t0, include_static=False)
         p = ps.paths
         x = synthesize_if_frame(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
                                 dtype=_dtype(scene), **kw)
-        visible = ps.visible
+        visible, at_chirps = ps.visible, p
     elif level == "sample":
         n_tx, n_ch = radar.n_tx, radar.n_channels
         n_c, n_s = radar.chirps_per_frame, radar.samples_per_chirp
@@ -115,7 +124,7 @@ def frame_cube(scene: Scene, frame: int, level: str, backend: Backend) -> tuple[
         x = x + static.astype(x.dtype, copy=False)
     if scene.precision == "float32":
         x = x.astype(np.float32 if radar.sampling == "real" else np.complex64)
-    return x, visible
+    return x, visible, at_chirps
 
 
 def rd_direct_spectra(scene: Scene, frame: int, backend: Backend, label_paths: PathSet | None = None
@@ -283,17 +292,34 @@ def frame_cubes(scene: Scene, frame: int, level: str, *, sequence: int = 0, back
     the scene has none) drawn from the frame's own stream (seed, sequence, frame), and
     the targets the paths reached (None: all)."""
     radar = scene.radar
-    cube, visible = frame_cube(scene, frame, level, backend)
+    cube, visible, at_chirps = _frame_cube(scene, frame, level, backend)
     noise = None
     if scene.noise.thermal:
         noise = thermal_noise(cube.shape, noise_power_w=radar.noise_power_w, sampling=radar.sampling,
                               rng=frame_rng(scene.seed, sequence, frame)).astype(cube.dtype)
     imp = scene.impairments
     if imp is not None and imp.phase_noise is not None:  # noise too: it is added to the noisy cube only
-        paths = backend.paths(scene, frame * radar.frame_period_s).paths  # every path, static ones included
+        paths = _every_path(scene, frame, backend, at_chirps)
         pn = phase_noise_delta(scene, paths, phase_noise_rng(scene.seed, sequence, frame)).astype(cube.dtype)
         noise = pn if noise is None else noise + pn
     return cube, noise, visible
+
+
+def _every_path(scene: Scene, frame: int, backend: Backend, moving: Paths | None) -> Paths:
+    """Every path of a frame at the chirp starts, static ones included: the moving paths the
+    cube was made from (traced once) and the backend's static paths."""
+    radar = scene.radar
+    static_of = getattr(backend, "static_paths", None)
+    if static_of is None:  # a backend without the accessor: ask for everything again
+        return backend.paths(scene, frame * radar.frame_period_s).paths
+    if moving is None:
+        moving = backend.paths(scene, frame * radar.frame_period_s, include_static=False).paths
+    static = static_of(scene)
+    if static is None or static.n_paths == 0:
+        return moving
+    n_c = moving.delay_s.shape[1]
+    rep = Paths(*(np.repeat(x, n_c, axis=1) for x in (static.amplitude, static.delay_s, static.doppler_hz)))
+    return Paths.concatenate([moving, rep], radar.n_channels, n_c)
 
 
 #: paths per block of the phase-noise evaluation (bounds memory at ~16 x the frame's samples)

@@ -689,6 +689,27 @@ class RaytraceBackend:
                                               sampling=radar.sampling)
         return world.static_cube
 
+    def static_paths(self, scene) -> Paths | None:
+        """The static environment's paths (n_channels, 1, n): what `static_cube` synthesises.
+
+        Parameters
+        ----------
+        scene : Scene
+
+        Returns
+        -------
+        Paths or None
+            None when the scene has none.
+        """
+        radar = scene.radar
+        if self._world is None or self._world_key(scene, self._world.n_points) not in self._worlds:
+            self.paths(scene, 0.0, np.zeros((radar.n_tx, 1)), include_static=False)  # builds (or finds) the world
+        world = self._world
+        tx, rx = radar.antenna_positions_m()
+        scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
+        p = self._clutter_paths(world, radar, tx - world.radar_pos, rx - world.radar_pos, 1, scale)
+        return p if p.n_paths else None
+
     @staticmethod
     def _blocks(scene, dt: np.ndarray) -> list[tuple[np.ndarray, int]]:
         """Columns of ``dt`` grouped into trace blocks: (columns, reference column)."""
