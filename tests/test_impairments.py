@@ -248,19 +248,25 @@ def test_leakage_is_the_if_of_a_static_return_at_its_range(preset):
     assert np.abs(leak - k * point).max() < 1e-5 * np.abs(leak).max()
 
 
-@pytest.mark.parametrize("preset", ["tef810x-paper", "openradar-xwr"])
-def test_static_paths_phase_noise_from_delay_nodes_is_the_direct_sum(preset):
+@pytest.mark.parametrize("radar_cfg", [{"preset": "tef810x-paper"}, {"preset": "openradar-xwr"},
+                                       {"preset": "tef810x-paper", "bandwidth_hz": 2.5e7}],
+                         ids=["tef810x", "xwr-mimo", "narrow-sweep"])
+@pytest.mark.parametrize("n_moving", [3, 80])
+def test_static_paths_phase_noise_from_delay_nodes_is_the_direct_sum(radar_cfg, n_moving):
     """A street's thousand static returns share one evaluation of the LO's modulation,
     interpolated between Chebyshev nodes of delay: against every path's term evaluated on
     its own, the summed term's error power stays below 1e-6 of its own power (-60 dB),
-    moving paths (evaluated directly either way) included."""
+    with a few moving paths (evaluated directly) and with many (their modulation from delay
+    nodes too, each path's IF at every chirp). The narrow sweep's IF band holds delays of
+    up to 52 samples, more than one run of nodes can interpolate: split into several."""
     from fmcw_sim._src.core.paths import Paths
-    from fmcw_sim._src.fidelity import _phase_noise_direct, phase_noise_delta
+    from fmcw_sim._src.fidelity import _delay_groups, _phase_noise_direct, phase_noise_delta
 
-    radar = fs.load_preset(preset)
-    sc = scene(preset, phase_noise={"dbc_hz_at_100khz": -80.0})
+    sc = fs.scene_from_dict({"radar": radar_cfg, "frames": 1, "fidelity": "chirp", "noise": {"thermal": False},
+                             "targets": [], "impairments": {"phase_noise": {"dbc_hz_at_100khz": -80.0}}})
+    radar = sc.radar
     rng = np.random.default_rng(3)
-    n_ch, n_c, n_static, n_moving = radar.n_channels, radar.chirps_per_frame, 300, 3
+    n_ch, n_c, n_static = radar.n_channels, radar.chirps_per_frame, 300
     tau_max = 0.45 * radar.sample_rate_hz / radar.slope_hz_per_s  # within the IF band
     tau = np.concatenate([rng.uniform(0.05, 1.0, n_static), rng.uniform(0.1, 0.9, n_moving)]) * tau_max
     amp = rng.uniform(1e-6, 1e-4, tau.size)
@@ -291,3 +297,5 @@ def test_static_paths_phase_noise_from_delay_nodes_is_the_direct_sum(preset):
     ref = np.sqrt(2.0) * ref.real if radar.sampling == "real" else ref
     err = np.sum(np.abs(got - ref) ** 2) / np.sum(np.abs(ref) ** 2)
     assert err < 1e-6, err
+    groups = len(_delay_groups(tau, radar.sample_rate_hz))
+    assert groups > 1 if "bandwidth_hz" in radar_cfg else groups == 1

@@ -374,8 +374,12 @@ def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarr
     out = np.zeros(tau.shape[:2] + (n_s,), np.complex128)
     moving = ~static if static.sum() > _PN_NODES_MIN_PATHS else np.ones_like(static)
     if moving.any():
-        out += _phase_noise_direct(spectrum, f, n, idx, tx_of_channel, a[..., moving], tau[..., moving],
-                                   phase0[..., moving], nu[..., moving], n_c)
+        args = (spectrum, f, n, idx, tx_of_channel, a[..., moving], tau[..., moving], phase0[..., moving],
+                nu[..., moving], n_c)
+        t_mid = tau[0, n_c // 2, moving]
+        nodes = sum(_pn_node_count(float(t_mid[g].min()), float(t_mid[g].max()), fs)
+                    for g in _delay_groups(t_mid, fs))
+        out += _phase_noise_moving(*args, fs) if moving.sum() > 2 * nodes else _phase_noise_direct(*args)
     if not moving.all():
         out += _phase_noise_static(spectrum, f, n, idx, tx_of_channel, a[:, 0, ~moving], tau[:, 0, ~moving],
                                    phase0[:, 0, ~moving], nu[:, 0, ~moving], fs)
@@ -384,6 +388,10 @@ def phase_noise_delta(scene: Scene, paths, rng: np.random.Generator) -> np.ndarr
 
 #: with more static paths than this, they share the node evaluation of `_phase_noise_static`
 _PN_NODES_MIN_PATHS = 32
+#: Chebyshev nodes per run of delays at most (`_delay_groups` splits wider spreads)
+_PN_MAX_NODES = 64
+#: elements of one block of path signals in the node sums (complex64: 32 MB)
+_PN_BLOCK_ELEMENTS = 1 << 22
 
 
 def _phase_noise_direct(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, n_c) -> np.ndarray:
@@ -400,18 +408,95 @@ def _phase_noise_direct(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, 
     return out
 
 
-def _pn_nodes(lo: float, hi: float, fs_hz: float) -> np.ndarray:
-    """Chebyshev nodes of delay over [lo, hi]: enough that e^{j 2 pi f tau} at every f up to
-    f_s / 2 is interpolated to ~1e-7 (the interval's half-width in radians at f_s / 2, q,
-    takes about 2q + 10 nodes), at most 64."""
+def _path_signals(a: np.ndarray, phase0: np.ndarray, nu: np.ndarray, n_s: int) -> np.ndarray:
+    r""":math:`a_p e^{j 2\pi (\phi_p + \nu_p m)}` for m < n_s, complex64: arrays (..., p) ->
+    (..., p, n_s). The exponential over m is factored, m = R q + r: one exponential per
+    coarse step q and one per fine step r instead of one per sample (the phase is reduced
+    mod 1 in float64 first, so the product errs ~1e-7, far inside the term's tolerance)."""
+    r_len = max(1, int(np.ceil(np.sqrt(n_s))))
+    q = np.arange(-(-n_s // r_len)) * r_len
+    coarse = a[..., None] * np.exp(2j * np.pi * np.mod(phase0[..., None] + nu[..., None] * q, 1.0))
+    fine = np.exp(2j * np.pi * np.mod(nu[..., None] * np.arange(r_len), 1.0)).astype(np.complex64)
+    x = coarse.astype(np.complex64)[..., :, None] * fine[..., None, :]
+    return x.reshape(x.shape[:-2] + (-1,))[..., :n_s]
+
+
+def _node_modulation(spectrum, f, n, idx, nodes) -> np.ndarray:
+    r""":math:`e^{j\Delta\phi(t, \tau_k)} - 1` at every sample of the frame, for each delay
+    node: (K, n_tx, n_chirps, n_samples), complex64."""
+    dphi = residual_phase(spectrum, f, n, nodes, single=True)[:, idx]
+    half = np.sin(0.5 * dphi)
+    return (-2.0 * half * half + 1j * np.sin(dphi)).astype(np.complex64)  # e^{j x} - 1 without cancellation
+
+
+def _by_transmitter(y: np.ndarray, mod: np.ndarray) -> np.ndarray:
+    """sum_k y[ch, ..., k, s] mod[k, tx(ch), ..., s] with channels transmitter-major
+    (channel = tx * n_rx + rx): y (n_ch, n_chirps or 1, K, n_s), mod (K, n_tx, n_chirps, n_s)."""
+    n_tx = mod.shape[1]
+    yt = y.reshape((n_tx, y.shape[0] // n_tx) + y.shape[1:])
+    out = np.einsum("trnks,ktns->trns", yt, mod) if y.shape[1] == mod.shape[2] else \
+        np.einsum("trks,ktns->trns", yt[:, :, 0], mod)
+    return out.reshape((y.shape[0],) + out.shape[2:])
+
+
+def _phase_noise_moving(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, n_c, fs_hz) -> np.ndarray:
+    """`_phase_noise_direct` with the modulation interpolated between delay nodes (as for the
+    static paths, `_phase_noise_static`): each path's IF is still evaluated at every chirp,
+    the LO's modulation once per node instead of once per path. Both use the path's delay at
+    mid-frame for the modulation, as the direct sum does."""
+    n_ch, n_s = tau.shape[0], idx.shape[-1]
+    t_mid = tau[0, n_c // 2]
+    out = np.zeros((n_ch, n_c, n_s), np.complex128)
+    block = max(1, _PN_BLOCK_ELEMENTS // (n_ch * n_c * n_s))
+    for group in _delay_groups(t_mid, fs_hz):
+        nodes = _pn_nodes(float(t_mid[group].min()), float(t_mid[group].max()), fs_hz)
+        w = _lagrange_weights(nodes, t_mid[group]).T.astype(np.complex64)  # (K, paths)
+        y = np.zeros((n_ch, n_c, nodes.size, n_s), np.complex64)
+        for lo in range(0, group.size, block):
+            sl = group[lo:lo + block]
+            y += np.matmul(w[:, lo:lo + block], _path_signals(a[..., sl], phase0[..., sl], nu[..., sl], n_s))
+        out += _by_transmitter(y, _node_modulation(spectrum, f, n, idx, nodes))
+    return out
+
+
+def _pn_node_count(lo: float, hi: float, fs_hz: float) -> int:
+    """Chebyshev nodes that interpolate e^{j 2 pi f tau} at every f up to f_s / 2 over
+    [lo, hi] to ~1e-7: the interval's half-width in radians at f_s / 2, q, takes about
+    2q + 10 nodes."""
     q = np.pi * fs_hz * (hi - lo) / 2.0
-    k = int(min(64, max(4, np.ceil(2.0 * q + 10.0))))
+    return int(max(4, np.ceil(2.0 * q + 10.0)))
+
+
+def _pn_nodes(lo: float, hi: float, fs_hz: float) -> np.ndarray:
+    """Chebyshev nodes of delay over [lo, hi] (`_pn_node_count` of them; at most
+    ``_PN_MAX_NODES``, which `_delay_groups` guarantees)."""
+    k = _pn_node_count(lo, hi, fs_hz)
+    if k > _PN_MAX_NODES:
+        raise ValueError(f"delays over {hi - lo:.3g} s need {k} nodes (at most {_PN_MAX_NODES}): split them")
     return (lo + hi) / 2.0 + (hi - lo) / 2.0 * np.cos(np.pi * (2 * np.arange(k) + 1) / (2 * k))
+
+
+def _delay_groups(t: np.ndarray, fs_hz: float) -> list[np.ndarray]:
+    """Indices of the delays t in runs narrow enough for at most ``_PN_MAX_NODES`` nodes
+    each (a radar whose IF band holds delays of many samples: a narrow sweep sampled fast)."""
+    width = (_PN_MAX_NODES - 11) / (np.pi * fs_hz)
+    order = np.argsort(t, kind="stable")
+    ts = t[order]
+    groups, start = [], 0
+    while start < ts.size:
+        stop = int(np.searchsorted(ts, ts[start] + width, side="right"))
+        groups.append(order[start:stop])
+        start = stop
+    return groups
 
 
 def _lagrange_weights(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
     """w[p, k] with sum_k w[p, k] g(nodes[k]) the polynomial interpolant of g at x[p]
-    (barycentric form; exact at the nodes)."""
+    (barycentric form; exact at the nodes). Coordinates are scaled to the nodes' half-span
+    first (the weights are scale-free): a product of 63 differences of microseconds would
+    underflow."""
+    mid, half = (nodes.max() + nodes.min()) / 2.0, (nodes.max() - nodes.min()) / 2.0 or 1.0
+    nodes, x = (nodes - mid) / half, (x - mid) / half
     diff = nodes[:, None] - nodes[None, :]
     np.fill_diagonal(diff, 1.0)
     bary = 1.0 / np.prod(diff, axis=1)  # barycentric weights
@@ -428,14 +513,19 @@ def _lagrange_weights(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _phase_noise_static(spectrum, f, n, idx, tx_of_channel, a, tau, phase0, nu, fs_hz) -> np.ndarray:
     """The summed phase-noise term of paths that are the same at every chirp: arrays
     (n_ch, n_paths); the modulation interpolated between delay nodes (see `phase_noise_delta`)."""
-    n_s = idx.shape[-1]
+    n_ch, n_s = tau.shape[0], idx.shape[-1]
     t_mid = tau[0]
-    nodes = _pn_nodes(float(t_mid.min()), float(t_mid.max()), fs_hz)
-    w = _lagrange_weights(nodes, t_mid)  # (n_paths, K)
-    mod = np.exp(1j * residual_phase(spectrum, f, n, nodes)[:, idx]) - 1.0  # (K, n_tx, n_chirps, n_samples)
-    x = a[..., None] * np.exp(2j * np.pi * np.mod(phase0[..., None] + nu[..., None] * np.arange(n_s), 1.0))
-    y = np.einsum("pk,cps->kcs", w, x)  # (K, n_ch, n_samples): the same at every chirp
-    return np.einsum("kcs,kcns->cns", y, mod[:, tx_of_channel])
+    out = np.zeros((n_ch,) + idx.shape[1:], np.complex128)
+    block = max(1, _PN_BLOCK_ELEMENTS // (n_ch * n_s))
+    for group in _delay_groups(t_mid, fs_hz):
+        nodes = _pn_nodes(float(t_mid[group].min()), float(t_mid[group].max()), fs_hz)
+        w = _lagrange_weights(nodes, t_mid[group]).T.astype(np.complex64)  # (K, paths)
+        y = np.zeros((n_ch, nodes.size, n_s), np.complex64)  # the same at every chirp
+        for lo in range(0, group.size, block):
+            sl = group[lo:lo + block]
+            y += np.matmul(w[:, lo:lo + block], _path_signals(a[:, sl], phase0[:, sl], nu[:, sl], n_s))
+        out += _by_transmitter(y[:, None], _node_modulation(spectrum, f, n, idx, nodes))
+    return out
 
 
 def negligible_phase_noise(amplitude: np.ndarray, delay_s: np.ndarray, noise_power_w: float, *, fs_hz: float, n: int,
@@ -451,9 +541,17 @@ def negligible_phase_noise(amplitude: np.ndarray, delay_s: np.ndarray, noise_pow
     (range correlation: :math:`4 \sin^2(\pi f \tau) S_\phi(f)` with :math:`S_\phi \propto f^{-2}`),
     so what is left out spreads over the map like the thermal noise it stays 30 dB below.
     """
-    rms = np.sqrt(residual_phase_variance(delay_s, fs_hz=fs_hz, n=n, dbc_hz_at_100khz=cfg.dbc_hz_at_100khz,
-                                          slope_db_per_decade=cfg.slope_db_per_decade,
-                                          floor_dbc_hz=cfg.floor_dbc_hz))
+    def variance(tau):
+        return residual_phase_variance(tau, fs_hz=fs_hz, n=n, dbc_hz_at_100khz=cfg.dbc_hz_at_100khz,
+                                       slope_db_per_decade=cfg.slope_db_per_decade, floor_dbc_hz=cfg.floor_dbc_hz)
+
+    delay_s = np.asarray(delay_s, np.float64)
+    var = np.empty(delay_s.size)
+    for g in _delay_groups(delay_s, fs_hz):  # smooth in delay as the modulation is: from its nodes
+        nodes = _pn_nodes(float(delay_s[g].min()), float(delay_s[g].max()), fs_hz)
+        t = delay_s[g]
+        var[g] = variance(t) if t.size <= nodes.size else _lagrange_weights(nodes, t) @ variance(nodes)
+    rms = np.sqrt(np.maximum(var, 0.0))
     w = np.abs(amplitude).reshape(-1, amplitude.shape[-1]).max(axis=0) * rms
     order = np.argsort(w, kind="stable")
     n_skip = int(np.searchsorted(np.cumsum(w[order]) ** 2, PN_NEGLIGIBLE_FRACTION * noise_power_w, side="right"))
