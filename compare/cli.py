@@ -73,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "--quick 200)")
     r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
+    r.add_argument("--reference", choices=("one-place", "streets"), default="one-place",
+                   help="the default set's reference (without --source): one place (concrete ground, a wall, one "
+                        "front end; default) or drawn streets (125 places, a front end per sequence), which adds "
+                        "the fast-streets training set")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)
@@ -110,6 +114,8 @@ def _report(args) -> int:
     sources = dict(_named(v, "--source") for v in args.source)
     if len(sources) != len(args.source):
         raise ReportError("--source: every NAME must differ")
+    if sources and args.reference != "one-place":
+        raise ReportError("--reference chooses the default set's reference; with --source give --test instead")
     if sources and not args.test:
         raise ReportError("--test NAME=PATH is required with --source (the labelled source to test on)")
     quick = args.quick
@@ -136,7 +142,7 @@ def _report(args) -> int:
             raise ReportError("--test needs --source (without --source the default set brings its own test source)")
         from .defaults import build
 
-        sources, test, notes = build(out / "data", quick=quick)
+        sources, test, notes = build(out / "data", quick=quick, world=args.reference)
     run_report(sources, test, out, st, notes=notes)
     return 0
 

@@ -1,24 +1,30 @@
 """The built-in source set of ``compare report`` when no ``--source`` is given.
 
 * ``reference`` (plays "measured"): a held-out simulation at the highest fidelity this
-  machine affords: ray traced (Sionna RT) over a concrete ground with diffuse clutter
-  and a wall, the ``chirp`` level, calibrated targets (the default ``rcs_model``),
-  Gaussian antenna patterns and the front-end impairments on;
+  machine affords, ray traced (Sionna RT) at the ``chirp`` level with calibrated targets
+  (the default ``rcs_model``), in one of two worlds (``compare report --reference``):
+
+  - ``one-place`` (the default until the streets report is measured): a concrete ground
+    with diffuse clutter and a wall, Gaussian antenna patterns and one front end;
+  - ``streets``: 125 drawn streets (`STREETS`, ten sequences each), each sequence with
+    a front end of its own (`REFERENCE_FRONT_ENDS`, phase noise in half);
+
 * ``fast``: the same population at the fastest level (``rd-direct``, free space);
+* ``fast-streets`` (with the streets reference): ``rd-direct`` with the image method's
+  multipath and clutter in 200 streets of its own and drawn front ends (`FAST_FRONT_ENDS`);
 * ``chirp``: the same population at ``chirp`` (free space, analytic);
 * ``neural``: ``neural-gen sample`` from the shipped checkpoint (which was trained on
   ``rd-direct``-like data of this population).
 
 The population is the paper's (scenes/paper_dataset.yaml, embedded here so that an
 installed package needs no scene files). Every set has its own seed, so none shares a
-sequence with another. Antenna beamwidths (120 deg azimuth, 30 deg elevation) are
-assumed: the TEF810X evaluation board's are not published (the one measured figure
+sequence (or a place) with another. Antenna beamwidths (120 deg azimuth, 30 deg elevation) are
+assumed in one place: the TEF810X evaluation board's are not published (the one measured figure
 in reach, a 120 deg 3-dB azimuth field of view, is TI's AWR1443 board's); the
-impairments' values are the example front end of the docs' scene-file page, less its
-IQ imbalance (the preset samples real) and its phase noise: with the clutter's ~1 300 ray-traced paths
-the phase-noise step costs ~1 s a frame even with the negligible paths left out
-(benchmarks/phase_noise_cost.py; 23 s with every path), more than twice the rest of a
-reference frame (0.4 s), which would take the default report past its 2-hour budget.
+one-place impairments are the example front end of the docs' scene-file page, less its
+IQ imbalance (the preset samples real) and its phase noise, which that reference has
+always been rendered without (its step now costs about a quarter of a reference frame,
+benchmarks/phase_noise_cost.py; the streets reference carries it).
 """
 
 from __future__ import annotations
@@ -54,22 +60,73 @@ REFERENCE = {
 diffuse clutter and a wall, the ``chirp`` level, front-end impairments, Gaussian antenna
 patterns (120 x 30 deg, assumed)."""
 
-SIZES = {"reference": (1250, 14), "fast": (1000, 8), "chirp": (300, 6), "neural": (1000, 8)}
+STREETS = {
+    "ground": {"material": {"choice": ["concrete", "asphalt"]}, "scattering_coefficient": {"uniform": [0.0, 0.3]}},
+    "walls": {"count": {"min": 0, "max": 2}, "side": "both", "distance_m": {"uniform": [3.0, 9.0]},
+              "along_m": {"uniform": [2.0, 14.0]}, "yaw_deg": {"uniform": [-10.0, 10.0]},
+              "length_m": {"uniform": [6.0, 20.0]}, "height_m": {"uniform": [2.5, 6.0]},
+              "material": {"choice": ["concrete", "glass", "wood"]}},
+    "cars": {"count": {"min": 0, "max": 4}, "side": "both", "kerb_m": {"uniform": [1.5, 3.0]},
+             "start_m": {"uniform": [0.5, 5.0]}, "gap_m": {"uniform": [0.5, 4.0]}, "length_m": {"uniform": [3.8, 4.9]},
+             "width_m": {"uniform": [1.7, 1.9]}, "height_m": {"uniform": [1.4, 1.7]}, "material": "metal"},
+    "poles": {"count": {"min": 0, "max": 3}, "side": "both", "distance_m": {"uniform": [1.0, 4.0]},
+              "along_m": {"uniform": [1.0, 15.0]}, "radius_m": {"uniform": [0.04, 0.12]},
+              "height_m": {"uniform": [1.0, 5.0]}, "material": "metal"},
+    "radar": {"height_m": {"uniform": [0.5, 1.5]}, "pitch_deg": {"uniform": [-5.0, 5.0]}},
+}
+"""The streets of ``--reference streets`` and ``fast-streets`` (scenes/streets_dataset.yaml's
+distributions): 0-2 building fronts, 0-4 parked cars, 0-3 posts, the radar 0.5-1.5 m up.
+Each set draws its own places from its own seed, so the reference's places are none of
+the training sets'."""
+
+REFERENCE_FRONT_ENDS = {
+    "noise_figure_db": {"uniform": [8.0, 30.0]},
+    "azimuth_beamwidth_deg": {"uniform": [60.0, 150.0]}, "elevation_beamwidth_deg": {"uniform": [20.0, 60.0]},
+    "adc": {"probability": 0.9, "bits": {"choice": [8, 10, 12, 14]}, "full_scale_dbm": {"uniform": [-30.0, -10.0]}},
+    "leakage": {"probability": 1.0, "power_dbm": {"uniform": [-70.0, -25.0]}, "range_m": {"uniform": [0.0, 0.15]}},
+    "dc_offset": {"probability": 0.5, "level_dbm": {"uniform": [-95.0, -60.0]}},
+    "phase_noise": {"probability": 0.5, "dbc_hz_at_100khz": {"uniform": [-100.0, -85.0]}},
+}
+"""The front ends of ``--reference streets``, one per sequence (scenes/front_ends_dataset.yaml's,
+phase noise in half): 8- to 14-bit ADCs whose floors run from far below the targets to
+filling the map, as measured radars' do."""
+
+FAST_FRONT_ENDS = {
+    "noise_figure_db": {"uniform": [8.0, 40.0]},
+    "azimuth_beamwidth_deg": {"uniform": [60.0, 150.0]}, "elevation_beamwidth_deg": {"uniform": [20.0, 60.0]},
+    "adc": {"probability": 0.9, "bits": {"choice": [12, 14]}, "full_scale_dbm": {"uniform": [-45.0, -33.0]}},
+    "leakage": {"probability": 1.0, "power_dbm": {"uniform": [-70.0, -50.0]}, "range_m": {"uniform": [0.0, 0.15]}},
+    "dc_offset": {"probability": 0.5, "level_dbm": {"uniform": [-95.0, -60.0]}},
+}
+"""The front ends of ``fast-streets`` (scenes/front_ends_fast_dataset.yaml's): what ``rd-direct``
+models in the map (no phase noise; ADCs the thermal noise dithers), floors from the
+noise figure up to one that fills the report's window."""
+
+SIZES = {"reference": (1250, 14), "fast": (1000, 8), "fast-streets": (1000, 8), "chirp": (300, 6),
+         "neural": (1000, 8)}
 """Sequences of each set: (full, quick)."""
-SEEDS = {"reference": 7, "fast": 11, "chirp": 13, "neural": 17}
-"""Each set's own seed, so that no two share a sequence."""
+SEEDS = {"reference": 7, "reference-streets": 23, "fast": 11, "fast-streets": 19, "chirp": 13, "neural": 17}
+"""Each set's own seed, so that no two share a sequence (or a place)."""
+SEQUENCES_PER_PLACE = {"reference": 10, "fast-streets": 5}
+"""Sequences in one drawn street: the full reference's 1 250 visit 125 places (its quick 14,
+2), fast-streets' 1 000 visit 200."""
+WORLDS = ("one-place", "streets")
+"""What ``compare report --reference`` may give: the reference in one place (concrete ground,
+a wall, one front end) or in drawn streets with drawn front ends."""
 
 
-def config(name: str, n_sequences: int) -> dict:
+def config(name: str, n_sequences: int, *, world: str = "one-place") -> dict:
     """The dataset config of one built-in source set.
 
     Parameters
     ----------
     name : str
-        ``"reference"``, ``"fast"`` or ``"chirp"`` (see the module docstring; ``neural``
-        is sampled, not rendered).
+        ``"reference"``, ``"fast"``, ``"fast-streets"`` or ``"chirp"`` (see the module
+        docstring; ``neural`` is sampled, not rendered).
     n_sequences : int
         Sequences to render.
+    world : str
+        The reference's: ``"one-place"`` or ``"streets"`` (`WORLDS`); the other sets ignore it.
 
     Returns
     -------
@@ -77,12 +134,25 @@ def config(name: str, n_sequences: int) -> dict:
         A config for `fmcw_sim.dataset_config_from_dict`: the paper's population
         with the set's own seed and fidelity.
     """
+    if world not in WORLDS:
+        raise ValueError(f"world: {world!r}; allowed: {', '.join(WORLDS)}")
     c = copy.deepcopy(POPULATION)
     c["n_sequences"], c["seed"] = n_sequences, SEEDS[name]
-    if name == "reference":
+    if name == "reference" and world == "streets":
+        ref = copy.deepcopy(REFERENCE)
+        c["radar"].update(ref.pop("radar_extra"))
+        ref.pop("impairments")
+        c.update(ref, seed=SEEDS["reference-streets"], environment=copy.deepcopy(STREETS),
+                 front_end=copy.deepcopy(REFERENCE_FRONT_ENDS), sequences_per_place=SEQUENCES_PER_PLACE[name])
+    elif name == "reference":
         ref = copy.deepcopy(REFERENCE)
         c["radar"].update(ref.pop("radar_extra"))
         c.update(ref)
+    elif name == "fast-streets":
+        c["radar"].update(REFERENCE["radar_extra"])
+        c.update(backend="analytic", fidelity="rd-direct", environment=copy.deepcopy(STREETS),
+                 front_end=copy.deepcopy(FAST_FRONT_ENDS), sequences_per_place=SEQUENCES_PER_PLACE[name],
+                 raytrace={"clutter_diffuse": True})
     elif name == "fast":
         c["fidelity"] = "rd-direct"
     elif name == "chirp":
@@ -144,23 +214,33 @@ def _complete(store: Path) -> bool:
         return False
 
 
-def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Path], tuple[str, Path], list[str]]:
+def training_sets(world: str) -> tuple[str, ...]:
+    """The rendered training sets of a world's default report: ``fast`` and ``chirp``, and
+    ``fast-streets`` beside them where the reference is drawn streets."""
+    return ("fast", "fast-streets", "chirp") if world == "streets" else ("fast", "chirp")
+
+
+def build(data_dir: str | Path, *, quick: bool, world: str = "one-place",
+          log=print) -> tuple[dict[str, Path], tuple[str, Path], list[str]]:
     """Render (or reuse, resuming an interrupted one) the default sets under ``data_dir``.
 
     Parameters
     ----------
     data_dir : str or Path
-        Where the sets are kept (``reference.zarr``, ``fast.h5``, ``chirp.h5``,
-        ``neural.h5``).
+        Where the sets are kept (``reference.zarr`` or ``reference-streets.zarr``,
+        ``fast.h5``, ``fast-streets.h5``, ``chirp.h5``, ``neural.h5``).
     quick : bool
         The tiny sizes of ``compare report --quick``.
+    world : str
+        The reference's world (`WORLDS`): ``"streets"`` draws a street per ten sequences
+        and a front end per sequence, and adds the ``fast-streets`` training set.
     log : callable
         Called with a line of text per set rendered.
 
     Returns
     -------
     sources : dict of str to Path
-        ``fast``, ``chirp`` and ``neural``.
+        ``fast``, ``chirp`` and ``neural`` (and ``fast-streets`` in streets).
     test : (str, Path)
         ``("reference", path)``, the set playing "measured".
     notes : list of str
@@ -174,14 +254,21 @@ def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Pa
     paths = {}
     # the ray-traced reference is most of the report's cost: one worker process per core
     # (each with one Dr.Jit thread), into a Zarr store that resumes chunk by chunk
-    p = d / "reference.zarr"
+    if world not in WORLDS:
+        raise ValueError(f"world: {world!r}; allowed: {', '.join(WORLDS)}")
+    streets = world == "streets"
+    p = d / ("reference-streets.zarr" if streets else "reference.zarr")
     if not _complete(p):
         n, workers = SIZES["reference"][1 if quick else 0], reference_workers()
-        log(f"rendering the reference set: {n} sequences on {workers} worker(s) ({p})")
-        fs.render_dataset_parallel(fs.dataset_config_from_dict(config("reference", n)), p, workers=workers,
-                                   chunk_sequences=reference_chunk_sequences(n, workers), progress=not quick)
+        cfg = fs.dataset_config_from_dict(config("reference", n, world=world))
+        where = f", {cfg.n_places} places" if streets else ""
+        log(f"rendering the reference set: {n} sequences{where} on {workers} worker(s) ({p})")
+        # a chunk of whole places where the world is drawn: each worker builds a place's
+        # Sionna scene once for all of its sequences
+        chunk = SEQUENCES_PER_PLACE["reference"] if streets else reference_chunk_sequences(n, workers)
+        fs.render_dataset_parallel(cfg, p, workers=workers, chunk_sequences=chunk, progress=not quick)
     paths["reference"] = p
-    for name in ("fast", "chirp"):
+    for name in training_sets(world):
         n = SIZES[name][1 if quick else 0]
         p = d / f"{name}.h5"
         if not p.exists():
@@ -194,10 +281,20 @@ def build(data_dir: str | Path, *, quick: bool, log=print) -> tuple[dict[str, Pa
         log(f"sampling the neural set: {n} sequences ({p})")
         sample(default_checkpoint(), n, p, seed=SEEDS["neural"], log=lambda *_: None)
     paths["neural"] = p
-    notes = ["No measured data was given: the set playing \"measured\" (**reference**) is a held-out high-fidelity "
-             "simulation (ray traced over concrete ground with diffuse clutter and a wall, `chirp` level, "
-             "calibrated targets, assumed Gaussian antenna patterns of 120 x 30 deg, front-end impairments on). "
-             "It is not a measurement."]
+    if streets:
+        n_ref = SIZES["reference"][1 if quick else 0]
+        places = fs.dataset_config_from_dict(config("reference", n_ref, world=world)).n_places
+        notes = ["No measured data was given: the set playing \"measured\" (**reference**) is a held-out "
+                 f"high-fidelity simulation in {places} drawn streets (ray traced at `chirp`: building fronts, "
+                 "parked cars, posts, rough ground with diffuse clutter; the radar 0.5-1.5 m up), each sequence "
+                 "with a front end of its own (8- to 14-bit ADCs, noise figures 8-30 dB, leakage, DC offset, "
+                 "phase noise in half), calibrated targets. No training set visits its places or draws its front "
+                 "ends. It is not a measurement."]
+    else:
+        notes = ["No measured data was given: the set playing \"measured\" (**reference**) is a held-out "
+                 "high-fidelity simulation (ray traced over concrete ground with diffuse clutter and a wall, `chirp` "
+                 "level, calibrated targets, assumed Gaussian antenna patterns of 120 x 30 deg, front-end "
+                 "impairments on). It is not a measurement."]
     if quick:
         notes.append("**--quick**: tiny sizes, for a check that everything runs; the numbers mean nothing.")
     test = ("reference", paths.pop("reference"))

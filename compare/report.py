@@ -597,6 +597,10 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
                      "paper": PAPER}
     # ---- the noisy input's PSNR, CFAR
     results["noisy_input"] = _noisy_input_scores(test_test, dr)
+    # each source's noise regime: its own noisy maps against its own clean ones (the
+    # paper's measured maps score 6.57 dB); the test source's from its training part
+    results["noisy_input"]["by_source"] = {name: _own_noisy_psnr(s, dr) for name, s in
+                                           {**srcs, tst.name: test_train}.items()}
     results["cfar"] = _cfar(test_test, st)
     log("CFAR: " + ", ".join(f"{k} {v['detection_rate']:.3f} ({v['false_alarms_per_frame']:.2f} FA/frame)"
                              for k, v in results["cfar"].items()))
@@ -676,6 +680,17 @@ def _noisy_input_scores(test_test: Source, dr: DynamicRange) -> dict:
                                   for s in range(test_test.n_sequences) for f in range(n_frames)])),
         "ssim": float(np.mean([M.ssim(test_test.noisy[s, f], ref_test[s, f], dr)
                                for s in range(test_test.n_sequences) for f in range(n_frames)]))}
+
+
+def _own_noisy_psnr(src: Source, dr: DynamicRange, max_sequences: int = 200) -> float | None:
+    """Mean PSNR (dB) of a source's noisy maps against its own clean ones over the report's
+    dynamic range, on at most ``max_sequences`` sequences spread over the set; None for a
+    source without clean maps (measured)."""
+    if src.clean is None:
+        return None
+    pick = np.unique(np.linspace(0, src.n_sequences - 1, min(max_sequences, src.n_sequences)).astype(int))
+    return float(np.mean([M.psnr_db(src.noisy[s, f], src.clean[s, f], dr)
+                          for s in pick for f in range(src.noisy.shape[1])]))
 
 
 def _detector_jobs(srcs: dict[str, Source], test_name: str, test_train: Source, n_train: int, budgets) -> list:
@@ -999,26 +1014,38 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
     b += _answer_blocks(r, figs)
     # the paper's protocol
     rows = []
+    ni = r["noisy_input"]
+    own = ni.get("by_source", {})
+    test_name = r["test"]["name"]
+
+    def own_psnr(name):  # a budget row trains on the test source's own maps
+        v = own.get(name, own.get(test_name) if name.startswith(f"{test_name} x ") else None)
+        return "" if v is None else f"{v:.2f}"
+
     for name, d in r["detection"].items():
         s = d["summary"]
         rows.append([name, str(d["train_sequences"]), _pm(s["detection_rate"]), _pm(s["false_alarms_per_frame"], ".2f"),
                      _pm(s["duplicates_per_frame"], ".2f"), _pm(s["precision"]), _pm(s["f1"]), _pm(s["psnr_db"], ".2f"),
-                     _pm(s["ssim"])])
+                     _pm(s["ssim"]), own_psnr(name)])
     for name, c in r["cfar"].items():
         rows.append([f"{_cfar_label(name)} ({_pfa_text(c)}, zero-Doppler row out, no training)", "0",
                      _f(c["detection_rate"]), _f(c["false_alarms_per_frame"], ".2f"),
-                     _f(c["duplicates_per_frame"], ".2f"), _f(c["precision"]), _f(c["f1"]), "", ""])
-    ni = r["noisy_input"]
-    rows.append(["noisy input (no denoiser)", "", "", "", "", "", "", _f(ni["psnr_db"], ".2f"), _f(ni["ssim"])])
+                     _f(c["duplicates_per_frame"], ".2f"), _f(c["precision"]), _f(c["f1"]), "", "", ""])
+    rows.append(["noisy input (no denoiser)", "", "", "", "", "", "", _f(ni["psnr_db"], ".2f"), _f(ni["ssim"]),
+                 own_psnr(test_name)])
     p = r["paper"]
     rows.append(["paper: synthetic only / 4008 real", "", f"{p['synthetic_only_detection_rate']:.3f} / "
                  f"{p['real_4008_detection_rate']:.3f}", "", "", "", "", f"{p['denoised_psnr_db']:.2f} (noisy "
-                 f"{p['noisy_psnr_db']:.2f})", ""])
+                 f"{p['noisy_psnr_db']:.2f})", "", f"{p['noisy_psnr_db']:.2f}"])
     b.append(("h2", "Detection on the held-out test part: the paper's protocol"))
     b.append(("p", "Every detection kept (the paper's detection rate ignores false alarms); +- is the spread over "
-                   "training seeds only (the intervals above cover the test set too)."))
+                   "training seeds only (the intervals above cover the test set too). The last column is the "
+                   "noise regime of what each detector trained on: that source's own noisy maps against its own "
+                   "clean ones over the dynamic range (the paper's measured maps: 6.57 dB; at most 200 sequences "
+                   "of each set)."))
     b.append(("table", ["trained on", "training sequences", "detection rate", "false alarms / frame",
-                        "duplicates / frame", "precision", "F1", "denoiser PSNR (dB)", "SSIM"], rows))
+                        "duplicates / frame", "precision", "F1", "denoiser PSNR (dB)", "SSIM",
+                        "its own noisy PSNR (dB)"], rows))
     b.append(("img", figs["budget_curve"], "Detection rate against the test source's training budget (as Table III): "
                                            "every detection kept (left, with the paper's real-data curve as dots) and "
                                            "at the headline false-alarm rate (right); synthetic-only detectors as "

@@ -300,6 +300,10 @@ def test_quick_report_end_to_end(quick_report):
     assert json.loads((store / "manifest.json").read_text())["complete"] is True
     numbers = re.findall(r"\| (\d+\.\d+) \+- (\d+\.\d+)", md)
     assert len(numbers) > 10
+    # every source's noise regime beside the test source's (the paper's 6.57 dB)
+    own = res["noisy_input"]["by_source"]
+    assert set(own) == {"fast", "chirp", "neural", "reference"} and all(np.isfinite(v) for v in own.values())
+    assert "its own noisy PSNR (dB)" in md
     # the data-copying ratio: no source here was trained on the test source's training part
     # (the reference's own held-out maps neither), so each is near 1 (copies would be near 0)
     for name, r in res["realism"]["sources"].items():
@@ -449,3 +453,61 @@ def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, t
     assert f"sits at {res['floor_level_db']:.1f} dBm" in md and res["settings"]["input_normalisation"] == "floor"
     with pytest.raises(ReportError, match="input_normalisation must be 'range' or 'floor'"):
         ReportSettings(input_normalisation="median")
+
+
+def test_streets_reference_draws_places_and_front_ends_none_of_the_training_sets_has():
+    """``--reference streets``: the full reference visits 125 drawn streets (>= 100), each
+    sequence with a front end of its own; ``fast-streets`` (rd-direct, the image method in
+    its own 200 streets, drawn front ends) shares none of its places."""
+    from compare import defaults
+
+    ref = fs.dataset_config_from_dict(defaults.config("reference", defaults.SIZES["reference"][0], world="streets"))
+    fast = fs.dataset_config_from_dict(defaults.config("fast-streets", defaults.SIZES["fast-streets"][0]))
+    assert ref.n_places == 125 and fast.n_places == 200
+    assert ref.backend == "raytrace" and fast.backend == "analytic" and fast.fidelity == "rd-direct"
+    places = [ref.sequence_scene(10 * k).environment for k in range(3)]
+    theirs = [fast.sequence_scene(5 * k).environment for k in range(3)]
+    assert len({p.model_dump_json() for p in places + theirs}) == 6
+    # a front end per sequence, phase noise included where the reference draws it
+    imps = [ref.sequence_scene(s).impairments for s in range(12)]
+    assert len({(i.adc.bits if i.adc else None, i.leakage.power_dbm) for i in imps}) > 6
+    assert any(i.phase_noise is not None for i in imps)
+    assert all(fast.sequence_scene(s).impairments.phase_noise is None for s in range(12))
+    with pytest.raises(ValueError, match="world.*allowed: one-place, streets"):
+        defaults.config("reference", 4, world="moon")
+
+
+def test_fast_streets_renders_its_streets_static_returns(tmp_path):
+    """fast-streets at rd-direct carries the street's static returns (the zero-Doppler row
+    holds more than free space gives) at about free space's cost."""
+    from compare import defaults
+    from fmcw_sim.dataset import open_dataset
+
+    c = defaults.config("fast-streets", 2)
+    p = tmp_path / "fs.h5"
+    fs.render_dataset_to_file(fs.dataset_config_from_dict(c), p)
+    free = defaults.config("fast", 2)
+    q = tmp_path / "free.h5"
+    fs.render_dataset_to_file(fs.dataset_config_from_dict(free), q)
+    with open_dataset(p) as d, open_dataset(q) as e:
+        zd = d.map_shape[0] // 2
+        street = np.asarray(d.rd_clean_db[:, :, zd, 2:])
+        freesp = np.asarray(e.rd_clean_db[:, :, zd, 2:])
+        assert np.median(street) > np.median(freesp) + 20.0  # the street's clutter, walls, cars
+
+
+def test_report_refuses_reference_with_sources(tmp_path, capsys):
+    assert cli.main(["report", "--source", f"a={tmp_path / 'a.h5'}", "--test", f"t={tmp_path / 't.h5'}",
+                     "--reference", "streets", "-o", str(tmp_path / "r")]) == 2
+    assert "--reference" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_quick_report_in_streets(tmp_path):
+    """The default set with the streets reference, on tiny sizes (ray tracing two drawn
+    streets): fast-streets joins the sources and the notes say what the reference is."""
+    out = tmp_path / "report"
+    assert cli.main(["report", "--quick", "--reference", "streets", "-o", str(out)]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert set(res["cost"]) == {"fast", "fast-streets", "chirp", "neural", "reference"}
+    assert "drawn streets" in (out / "report.md").read_text()
