@@ -240,6 +240,45 @@ def leg_vertices(refl: Reflectors, leg: LegType, radar_pos: np.ndarray, p: np.nd
     return ok, [np.broadcast_to(radar_pos, p.shape), q1, q2, p]
 
 
+def legs_may_exist(refl: Reflectors, legs: list[LegType], radar_pos: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(len(legs), m) bool: a necessary condition for `leg_vertices`'s, every leg at once
+    (the same tests, broadcast over legs, with looser margins so that no leg that exists is
+    missed). In a street most leg types reach none of a frame's scatterers: the exact
+    per-leg geometry then runs only for the few that may."""
+    out = np.zeros((len(legs), len(p)), bool)
+    loose = 1e-6
+
+    def same_side(i, a, b):
+        da = np.sum((a - refl.centre[i][:, None]) * refl.n[i][:, None], axis=-1)
+        db = np.sum((b - refl.centre[i][:, None]) * refl.n[i][:, None], axis=-1)
+        front = (da > -loose) & (db > -loose)
+        return np.where(refl.two_sided[i][:, None], (da * db > -loose) | front, front)
+
+    def inside(q, i):
+        return in_rectangle(q, refl.centre[i][:, None], refl.u[i][:, None], refl.v[i][:, None],
+                            refl.hu[i][:, None], refl.hv[i][:, None], margin=loose)
+
+    with np.errstate(invalid="ignore"):
+        for n_b in (1, 2):
+            sel = [k for k, leg in enumerate(legs) if len(leg.order) == n_b]
+            if not sel:
+                continue
+            image = np.stack([legs[k].image for k in sel])[:, None]  # (L, 1, 3)
+            last = np.array([legs[k].order[-1] for k in sel])
+            q, t = plane_crossing(p[None], image, refl.centre[last][:, None], refl.n[last][:, None])
+            ok = (t > -loose) & (t < 1 + loose) & inside(q, last)
+            if n_b == 1:
+                ok &= same_side(last, radar_pos[None, None], p[None])
+            else:  # q is the second bounce; the first lies on the way from the radar's first image
+                first = np.array([legs[k].order[0] for k in sel])
+                img_i = mirror(radar_pos[None], refl.centre[first], refl.n[first])[:, None]
+                q1, t1 = plane_crossing(q, img_i, refl.centre[first][:, None], refl.n[first][:, None])
+                ok &= (t1 > -loose) & (t1 < 1 + loose) & inside(q1, first)
+                ok &= same_side(first, radar_pos[None, None], q) & same_side(last, q1, p[None])
+            out[sel] = ok
+    return out
+
+
 def _visible(occ: Occluders, vertices: list[np.ndarray], ok: np.ndarray) -> np.ndarray:
     """``ok`` where no segment between consecutive vertices is blocked."""
     out = ok.copy()
@@ -337,7 +376,8 @@ def multipath_paths(scene, positions: np.ndarray, velocities: np.ndarray, rcs: n
     direct_ok = _visible(occ, [np.broadcast_to(radar_pos, p_ref.shape), p_ref], np.ones(n, bool))
     found = [(None, direct_ok, None)]
     first = {None: _unit(p_ref - radar_pos)}  # each leg's direction from the radar to its first vertex
-    for leg in legs:
+    may = legs_may_exist(refl, legs, radar_pos, p_ref).any(axis=1) if legs else np.zeros(0, bool)
+    for leg in (leg for leg, m in zip(legs, may) if m):
         ok, verts = leg_vertices(refl, leg, radar_pos, p_ref)
         ok = _visible(occ, verts, ok)
         if ok.any():
