@@ -254,3 +254,64 @@ def test_extremes_stay_finite_and_labelled():
     assert str(exc.value).startswith("environment")
     auto = fs.scene_from_dict({"radar": RADAR, "frames": 1, "environment": many})
     assert resolve_backend(auto)[0] == "raytrace"
+
+
+def test_the_batched_leg_test_misses_no_leg_that_exists():
+    """`legs_may_exist` screens every leg type at once before the exact per-leg geometry:
+    it must hold wherever `leg_vertices` does (a necessary condition), over drawn streets of
+    building fronts, cars and posts and points anywhere in front of the radar, the radar
+    height and pitch drawn too."""
+    from fmcw_sim._src import images
+
+    cfg = fs.dataset_config_from_dict({**_streets(), "backend": "analytic", "fidelity": "rd-direct"})
+    rng = np.random.default_rng(5)
+    existing = screened = total = 0
+    for s in range(0, 60, 5):
+        sc = cfg.sequence_scene(s)
+        refl, _, legs = images.scene_geometry(sc)
+        radar_pos = np.asarray(sc.radar.position_m, float)
+        p = np.column_stack([rng.uniform(0.3, 14.0, 300), rng.uniform(-7.0, 7.0, 300), rng.uniform(0.0, 2.5, 300)])
+        may = images.legs_may_exist(refl, legs, radar_pos, p)
+        for k, leg in enumerate(legs):
+            ok, _ = images.leg_vertices(refl, leg, radar_pos, p)
+            assert not (ok & ~may[k]).any(), (s, leg.order)
+            existing += int(ok.sum())
+        # a person's scatterers (a cluster half a metre across): most leg types reach none
+        body = np.array([rng.uniform(2.0, 11.0), rng.uniform(-3.0, 3.0), 1.0]) + rng.uniform(-0.3, 0.3, (20, 3))
+        screened += int((~images.legs_may_exist(refl, legs, radar_pos, body).any(axis=1)).sum())
+        total += len(legs)
+    assert existing > 1000 and screened > 0.5 * total
+
+
+def _streets() -> dict:
+    from pathlib import Path
+
+    import yaml
+
+    return yaml.safe_load((Path(__file__).parents[1] / "scenes" / "streets_dataset.yaml").read_text())
+
+
+@pytest.mark.parametrize("offset_m", [0.5, 0.05, 0.005])
+def test_grazing_incidence_on_a_metal_wall_along_the_line_of_sight(offset_m):
+    """A radar and a target ``offset_m`` off a metal wall that runs along the line of sight,
+    10 m apart: the wall's legs meet it at grazing incidence (cos theta_i = 2 offset /
+    length, down to 0.001). Metal reflects totally at every angle (Balanis sec. 5.3), and
+    a vertical field on a vertical wall is TE, Gamma = -1: each once-reflected leg carries
+    -1 times the direct leg's field scaled by the lengths (the reciprocal pair one path of
+    twice it), the twice-reflected path +1; the paths merge with the direct one as the
+    offset goes to 0, and the map stays finite."""
+    wall = {"walls": [{"position_m": [5.0, offset_m, 1.0], "size_m": [30.0, 3.0], "orientation_deg": [0, 0, 0],
+                       "material": "metal"}]}
+    sc = scene([point((10.0, 0.0, 1.0), (-1.0, 0.0, 0.0))], wall)
+    a, length, _ = live_paths(sc)
+    d0, d1 = 10.0, float(np.hypot(10.0, 2 * offset_m))  # the direct leg and the wall's (unfolded)
+    assert np.sort(length) == pytest.approx([2 * d0, d0 + d1, 2 * d1], abs=1e-9)
+    by = {round(float(x), 6): v for x, v in zip(length, a)}
+    direct, once, twice = by[round(2 * d0, 6)], by[round(d0 + d1, 6)], by[round(2 * d1, 6)]
+    gamma = fresnel_half_space(material_properties("metal", sc.radar.carrier_frequency_hz).complex_permittivity(
+        sc.radar.carrier_frequency_hz), 2 * offset_m / d1, "TE")
+    assert once / direct == pytest.approx(2.0 * gamma * d0 / d1, rel=1e-6)
+    assert twice / direct == pytest.approx(gamma ** 2 * (d0 / d1) ** 2, rel=1e-6)
+    assert abs(gamma + 1.0) < 1e-3
+    f = fs.render_frame(sc, 0)
+    assert np.isfinite(f.rd_clean_db).all() and f.boxes.shape[0] == 1

@@ -169,6 +169,25 @@ def test_car_meshes_are_drawn_from_a_folder_and_stand_on_the_ground(tmp_path):
     assert files == {"hatch.ply", "estate.ply"}
 
 
+@pytest.mark.parametrize("units, ok", [("mm", True), ("m", False), ("cm", False)])
+def test_car_meshes_in_the_wrong_units_are_refused_naming_units(tmp_path, units, ok):
+    """A car file in millimetres read as metres is a car of kilometres (or of centimetres
+    read as millimetres): refused at load, naming environment.cars.units and the file."""
+    import trimesh
+
+    folder = tmp_path / "cars"
+    folder.mkdir()
+    trimesh.creation.box(extents=(4300, 1800, 1500)).export(str(folder / "saloon.ply"))
+    env = {"cars": {"count": {"min": 1, "max": 1}, "kerb_m": 2.0, "meshes": "cars", "units": units}}
+    if ok:
+        fs.dataset_config_from_dict(config(env, sequences_per_place=1), base_dir=tmp_path)
+        return
+    with pytest.raises(ConfigError, match="saloon.ply is 4300 m long") if units == "m" else \
+            pytest.raises(ConfigError, match="saloon.ply is 43 m long") as exc:
+        fs.dataset_config_from_dict(config(env, sequences_per_place=1), base_dir=tmp_path)
+    assert str(exc.value).startswith("environment.cars.units")
+
+
 def test_radar_pitch_turns_the_antenna_pattern():
     """A boresight pitched up by p sees the direction of elevation p as boresight, and the
     horizontal as elevation -p (Gaussian pattern: exp(-4 ln2 (el / theta_el)^2))."""

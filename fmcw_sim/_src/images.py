@@ -29,15 +29,12 @@ import numpy as np
 from scipy import constants
 
 from .core.multipath import (in_rectangle, mirror, plane_crossing, segments_blocked_by_boxes,
-                             segments_blocked_by_cylinders, slab_reflection, te_share)
+                             segments_blocked_by_cylinders, segments_blocked_by_rectangles, slab_reflection,
+                             te_share)
 from .core.paths import Paths
 from .environment import Environment, rotation_matrix
 from .materials import material_properties
 
-#: half thickness (m) of a wall as an occluder (the reflecting plane is its centre plane; a
-#: segment's ends are trimmed by 1 mm in the blocking tests, so one that ends on the wall is
-#: not blocked by it, one that crosses it is)
-_WALL_HALF_THICKNESS = 1e-4
 #: two consecutive reflection points closer than this (m) are one point on two faces'
 #: common edge: a 90-degree corner's monostatic double bounce meets both faces there, a
 #: singular case that geometric optics does not give (nor does the ray tracer)
@@ -72,7 +69,8 @@ class Reflectors:
 
 @dataclass(frozen=True)
 class Occluders:
-    """What blocks a ray: oriented boxes (boxes and walls as thin boxes) and upright cylinders."""
+    """What blocks a ray: oriented boxes, walls (rectangles of no thickness: a segment that
+    ends on one is not blocked by it at any incidence) and upright cylinders."""
 
     box_centres: np.ndarray
     box_rotations: np.ndarray
@@ -80,10 +78,16 @@ class Occluders:
     cyl_bases: np.ndarray
     cyl_radii: np.ndarray
     cyl_heights: np.ndarray
+    wall_rotations: np.ndarray
+    wall_centres: np.ndarray
+    wall_halves: np.ndarray
 
     def blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether segments a -> b (m, 3) are blocked."""
-        return (segments_blocked_by_boxes(a, b, self.box_centres, self.box_rotations, self.box_halves)
+        r = self.wall_rotations
+        walls = segments_blocked_by_rectangles(a, b, self.wall_centres, r[:, :, 1], r[:, :, 0], r[:, :, 2],
+                                               self.wall_halves[:, 0], self.wall_halves[:, 1])
+        return (walls | segments_blocked_by_boxes(a, b, self.box_centres, self.box_rotations, self.box_halves)
                 | segments_blocked_by_cylinders(a, b, self.cyl_bases, self.cyl_radii, self.cyl_heights))
 
 
@@ -102,13 +106,14 @@ def build_environment(env: Environment, radar_pos: np.ndarray, carrier_hz: float
         rows.append((c, [1, 0, 0], [0, 1, 0], [0, 0, 1], size / 2, size / 2, eps_of(g.material), g.thickness_m,
                      g.scattering_coefficient, False, "ground"))
     boxes_c, boxes_r, boxes_h = [], [], []
+    walls_c, walls_r, walls_h = [], [], []
     for i, w in enumerate(env.walls):
         r = rotation_matrix(w.orientation_deg)
         rows.append((np.asarray(w.position_m, float), r[:, 0], r[:, 2], r[:, 1], w.size_m[0] / 2, w.size_m[1] / 2,
                      eps_of(w.material), w.thickness_m, w.scattering_coefficient, True, f"walls[{i}]"))
-        boxes_c.append(w.position_m)
-        boxes_r.append(r)
-        boxes_h.append([w.size_m[0] / 2, _WALL_HALF_THICKNESS, w.size_m[1] / 2])
+        walls_c.append(w.position_m)
+        walls_r.append(r)
+        walls_h.append([w.size_m[0] / 2, w.size_m[1] / 2])
     for i, b in enumerate(env.boxes):
         r = rotation_matrix(b.orientation_deg)
         h = np.asarray(b.size_m, float) / 2
@@ -148,7 +153,8 @@ def build_environment(env: Environment, radar_pos: np.ndarray, carrier_hz: float
                           np.zeros(0), np.zeros(0, bool), ())
     occ = Occluders(np.asarray(boxes_c, float).reshape(-1, 3), np.asarray(boxes_r, float).reshape(-1, 3, 3),
                     np.asarray(boxes_h, float).reshape(-1, 3), np.asarray(cyl_b, float).reshape(-1, 3),
-                    np.asarray(cyl_r, float), np.asarray(cyl_h, float))
+                    np.asarray(cyl_r, float), np.asarray(cyl_h, float), np.asarray(walls_r, float).reshape(-1, 3, 3),
+                    np.asarray(walls_c, float).reshape(-1, 3), np.asarray(walls_h, float).reshape(-1, 2))
     return refl, occ
 
 

@@ -208,6 +208,13 @@ class EnvironmentDist(BaseModel):
             files = self.car_files(base_dir)
             if not files:
                 raise FieldValueError("environment.cars.meshes", f"{self.cars.meshes!r} holds no .ply or .obj file")
+            for f in files:  # a file in another unit than `units` says makes a car of kilometres or millimetres
+                lo_c, hi_c = _mesh_bounds(f, self.cars.units)
+                length = float(np.max(hi_c - lo_c))
+                if not CAR_LENGTH_M[0] <= length <= CAR_LENGTH_M[1]:
+                    raise FieldValueError("environment.cars.units", f"{f.name} is {length:.4g} m long in "
+                                          f"{self.cars.units!r}: a car or van is {CAR_LENGTH_M[0]:g}-"
+                                          f"{CAR_LENGTH_M[1]:g} m; give the unit its coordinates are in")
         if self.radar is not None and self.radar.height_m is not None:
             lo, hi = support(self.radar.height_m)
             if lo <= 0 or not math.isfinite(hi):
@@ -368,6 +375,10 @@ def _side(side: str, rng: np.random.Generator) -> int:
     that changing the side changes nothing else of the place)."""
     u = rng.random()
     return {"left": 1, "right": -1}.get(side, 1 if u < 0.5 else -1)
+
+
+#: the longest side a car mesh may have (m): a microcar to a long van or a small lorry
+CAR_LENGTH_M = (1.5, 15.0)
 
 
 def _mesh_bounds(path: Path, units: str) -> tuple[np.ndarray, np.ndarray]:

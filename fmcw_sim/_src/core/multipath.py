@@ -79,6 +79,30 @@ def segments_blocked_by_boxes(a: np.ndarray, b: np.ndarray, centres: np.ndarray,
     return hit.any(axis=-1)
 
 
+def segments_blocked_by_rectangles(a: np.ndarray, b: np.ndarray, centres: np.ndarray, normals: np.ndarray,
+                                   u: np.ndarray, v: np.ndarray, hu: np.ndarray, hv: np.ndarray,
+                                   eps: float = 1e-3) -> np.ndarray:
+    """Whether segments a -> b (m, 3) pass through any of the rectangles (walls of no
+    thickness: centres, unit normals and in-plane axes (k, 3), half sizes (k,)): a crossing
+    from one side of the plane to the other inside the rectangle, the segment's first and
+    last ``eps`` metres left out. A segment that ends on a wall is not blocked by it at any
+    incidence, however grazing (a thin box would hold its end inside for a long stretch); one
+    lying in the plane is not blocked. Returns (m,) bool."""
+    if len(centres) == 0 or len(a) == 0:
+        return np.zeros(len(a), bool)
+    seg = b - a
+    length = np.linalg.norm(seg, axis=-1)
+    da = np.einsum("mkj,kj->mk", a[:, None, :] - centres[None], normals)
+    db = np.einsum("mkj,kj->mk", b[:, None, :] - centres[None], normals)
+    across = da * db < 0.0
+    t = da / np.where(across, da - db, 1.0)
+    x = a[:, None, :] + t[..., None] * seg[:, None, :] - centres[None]
+    inside = ((np.abs(np.einsum("mkj,kj->mk", x, u)) <= hu[None])
+              & (np.abs(np.einsum("mkj,kj->mk", x, v)) <= hv[None]))
+    trim = (eps / np.maximum(length, eps))[:, None]
+    return (across & inside & (t > trim) & (t < 1.0 - trim)).any(axis=-1)
+
+
 def segments_blocked_by_cylinders(a: np.ndarray, b: np.ndarray, bases: np.ndarray, radii: np.ndarray,
                                   heights: np.ndarray, eps: float = 1e-3) -> np.ndarray:
     """Whether segments a -> b (m, 3) pass through any upright cylinder (base centres (k, 3),
