@@ -7,7 +7,7 @@
 radar: {preset: tef810x-paper, position_m: [0, 0, 1]}
 frames: 5
 seed: 21
-backend: raytrace   # what computes the paths (auto would take the image method, within its measured 0.3 dB)
+backend: raytrace   # what computes the paths (auto: the image method from tolerance_db 0.85, its measured error)
 fidelity: auto      # the level and the re-tracing interval from the error budget (tolerance_db, 0.5 dB)
 targets:
   - type: pedestrian

@@ -47,8 +47,11 @@ class Resolution:
 
 #: the image method's error on the target region against the ray tracer (mean |dB| of the
 #: clean map over the targets' boxes at chirp; the 95th percentile over 50 drawn streets and
-#: the shipped environment scenes, `python benchmarks/analytic_multipath.py`, 2026-12-22)
-IMAGE_METHOD_ERROR_DB = 0.3
+#: the shipped environment scenes, `python benchmarks/analytic_multipath.py`, 2026-12-22:
+#: median 0.135, p95 0.853, max 0.972 dB). An upper figure: the ray tracer it is measured
+#: against re-traces every 128 chirps, and in the worst street that, not the image method,
+#: is most of the difference (0.98 dB against re-tracing every chirp; the image method 0.11)
+IMAGE_METHOD_ERROR_DB = 0.85
 
 
 def resolve_backend(scene: Scene) -> tuple[str, str]:
