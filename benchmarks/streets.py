@@ -1,5 +1,5 @@
 """Ray tracing across drawn streets: start-up per place and ms per frame, with and without
-phase noise (scenes/streets_dataset.yaml's places, one sequence each).
+phase noise (scenes/streets_dataset.yaml's places, two sequences each).
 
     python benchmarks/streets.py [--places 6] [--frames 5] [--levels chirp,frame,rd-direct]
 
@@ -8,7 +8,9 @@ once per process: the first place's start-up includes that and is shown apart). 
 its objects, its static paths, and per level the start-up (frame 0's time less the median
 of the later frames': building the place's Sionna scene, tracing its static returns) and
 the median ms per frame of frames 1..; at ``chirp`` again with the reference's phase noise
-(-90 dBc/Hz at 100 kHz) on, and its share of the frame. Medians over places; one run.
+(-90 dBc/Hz at 100 kHz) on, and its share of the frame; and the place's second sequence
+(other targets) at ``chirp``, whose start-up is what a place's later sequences pay (they
+share its Sionna scene). Medians over places; one run.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ import fmcw_sim as fs
 from fmcw_sim._src.raytrace.backend import RaytraceBackend
 
 PHASE_NOISE = {"phase_noise": {"dbc_hz_at_100khz": -90.0}}
+#: the place's second sequence (its own targets and front end) at chirp: what a place's
+#: later sequences pay to start, its Sionna scene and static paths being the first's
+NEXT = "chirp, the place's next sequence"
 
 
 def time_frames(scene, sequence: int, level: str, backend, frames: int) -> tuple[float, float]:
@@ -42,21 +47,26 @@ def main() -> None:
     ap.add_argument("--levels", default="chirp,frame,rd-direct")
     args = ap.parse_args()
     cfg = fs.load_dataset_config(args.config)
-    cfg = cfg.with_overrides(sequences_per_place=1, n_sequences=args.places, frames=args.frames)
+    cfg = cfg.with_overrides(sequences_per_place=2, n_sequences=2 * args.places, frames=args.frames)
     levels = args.levels.split(",")
     backend = RaytraceBackend()
-    rows, per_level = [], {lv: ([], []) for lv in levels + ["chirp + phase noise"]}
+    extra = ["chirp + phase noise", NEXT]
+    rows, per_level = [], {lv: ([], []) for lv in levels + extra}
     t_first = time.perf_counter()
     for p in range(args.places):
-        scene = cfg.sequence_scene(p)
+        seq = 2 * p
+        scene = cfg.sequence_scene(seq)
         env = scene.environment
         objects = len(env.walls) + len(env.boxes) + len(env.cylinders) + len(env.meshes)
         cells = [f"{p}", f"{len(scene.targets)}", f"{objects}"]
-        for level in levels + ["chirp + phase noise"]:
-            sc, lv = scene, level
+        for level in levels + extra:
+            sc, lv, s = scene, level, seq
             if level == "chirp + phase noise":
                 sc, lv = scene.with_overrides(impairments=PHASE_NOISE), "chirp"
-            first, rest = time_frames(sc, p, lv, backend, args.frames)
+            elif level == NEXT:  # other targets, another front end, the same place
+                s = seq + 1
+                sc, lv = cfg.sequence_scene(s), "chirp"
+            first, rest = time_frames(sc, s, lv, backend, args.frames)
             start = first - rest
             if p == 0 and level == levels[0]:
                 compile_s = first
@@ -64,7 +74,7 @@ def main() -> None:
                 per_level[level][0].append(start)
             per_level[level][1].append(rest)
             cells.append(f"{start:.2f} / {1e3 * rest:.0f}")
-        static = backend._world.static_cube is not None
+        static = bool(backend._world.static_cubes)
         cells.append("yes" if static else "no")
         rows.append(cells)
     total = time.perf_counter() - t_first

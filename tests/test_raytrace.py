@@ -435,6 +435,32 @@ def test_chunked_tracing_finds_the_same_paths(monkeypatch):
     assert len(np.unique(p1)) == 16
 
 
+def test_the_sequences_of_one_place_share_its_sionna_scene():
+    """A drawn place's sequences differ in targets and front end, not in geometry: they
+    share one Sionna scene (built, its clutter traced, once per place) and render as
+    each would with a scene of its own; another place gets another scene."""
+    from fmcw_sim._src.raytrace.backend import RaytraceBackend
+
+    env = {"ground": {"height_m": 0.0, "material": "concrete", "scattering_coefficient": 0.1},
+           "walls": [{"position_m": [6.0, 3.0, 1.5], "size_m": [10.0, 3.0], "material": "concrete"}]}
+    pattern = {"antenna_pattern": "gaussian", "elevation_beamwidth_deg": 30.0}
+    one = rt_scene([point((5.0, 0.5, 1.0), (-1.0, 0.0, 0.0))], env,
+                   radar={**RADAR, **pattern, "azimuth_beamwidth_deg": 120.0, "noise_figure_db": 12.0},
+                   raytrace={"clutter_diffuse": True, "samples_per_point": 500})
+    two = one.with_overrides(targets=[point((4.0, -0.5, 1.0), (1.0, 0.0, 0.0)), point((8.0, 1.0, 1.0))],
+                             radar={**RADAR, **pattern, "azimuth_beamwidth_deg": 70.0, "noise_figure_db": 25.0})
+    shared = RaytraceBackend()
+    a = fs.render_frame(one, 0, backend=shared, level="frame")
+    b = fs.render_frame(two, 0, backend=shared, level="frame")
+    assert len(shared._worlds) == 1
+    for scene, got in ((one, a), (two, b)):
+        alone = fs.render_frame(scene, 0, backend=RaytraceBackend(), level="frame")
+        np.testing.assert_allclose(got.rd_clean_db, alone.rd_clean_db, atol=1e-3)
+    moved = one.with_overrides(environment={**env, "walls": [{**env["walls"][0], "position_m": [6.0, -3.0, 1.5]}]})
+    fs.render_frame(moved, 0, backend=shared, level="frame")
+    assert len(shared._worlds) == 2
+
+
 def test_raised_ground_and_rotated_wall_and_obj_mesh_geometry(tmp_path):
     """Transforms: a ground at z = 0.3 m still matches the image method; a wall turned
     by 30 degrees returns where the mirror geometry says; an OBJ mesh rotated by 90

@@ -358,7 +358,13 @@ def _chain(vert: np.ndarray, n_int: np.ndarray, radar_pos: np.ndarray):
 
 
 class _World:
-    """A Sionna RT scene for one fmcw_sim scene: environment, radar and scattering points."""
+    """A Sionna RT scene for one place: environment, radar position and scattering points.
+
+    It depends on the scene's geometry only (`RaytraceBackend._world_key`), so the
+    sequences of one drawn place share it whatever their targets and front ends: the
+    scattering points' sensing target is resized (`use_points`) when a sequence has
+    another number of them, and the static paths' IF samples are kept per radar.
+    """
 
     def __init__(self, scene, n_points: int):
         rt, rcs, mi, dr = import_sionna(scene.raytrace.device)
@@ -378,23 +384,45 @@ class _World:
         s.add(rt.Transmitter("radar_tx", position=mi.Point3f(*p)))
         s.add(rt.Receiver("radar_rx", position=mi.Point3f(*p)))
         self.sionna_scene = s
-        self.n_points = n_points
         self.anchor = self.radar_pos - np.array([0.0, 0.0, _ANCHOR_DEPTH_M])
+        self.n_points = 0
+        #: scattering points per RCSSolver call (0 until targets are traced)
+        self.chunk = 0
         self.model = None
-        if n_points:
-            def unit_rcs(k_i, k_s, seed):
-                return dr.ones(mi.Float, dr.width(k_i))
-
-            #: points per RCSSolver call: its leg pairing is quadratic in the points of a call
-            self.chunk = min(n_points, _CHUNK_POINTS)
-            self.model = rcs.ScatteringModel(self._points(np.zeros((self.chunk, 3)) + self.radar_pos + [1.0, 0, 0]),
-                                             rcs=unit_rcs, cpm=rcs.ConstantCPM())
-            s.add(rcs.SensingTarget(name="fmcw_sim_targets", scattering_model=self.model, length=1e-3, width=1e-3,
-                                    height=1e-3, position=mi.Point3f(*[float(x) for x in self.anchor])))
-            self.solver = rcs.RCSSolver()
+        self._target = None
+        self.solver = rcs.RCSSolver()
         self._clutter = None
-        #: IF samples of the static paths, filled by RaytraceBackend.static_cube
-        self.static_cube = None
+        #: IF samples of the static paths per radar (RaytraceBackend.static_cube)
+        self.static_cubes: dict[str, np.ndarray] = {}
+        self.use_points(n_points)
+
+    def use_points(self, n_points: int) -> None:
+        """Make the sensing target hold the scattering points of a scene with ``n_points``.
+
+        Points per RCSSolver call: its leg pairing is quadratic in the points of a call,
+        so a scene with fewer than `_CHUNK_POINTS` points is traced in one call of its
+        own size. Resizing swaps the sensing target (a rebuild of the Mitsuba scene,
+        milliseconds); the environment and its static paths stay.
+        """
+        self.n_points = n_points
+        chunk = min(n_points, _CHUNK_POINTS)
+        if chunk == self.chunk or not n_points:
+            return
+        mi, dr, rcs = self.mi, self.dr, self.rcs_mod
+
+        def unit_rcs(k_i, k_s, seed):
+            return dr.ones(mi.Float, dr.width(k_i))
+
+        self.chunk = chunk
+        self.model = rcs.ScatteringModel(self._points(np.zeros((chunk, 3)) + self.radar_pos + [1.0, 0, 0]),
+                                         rcs=unit_rcs, cpm=rcs.ConstantCPM())
+        target = rcs.SensingTarget(name=f"fmcw_sim_targets_{chunk}", scattering_model=self.model, length=1e-3,
+                                   width=1e-3, height=1e-3, position=mi.Point3f(*[float(x) for x in self.anchor]))
+        old = self._target
+        self.sionna_scene.edit(add=[target], remove=[old] if old is not None else None)
+        if old is not None:  # its radio material, which Sionna keeps (and whose name a later resize reuses)
+            self.sionna_scene.remove(old.radio_material.name)
+        self._target = target
 
     # ------------------------------------------------------------------ environment
     def _material(self, rt, name: str, thickness: float, scattering: float, cache: dict):
@@ -539,25 +567,35 @@ class RaytraceBackend:
         self._worlds: dict[str, _World] = {}
 
     @staticmethod
-    def _world_key(scene, n_points: int) -> str:
-        """What the Sionna scene depends on: radar, environment, ray-tracing settings,
-        the number of scattering points (and the seed of diffuse clutter phases)."""
+    def _world_key(scene) -> str:
+        """What the Sionna scene depends on: the radar's carrier, position and maximum
+        range (the ground's size), the environment, the ray-tracing settings and the
+        seed of diffuse clutter phases. Not the targets, nor the rest of the front end
+        (antenna patterns, noise, impairments enter after the trace): the sequences of
+        one drawn place share one scene."""
+        radar = scene.radar
         env = scene.environment.model_dump_json() if scene.environment is not None else ""
         seed = scene.seed if scene.raytrace.clutter_diffuse else None
         settings = scene.raytrace.model_dump_json(exclude=_PER_FRAME_SETTINGS)
-        return "|".join((scene.radar.to_json(), env, settings, scene.base_dir, str(n_points), str(seed)))
+        where = repr((float(radar.carrier_frequency_hz), tuple(float(x) for x in radar.position_m),
+                      float(radar.max_range_m)))
+        return "|".join((where, env, settings, scene.base_dir, str(seed)))
 
-    #: Sionna scenes kept per backend (a randomised dataset alternates a few target counts)
+    #: Sionna scenes kept per backend (a dataset renders its places one after another)
     MAX_WORLDS = 4
 
-    def _world_for(self, scene, n_points: int) -> _World:
-        key = self._world_key(scene, n_points)
+    def _world_for(self, scene, n_points: int | None = None) -> _World:
+        """The world of ``scene``'s place, its sensing target sized for ``n_points``
+        (None: as it is, or for no targets when it is new)."""
+        key = self._world_key(scene)
         if key not in self._worlds:
             if len(self._worlds) >= self.MAX_WORLDS:
                 self._worlds.pop(next(iter(self._worlds)))  # the oldest
-            self._worlds[key] = _World(scene, n_points)
-        self._world = self._worlds[key]
-        return self._world
+            self._worlds[key] = _World(scene, n_points or 0)
+        world = self._world = self._worlds[key]
+        if n_points is not None:
+            world.use_points(n_points)
+        return world
 
     def paths(self, scene, t0_s: float, dt_s: np.ndarray | None = None, *, with_velocity: bool = True,
               state_index: int | None = None, include_static: bool = True, rcs_hold: int = 1) -> PathSet:
@@ -675,19 +713,20 @@ class RaytraceBackend:
             In sqrt(W).
         """
         radar = scene.radar
-        # the world of the scene whose paths were asked for last (frame_cube asks first)
-        if self._world is None or self._world_key(scene, self._world.n_points) not in self._worlds:
-            self.paths(scene, 0.0, np.zeros((radar.n_tx, 1)), include_static=False)  # builds (or finds) the world
-        world = self._world
-        if world.static_cube is None:
+        world = self._world_for(scene)
+        key = radar.to_json()
+        if key not in world.static_cubes:
             tx, rx = radar.antenna_positions_m()
             scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
             p = self._clutter_paths(world, radar, tx - world.radar_pos, rx - world.radar_pos, 1, scale)
-            world.static_cube = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz, n_samples=radar.samples_per_chirp,
-                                              carrier_frequency_hz=radar.carrier_frequency_hz,
-                                              slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
-                                              sampling=radar.sampling)
-        return world.static_cube
+            if len(world.static_cubes) >= 16:  # a place's sequences each draw a front end
+                world.static_cubes.pop(next(iter(world.static_cubes)))
+            world.static_cubes[key] = synthesize_if(p.amplitude, p.delay_s, p.doppler_hz,
+                                                    n_samples=radar.samples_per_chirp,
+                                                    carrier_frequency_hz=radar.carrier_frequency_hz,
+                                                    slope_hz_per_s=radar.slope_hz_per_s,
+                                                    sample_rate_hz=radar.sample_rate_hz, sampling=radar.sampling)
+        return world.static_cubes[key]
 
     def static_paths(self, scene) -> Paths | None:
         """The static environment's paths (n_channels, 1, n): what `static_cube` synthesises.
@@ -702,9 +741,7 @@ class RaytraceBackend:
             None when the scene has none.
         """
         radar = scene.radar
-        if self._world is None or self._world_key(scene, self._world.n_points) not in self._worlds:
-            self.paths(scene, 0.0, np.zeros((radar.n_tx, 1)), include_static=False)  # builds (or finds) the world
-        world = self._world
+        world = self._world_for(scene)
         tx, rx = radar.antenna_positions_m()
         scale = math.sqrt(radar.tx_power_w) * radar.antenna_gain_linear
         p = self._clutter_paths(world, radar, tx - world.radar_pos, rx - world.radar_pos, 1, scale)
