@@ -583,17 +583,20 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     st = settings
     # ---- every check before any training
     srcs, tst = _load_checked(sources, test)
-    train_idx, test_idx = split_sequences(tst.n_sequences, st.test_fraction, seed=0)
+    train_idx, test_idx = split_sequences(tst.n_sequences, st.test_fraction, seed=0, groups=tst.places)
     _check_budgets(st.budgets, tst, train_idx, test_idx)
     out.mkdir(parents=True, exist_ok=True)
     test_train, test_test = tst.subset(train_idx, f"{tst.name} (training part)"), tst.subset(test_idx)
+    places = _held_out_places(tst, train_idx, test_idx)
     dr = _dynamic_range(test_train, st.span_db)
-    log(f"test source {tst.name}: {len(train_idx)} training / {len(test_idx)} held-out sequences; dynamic range "
-        f"[{dr.floor_db:g}, {dr.ceiling_db:g}] {tst.attrs.power_unit}")
+    log(f"test source {tst.name}: {len(train_idx)} training / {len(test_idx)} held-out sequences"
+        f"{places['text']}; dynamic range [{dr.floor_db:g}, {dr.ceiling_db:g}] {tst.attrs.power_unit}")
     results: dict = {"settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(st).items()},
                      "dynamic_range": dr.to_dict(), "power_unit": tst.attrs.power_unit, "notes": notes or [],
                      "test": {"name": tst.name, "path": str(tst.path), "train_sequences": int(len(train_idx)),
-                              "test_sequences": int(len(test_idx)), "frames_per_sequence": int(tst.noisy.shape[1])},
+                              "test_sequences": int(len(test_idx)), "frames_per_sequence": int(tst.noisy.shape[1]),
+                              "train_places": places["train"], "test_places": places["test"],
+                              "split": places["split"]},
                      "paper": PAPER}
     # ---- the noisy input's PSNR, CFAR
     results["noisy_input"] = _noisy_input_scores(test_test, dr)
@@ -652,6 +655,19 @@ def _load_checked(sources: dict[str, str | Path], test: tuple[str, str | Path]) 
     return srcs, tst
 
 
+def _held_out_places(tst: Source, train_idx: np.ndarray, test_idx: np.ndarray) -> dict:
+    """Places of the test source's two parts: counts (None without scenes), how it was
+    split (``places`` when no place is in both parts) and a phrase for the log."""
+    if tst.places is None:
+        return {"train": None, "test": None, "split": "sequences", "text": ""}
+    train, test = set(tst.places[train_idx].tolist()), set(tst.places[test_idx].tolist())
+    shared = len(train & test)
+    split = "sequences" if shared else "places"
+    text = f" in {len(train)} / {len(test)} places"
+    text += f" ({shared} in both)" if shared else ", the held-out ones unseen"
+    return {"train": len(train), "test": len(test), "split": split, "text": text}
+
+
 def _check_budgets(budgets, tst: Source, train_idx, test_idx) -> None:
     """Refuse a budget larger than the test source's training part, and a held-out part too
     small to halve (the realism metrics' floor compares its two halves)."""
@@ -683,14 +699,17 @@ def _noisy_input_scores(test_test: Source, dr: DynamicRange) -> dict:
 
 
 def _own_noisy_psnr(src: Source, dr: DynamicRange, max_sequences: int = 200) -> float | None:
-    """Mean PSNR (dB) of a source's noisy maps against its own clean ones over the report's
-    dynamic range, on at most ``max_sequences`` sequences spread over the set; None for a
-    source without clean maps (measured)."""
+    """PSNR (dB) of a source's noisy maps against its own clean ones over the report's
+    dynamic range, on at most ``max_sequences`` sequences spread over the set: the frames'
+    mean squared errors pooled (a frame whose noise lies wholly below the window has none,
+    and would make a mean of per-frame PSNRs infinite); None for a source without clean
+    maps (measured), None too where no frame has noise inside the window."""
     if src.clean is None:
         return None
     pick = np.unique(np.linspace(0, src.n_sequences - 1, min(max_sequences, src.n_sequences)).astype(int))
-    return float(np.mean([M.psnr_db(src.noisy[s, f], src.clean[s, f], dr)
-                          for s in pick for f in range(src.noisy.shape[1])]))
+    psnr = np.array([M.psnr_db(src.noisy[s, f], src.clean[s, f], dr) for s in pick for f in range(src.noisy.shape[1])])
+    mse = np.mean(10.0 ** (-psnr / 10.0))  # relative to the peak's square, as the PSNR is
+    return float(-10.0 * np.log10(mse)) if mse > 0 else None
 
 
 def _detector_jobs(srcs: dict[str, Source], test_name: str, test_train: Source, n_train: int, budgets) -> list:
@@ -993,9 +1012,12 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
     t = r["test"]
     b: list[tuple] = [("h1", "Neural vs simulated vs measured: cost and quality")]
     # the file's name only: a report is read on other machines, and shows none of this one's paths
-    b.append(("p", f"Test source: **{t['name']}** ({Path(t['path']).name}), split by whole sequences into "
-                   f"{t['train_sequences']} training and {t['test_sequences']} held-out sequences of "
-                   f"{t['frames_per_sequence']} frames."))
+    by_place = t.get("split") == "places"
+    where = (f" in {t['train_places']} and {t['test_places']} places (no detector trained on the test source has "
+             f"seen a held-out place)" if by_place else "")
+    b.append(("p", f"Test source: **{t['name']}** ({Path(t['path']).name}), split by whole "
+                   f"{'places' if by_place else 'sequences'} into {t['train_sequences']} training and "
+                   f"{t['test_sequences']} held-out sequences of {t['frames_per_sequence']} frames{where}."))
     for n in r["notes"]:
         b.append(("p", n))
     b.append(("p", f"Dynamic range of every number that needs one: [{dr['floor_db']:g}, {dr['ceiling_db']:g}] "
@@ -1019,8 +1041,9 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
     test_name = r["test"]["name"]
 
     def own_psnr(name):  # a budget row trains on the test source's own maps
+        known = name in own or name.startswith(f"{test_name} x ")
         v = own.get(name, own.get(test_name) if name.startswith(f"{test_name} x ") else None)
-        return "" if v is None else f"{v:.2f}"
+        return "" if not known else "no noise in the window" if v is None else f"{v:.2f}"
 
     for name, d in r["detection"].items():
         s = d["summary"]

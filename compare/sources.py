@@ -40,6 +40,9 @@ class Source:
     classes : tuple of str
     velocity_mps : ndarray, shape (D,)
         Radial velocity of each Doppler bin (m/s).
+    places : ndarray of int, shape (S,), or None
+        The place each sequence was rendered in (`sequence_places`), None where the
+        dataset stores no scenes (neural, measured).
     """
 
     name: str
@@ -51,6 +54,7 @@ class Source:
     targets: np.ndarray
     classes: tuple[str, ...]
     velocity_mps: np.ndarray
+    places: np.ndarray | None = None
 
     @property
     def n_sequences(self) -> int:
@@ -102,7 +106,7 @@ class Source:
 
         return Source(name or self.name, self.path, self.attrs, self.noisy[seqs],
                       None if self.clean is None else self.clean[seqs], take(self.boxes), take(self.targets),
-                      self.classes, self.velocity_mps)
+                      self.classes, self.velocity_mps, None if self.places is None else self.places[seqs])
 
 
 def load_source(name: str, path: str | Path, *, role: str = "sources", max_sequences: int | None = None) -> Source:
@@ -144,7 +148,7 @@ def load_source(name: str, path: str | Path, *, role: str = "sources", max_seque
             targets = np.asarray(ds.targets)
             targets = targets[targets[:, 0] < n]
             return Source(name, p, ds.attrs, noisy, clean, boxes, targets, tuple(ds.classes),
-                          np.asarray(ds.velocity_mps))
+                          np.asarray(ds.velocity_mps), sequence_places(ds, n))
     except DatasetError as exc:
         raise ReportError(f"{role} {name}={path}: not a dataset in the project's format ({exc})") from None
 
@@ -204,8 +208,44 @@ def check_compatible(sources: list[Source]) -> None:
                               f"{first.attrs.power_unit!r} and {s.attrs.power_unit!r}")
 
 
-def split_sequences(n: int, test_fraction: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """A seeded split of ``n`` sequences into (train, test), whole sequences each.
+def sequence_places(ds, n: int) -> np.ndarray | None:
+    """The place of each of a dataset's first ``n`` sequences: sequences whose scenes
+    have the same environment and radar pose share a number (0, 1, ... in order of
+    first appearance).
+
+    Parameters
+    ----------
+    ds : fmcw_sim.dataset.DatasetReader
+        An open dataset.
+    n : int
+        Sequences.
+
+    Returns
+    -------
+    ndarray of int, shape (n,), or None
+        None where the dataset stores no per-sequence scenes.
+    """
+    import yaml
+
+    if "scene" not in ds.sequence_fields():
+        return None
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    ids: dict[str, int] = {}
+    out = np.empty(n, np.int64)
+    for s in range(n):
+        doc = yaml.load(ds.sequence_info(s)["scene"], Loader=loader) or {}
+        radar = doc.get("radar") or {}
+        where = yaml.safe_dump([doc.get("environment"), radar.get("position_m"), radar.get("orientation_deg")])
+        out[s] = ids.setdefault(where, len(ids))
+    return out
+
+
+def split_sequences(n: int, test_fraction: float, seed: int = 0, groups: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """A seeded split of ``n`` sequences into (train, test), whole sequences each, and
+    whole places where the sequences come from several (``groups``): the held-out
+    sequences are then of places that no training sequence shows, as a detector
+    deployed in a new street meets them.
 
     Parameters
     ----------
@@ -214,6 +254,9 @@ def split_sequences(n: int, test_fraction: float, seed: int = 0) -> tuple[np.nda
     test_fraction : float
         Share held out for testing, in (0, 1).
     seed : int
+    groups : ndarray of int, shape (n,), optional
+        Each sequence's place (`Source.places`). With fewer than 5 places (one place
+        renders every sequence of the one-place reference) the split is by sequence.
 
     Returns
     -------
@@ -225,8 +268,21 @@ def split_sequences(n: int, test_fraction: float, seed: int = 0) -> tuple[np.nda
     ReportError
         A split that leaves no training or no test sequence.
     """
-    order = np.random.default_rng(seed).permutation(n)
+    rng = np.random.default_rng(seed)
     n_test = max(1, int(round(test_fraction * n)))
     if n - n_test < 1:
         raise ReportError(f"the test source has {n} sequences: too few to split into a training and a test part")
+    if groups is not None and len(np.unique(groups)) >= _MIN_PLACES:
+        held = np.zeros(n, bool)
+        for g in rng.permutation(np.unique(groups)):  # whole places until the share is reached
+            if held.sum() >= n_test:
+                break
+            held |= groups == g
+        return np.flatnonzero(~held), np.flatnonzero(held)
+    order = rng.permutation(n)
     return np.sort(order[n_test:]), np.sort(order[:n_test])
+
+
+#: places below which a test source is split by sequence (a held-out place would be
+#: most of the data)
+_MIN_PLACES = 5

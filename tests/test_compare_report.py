@@ -302,7 +302,8 @@ def test_quick_report_end_to_end(quick_report):
     assert len(numbers) > 10
     # every source's noise regime beside the test source's (the paper's 6.57 dB)
     own = res["noisy_input"]["by_source"]
-    assert set(own) == {"fast", "chirp", "neural", "reference"} and all(np.isfinite(v) for v in own.values())
+    assert set(own) == {"fast", "chirp", "neural", "reference"}
+    assert all(v is None or np.isfinite(v) for v in own.values()) and np.isfinite(own["reference"])
     assert "its own noisy PSNR (dB)" in md
     # the data-copying ratio: no source here was trained on the test source's training part
     # (the reference's own held-out maps neither), so each is near 1 (copies would be near 0)
@@ -494,6 +495,28 @@ def test_fast_streets_renders_its_streets_static_returns(tmp_path):
         street = np.asarray(d.rd_clean_db[:, :, zd, 2:])
         freesp = np.asarray(e.rd_clean_db[:, :, zd, 2:])
         assert np.median(street) > np.median(freesp) + 20.0  # the street's clutter, walls, cars
+
+
+def test_a_test_source_of_many_places_is_split_by_whole_places(tmp_path):
+    """A detector trained on a street reference's training part must meet the held-out
+    streets as new ones: sequences of one drawn place share a place number, and the split
+    holds out whole places; a one-place source is split by sequence as before."""
+    from compare import defaults
+    from compare.sources import load_source, split_sequences
+
+    c = defaults.config("fast-streets", 12)
+    c["sequences_per_place"], c["frames"] = 2, 1
+    p = tmp_path / "streets.h5"
+    fs.render_dataset_to_file(fs.dataset_config_from_dict(c), p)
+    src = load_source("streets", p)
+    np.testing.assert_array_equal(src.places, np.repeat(np.arange(6), 2))
+    train, test = split_sequences(12, 0.3, seed=0, groups=src.places)
+    assert len(test) == 4 and not set(src.places[train]) & set(src.places[test])
+    assert sorted(np.concatenate([train, test]).tolist()) == list(range(12))
+    np.testing.assert_array_equal(src.subset(test).places, src.places[test])
+    one = np.zeros(12, np.int64)  # every sequence in one place: by sequence, as without places
+    for a, b in zip(split_sequences(12, 0.3, seed=0, groups=one), split_sequences(12, 0.3, seed=0)):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_report_refuses_reference_with_sources(tmp_path, capsys):
