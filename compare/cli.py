@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--test", metavar="NAME=PATH", help="the labelled source the detectors are tested on (its "
                    "held-out part) and whose training part gives the budget curve; required with --source")
     r.add_argument("--budgets", help="training sequences of the test source, comma-separated "
-                   "(default 10,20,40,80,100,200,400,1000; --quick 2,5)")
+                   "(default 10,20,40,80,100,200,400,1000, with --reference streets ...,400,800; --quick 2,5)")
     r.add_argument("--seeds", type=int, help="seeds per detector (default 3; --quick 2)")
     r.add_argument("--steps", type=int, help="optimiser steps per detector (default 300; --quick 20)")
     r.add_argument("--iou", type=float, default=0.25, help="IoU of a hit (default 0.25)")
@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
     r.add_argument("--reference", choices=("one-place", "streets"), default="one-place",
                    help="the default set's reference (without --source): one place (concrete ground, a wall, one "
-                        "front end; default) or drawn streets (125 places, a front end per sequence), which adds "
+                        "front end; default) or drawn streets (100 places, a front end per sequence), which adds "
                         "the fast-streets training set")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
@@ -124,7 +124,10 @@ def _report(args) -> int:
         import torch
 
         device = "cuda" if torch.cuda.is_available() else "cpu"
-    st = ReportSettings(budgets=_budgets(args.budgets) if args.budgets else ((2, 5) if quick else DEFAULT_BUDGETS),
+    from .defaults import BUDGETS_STREETS
+
+    default_budgets = BUDGETS_STREETS if not sources and args.reference == "streets" else DEFAULT_BUDGETS
+    st = ReportSettings(budgets=_budgets(args.budgets) if args.budgets else ((2, 5) if quick else default_budgets),
                         seeds=(2 if quick else 3) if args.seeds is None else args.seeds,
                         steps=(20 if quick else 300) if args.steps is None else args.steps,
                         iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,

@@ -6,7 +6,7 @@
 
   - ``one-place`` (the default until the streets report is measured): a concrete ground
     with diffuse clutter and a wall, Gaussian antenna patterns and one front end;
-  - ``streets``: 125 drawn streets (`STREETS`, ten sequences each), each sequence with
+  - ``streets``: 100 drawn streets (`STREETS`, ten sequences each), each sequence with
     a front end of its own (`REFERENCE_FRONT_ENDS`, phase noise in half);
 
 * ``fast``: the same population at the fastest level (``rd-direct``, free space);
@@ -102,14 +102,21 @@ FAST_FRONT_ENDS = {
 models in the map (no phase noise; ADCs the thermal noise dithers), floors from the
 noise figure up to one that fills the report's window."""
 
-SIZES = {"reference": (1250, 14), "fast": (1000, 8), "fast-streets": (1000, 8), "chirp": (300, 6),
-         "neural": (1000, 8)}
-"""Sequences of each set: (full, quick)."""
+SIZES = {"reference": (1250, 14), "reference-streets": (1000, 14), "fast": (1000, 8), "fast-streets": (1000, 8),
+         "chirp": (300, 6), "neural": (1000, 8)}
+"""Sequences of each set: (full, quick). The streets reference is 100 places of ten
+sequences: a street frame ray traced on one core costs about twice a one-place frame
+(its cars, fronts and posts), and 1 250 of them would take the report past two hours."""
+BUDGETS_STREETS = (10, 20, 40, 80, 100, 200, 400, 800)
+"""The budget curve of the streets reference: its training part is 80 places, 800 sequences."""
+STREETS_SAMPLES_PER_POINT = 1000
+"""Rays per scattering point of the streets reference (the one-place reference's 2 000
+costs it a quarter more for a map within 0.1 dB of it in all but one box of 18)."""
 SEEDS = {"reference": 7, "reference-streets": 23, "fast": 11, "fast-streets": 19, "chirp": 13, "neural": 17}
 """Each set's own seed, so that no two share a sequence (or a place)."""
 SEQUENCES_PER_PLACE = {"reference": 10, "fast-streets": 5}
-"""Sequences in one drawn street: the full reference's 1 250 visit 125 places (its quick 14,
-2), fast-streets' 1 000 visit 200."""
+"""Sequences in one drawn street: the full streets reference's 1 000 visit 100 places (its
+quick 14, 2), fast-streets' 1 000 visit 200."""
 WORLDS = ("one-place", "streets")
 """What ``compare report --reference`` may give: the reference in one place (concrete ground,
 a wall, one front end) or in drawn streets with drawn front ends."""
@@ -142,6 +149,7 @@ def config(name: str, n_sequences: int, *, world: str = "one-place") -> dict:
         ref = copy.deepcopy(REFERENCE)
         c["radar"].update(ref.pop("radar_extra"))
         ref.pop("impairments")
+        ref["raytrace"]["samples_per_point"] = STREETS_SAMPLES_PER_POINT
         c.update(ref, seed=SEEDS["reference-streets"], environment=copy.deepcopy(STREETS),
                  front_end=copy.deepcopy(REFERENCE_FRONT_ENDS), sequences_per_place=SEQUENCES_PER_PLACE[name])
     elif name == "reference":
@@ -259,7 +267,7 @@ def build(data_dir: str | Path, *, quick: bool, world: str = "one-place",
     streets = world == "streets"
     p = d / ("reference-streets.zarr" if streets else "reference.zarr")
     if not _complete(p):
-        n, workers = SIZES["reference"][1 if quick else 0], reference_workers()
+        n, workers = SIZES["reference-streets" if streets else "reference"][1 if quick else 0], reference_workers()
         cfg = fs.dataset_config_from_dict(config("reference", n, world=world))
         where = f", {cfg.n_places} places" if streets else ""
         log(f"rendering the reference set: {n} sequences{where} on {workers} worker(s) ({p})")
@@ -282,7 +290,7 @@ def build(data_dir: str | Path, *, quick: bool, world: str = "one-place",
         sample(default_checkpoint(), n, p, seed=SEEDS["neural"], log=lambda *_: None)
     paths["neural"] = p
     if streets:
-        n_ref = SIZES["reference"][1 if quick else 0]
+        n_ref = SIZES["reference-streets"][1 if quick else 0]
         places = fs.dataset_config_from_dict(config("reference", n_ref, world=world)).n_places
         notes = ["No measured data was given: the set playing \"measured\" (**reference**) is a held-out "
                  f"high-fidelity simulation in {places} drawn streets (ray traced at `chirp`: building fronts, "

@@ -457,14 +457,16 @@ def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, t
 
 
 def test_streets_reference_draws_places_and_front_ends_none_of_the_training_sets_has():
-    """``--reference streets``: the full reference visits 125 drawn streets (>= 100), each
+    """``--reference streets``: the full reference visits 100 drawn streets (>= 100), each
     sequence with a front end of its own; ``fast-streets`` (rd-direct, the image method in
     its own 200 streets, drawn front ends) shares none of its places."""
     from compare import defaults
 
-    ref = fs.dataset_config_from_dict(defaults.config("reference", defaults.SIZES["reference"][0], world="streets"))
+    ref = fs.dataset_config_from_dict(defaults.config("reference", defaults.SIZES["reference-streets"][0],
+                                                      world="streets"))
     fast = fs.dataset_config_from_dict(defaults.config("fast-streets", defaults.SIZES["fast-streets"][0]))
-    assert ref.n_places == 125 and fast.n_places == 200
+    assert ref.n_places == 100 and fast.n_places == 200
+    assert max(defaults.BUDGETS_STREETS) == 0.8 * defaults.SIZES["reference-streets"][0]  # its training part
     assert ref.backend == "raytrace" and fast.backend == "analytic" and fast.fidelity == "rd-direct"
     places = [ref.sequence_scene(10 * k).environment for k in range(3)]
     theirs = [fast.sequence_scene(5 * k).environment for k in range(3)]
