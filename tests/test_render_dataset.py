@@ -47,6 +47,16 @@ def test_same_seed_same_dataset_and_labels_match_the_scenes(tmp_path):
     assert not np.array_equal(a.rd_clean_db, other.rd_clean_db)
 
 
+def test_progress_goes_to_a_log_as_lines(tmp_path, capsys, monkeypatch):
+    """Where stderr is not a terminal (a log file, CI) a progress bar would show nothing
+    until the end: the render says how far it is in lines instead, and at its end."""
+    monkeypatch.setattr(jobs, "_LOG_EVERY_S", 0.0)
+    render_dataset_to_file(dataset_config_from_dict({**CONFIG, "n_sequences": 2, "frames": 1}), tmp_path / "a.h5",
+                           progress=True)
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.startswith("rendering dataset: ")]
+    assert lines and lines[-1].startswith("rendering dataset: 2/2 in ") and "left)" in lines[-1]
+
+
 def test_distributions_are_respected():
     cfg = dataset_config_from_dict({**CONFIG, "n_sequences": 300, "heading": {"towards": 1.0, "spread_deg": 0.0}})
     peds, cycs, ranges = [], [], []

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import math
+import sys
 import time
 from pathlib import Path
 
@@ -51,11 +53,48 @@ def start_backend(scene: Scene):
     return backend
 
 
+#: seconds between progress lines where stderr is not a terminal
+_LOG_EVERY_S = 60.0
+
+
+def _minutes(seconds: float) -> str:
+    """``'12 min 5 s'``, ``'40 s'``, ``'?'``."""
+    if not math.isfinite(seconds):
+        return "?"
+    m, sec = divmod(int(round(seconds)), 60)
+    return f"{m} min {sec} s" if m else f"{sec} s"
+
+
+@contextlib.contextmanager
+def progress_lines(total: int, description: str):
+    """Progress for a log file or CI, where a bar would show nothing until the end: a line
+    on stderr at most once a minute and at the end (done, rate, time left). Yields an
+    ``advance(n=1)`` callable."""
+    t0, last, done = time.perf_counter(), -math.inf, 0
+
+    def advance(n=1):
+        nonlocal done, last
+        done += n
+        now = time.perf_counter()
+        if now - last >= _LOG_EVERY_S or done >= total:
+            last, rate = now, done / max(now - t0, 1e-9)
+            left = (total - done) / rate if rate > 0 else math.inf
+            print(f"{description}: {done}/{total} in {_minutes(now - t0)} ({rate:.3g}/s, ~{_minutes(left)} left)",
+                  file=sys.stderr, flush=True)
+
+    yield advance
+
+
 @contextlib.contextmanager
 def _progress(total: int, description: str, enabled: bool):
-    """A rich progress bar on stderr when enabled; yields an ``advance()`` callable."""
+    """A rich progress bar on stderr when enabled (lines where stderr is not a terminal);
+    yields an ``advance()`` callable."""
     if not enabled:
         yield lambda n=1: None
+        return
+    if not sys.stderr.isatty():
+        with progress_lines(total, description) as advance:
+            yield advance
         return
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn

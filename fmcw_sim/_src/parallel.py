@@ -22,6 +22,7 @@ import contextlib
 import logging
 import os
 import socket
+import sys
 import time
 from pathlib import Path
 
@@ -32,7 +33,7 @@ from .errors import ConfigError, DatasetError
 from .resolution import resolve
 from .dataset import read_manifest
 from .integrity import OutputLock, is_url
-from .jobs import check_writable, dataset_attrs, start_backend, write_preview
+from .jobs import check_writable, dataset_attrs, progress_lines, start_backend, write_preview
 from .render import render_frame
 from .store import StoreLayout, ZarrStore, default_chunk_sequences, is_store_path
 
@@ -317,9 +318,14 @@ def _chunk_costs(config, todo: list[int], layout: StoreLayout) -> dict[int, floa
 
 @contextlib.contextmanager
 def _progress(total: int, enabled: bool):
-    """Sequences done, rate and time left on stderr."""
+    """Sequences done, rate and time left on stderr: a bar on a terminal, else (a log
+    file, CI) a line at most once a minute and at the end."""
     if not enabled or total == 0:
         yield lambda n=1: None
+        return
+    if not sys.stderr.isatty():
+        with progress_lines(total, "rendering sequences") as advance:
+            yield advance
         return
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
