@@ -223,8 +223,19 @@ def _complete(store: Path) -> bool:
 
 
 def training_sets(world: str) -> tuple[str, ...]:
-    """The rendered training sets of a world's default report: ``fast`` and ``chirp``, and
-    ``fast-streets`` beside them where the reference is drawn streets."""
+    """The rendered training sets of a world's default report.
+
+    Parameters
+    ----------
+    world : str
+        The reference's world (`WORLDS`).
+
+    Returns
+    -------
+    tuple of str
+        ``fast`` and ``chirp``, and ``fast-streets`` beside them where the reference is
+        drawn streets.
+    """
     return ("fast", "fast-streets", "chirp") if world == "streets" else ("fast", "chirp")
 
 

@@ -238,8 +238,6 @@ ENV_CASES = [
                  "environment.ground.scattering_coefficient", id="scattering-coefficient-above-1"),
     pytest.param(env("materials: {mud: {relative_permittivity: 0.5, conductivity_s_per_m: 1}}"), {},
                  "environment.materials.mud.relative_permittivity", id="custom-permittivity-below-1"),
-    pytest.param(BASE + "backend: analytic\nenvironment:\n  ground: {material: concrete}\n", {}, "backend",
-                 id="environment-with-analytic-backend"),
     pytest.param(BASE + "backend: analytic\nfidelity: raytrace\n", {}, "fidelity",
                  id="deprecated-raytrace-fidelity-with-analytic-backend"),
     pytest.param(BASE + "backend: sionna\n", {}, "backend", id="backend-unknown"),

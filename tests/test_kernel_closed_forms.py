@@ -316,8 +316,9 @@ def test_torso_centre_is_the_middle_of_the_full_models_torso_segment(height_m, s
     assert 0.67 < got[:48, 2].mean() / height_m < 0.73
 
 
-@pytest.mark.parametrize("n_paths, chirps", [(2, None), (40, 16)])  # 40 paths: more than the chirps, 3 blocks
-def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, chirps):
+# 40 paths: more than the chirps, 3 blocks of the direct sum; or through delay nodes (many moving paths)
+@pytest.mark.parametrize("n_paths, chirps, direct", [(2, None, True), (40, 16, True), (40, 16, False)])
+def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, chirps, direct, monkeypatch):
     """fidelity.phase_noise_delta against the two models it joins, each pinned above by
     closed forms: every path's IF as the shared synthesis makes it (synthesize_if, one path
     at a time) times e^{j dphi_p(t)} - 1, with dphi_p = phi(t) - phi(t - tau_p) of one LO
@@ -345,6 +346,10 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
     doppler = np.broadcast_to(fd0[None, None, :], (n_ch, n_c, n_paths)).copy()
     amp = np.broadcast_to(np.linspace(1e-4, 3e-5, n_paths)[None, None, :], (n_ch, n_c, n_paths)).copy()
     paths = Paths(amp, delay, doppler)
+    if direct:  # every path summed on its own, not through delay nodes
+        from fmcw_sim._src import fidelity
+
+        monkeypatch.setattr(fidelity, "_phase_noise_moving", lambda *a: fidelity._phase_noise_direct(*a[:-1]))
     got = phase_noise_delta(sc, paths, np.random.default_rng(11))
 
     dt = chirp_offsets_s(radar)
@@ -361,7 +366,9 @@ def test_phase_noise_delta_is_each_paths_if_times_its_residual_phase(n_paths, ch
         want += x * (np.exp(1j * dphi[idx[tx]]) - 1.0)
     scale = np.abs(want).max()
     assert scale > 0
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale)
+    # many moving paths go through delay nodes in single precision (complex64 signals, float32
+    # modulation): ~1e-7 of the largest term, -140 dB; the direct sum is float64
+    np.testing.assert_allclose(got, want, rtol=0, atol=(1e-9 if direct else 1e-6) * scale)
     # every path is inside the IF band and contributes (none is filtered away)
     assert (if_lowpass(amp, delay, slope_hz_per_s=radar.slope_hz_per_s, sample_rate_hz=radar.sample_rate_hz,
                        sampling="complex") > 0).all()
