@@ -1,7 +1,10 @@
 """The analytic image method against the ray tracer (paths and maps), and its cost against
 free space, on the shipped environment scenes and on drawn streets.
 
-    python benchmarks/analytic_multipath.py [--streets 50] [--cost-sequences 6]
+    python benchmarks/analytic_multipath.py [--streets 50] [--cost-sequences 6] [--census 20]
+
+Census: the moving paths a street adds against free space, and the share of them under
+one map cell's thermal noise (what dropping invisible paths could save).
 
 Accuracy: per scene, the specular paths of frame 0 (diffuse clutter off on both sides:
 the ray tracer's is stochastic), matched by length (1e-4 m) and Doppler (0.5 Hz; the ray
@@ -134,11 +137,46 @@ def cost(n: int, frames: int) -> dict:
     return out
 
 
+def census(n: int) -> dict:
+    """The moving paths of the paper population in ``n`` drawn streets against free space
+    (frame 0), and the share of the street's lying more than 20/30/40 dB below one map
+    cell's thermal noise (k T F B per sample times the Hann windows' noise bandwidth, 1.5
+    per axis, over the cells): what dropping invisible paths could save."""
+    from compare.defaults import POPULATION
+
+    streets = fs.load_dataset_config("scenes/streets_dataset.yaml")
+    c = copy.deepcopy(POPULATION)
+    c.update(n_sequences=n, frames=1, seed=5, radar=streets.radar.model_dump(mode="json"))
+    free = fs.dataset_config_from_dict(c)
+    street = streets.with_overrides(n_sequences=n, frames=1, sequences_per_place=1)
+    counts, below = [], {20: [], 30: [], 40: []}
+    for s in range(n):
+        movers = list(free.sequence_scene(s).targets)
+        if not movers:
+            continue
+        sc = street.sequence_scene(s).with_overrides(backend="analytic", fidelity="rd-direct",
+                                                     raytrace={"clutter_diffuse": True}, targets=movers)
+        fr = free.sequence_scene(s).with_overrides(backend="analytic", fidelity="rd-direct")
+        r = sc.radar
+        moving = backend_for(sc).paths(sc, 0.0, np.zeros((r.n_tx, 1)), include_static=False).paths
+        a2 = np.abs(moving.amplitude[0, 0]) ** 2
+        n_free = backend_for(fr).paths(fr, 0.0, np.zeros((fr.radar.n_tx, 1)), include_static=False).paths.n_paths
+        cell = r.noise_power_w * 1.5 ** 2 / (r.chirps_per_frame * r.samples_per_chirp)
+        counts.append((n_free, a2.size))
+        for k in below:
+            below[k].append(float(np.mean(a2 < cell * 10 ** (-k / 10))))
+    counts = np.asarray(counts, float)
+    return {"free": float(np.median(counts[:, 0])), "street": float(np.median(counts[:, 1])),
+            "ratio": float(np.median(counts[:, 1] / counts[:, 0])),
+            "below": {k: float(np.median(v)) for k, v in below.items()}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--streets", type=int, default=50)
     ap.add_argument("--cost-sequences", type=int, default=6)
     ap.add_argument("--frames", type=int, default=4)
+    ap.add_argument("--census", type=int, default=20, help="streets of the path census (0: none)")
     args = ap.parse_args()
     scenes = [(f, fs.load_scene(f)) for f in SHIPPED]
     streets = fs.load_dataset_config("scenes/streets_dataset.yaml").with_overrides(
@@ -178,6 +216,11 @@ def main() -> None:
         for level, v in c.items():
             print(f"| {level} | {1e3 * v['free space']:.0f} | {1e3 * v['street']:.0f} | "
                   f"{v['street'] / v['free space']:.2f} |")
+    if args.census:
+        k = census(args.census)
+        print(f"\npath census, {args.census} streets: moving paths a frame {k['street']:.0f} against free space's "
+              f"{k['free']:.0f} (median ratio {k['ratio']:.2f}); below one cell's thermal noise by 20 / 30 / 40 dB: "
+              + " / ".join(f"{100 * v:.0f} %" for v in k["below"].values()))
 
 
 if __name__ == "__main__":
