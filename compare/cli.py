@@ -22,7 +22,7 @@ DESCRIPTION = "compare: the command line of the comparison (compare report, comp
 #: parameter first (``seeds must be >= 1``, ``test NAME=PATH: ...``), this CLI shows the flag
 FLAGS = {"sources": "--source", "test": "--test", "measured": "--measured", "budgets": "--budgets",
          "seeds": "--seeds", "steps": "--steps", "iou": "--iou", "n_boot": "--bootstrap",
-         "input_normalisation": "--normalise"}
+         "input_normalisation": "--normalise", "span_db": "--span-db"}
 
 
 def in_flag_terms(message: str) -> str:
@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bootstrap resamples of the held-out sequences behind every interval (default 1000; "
                         "--quick 200)")
     r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
+    r.add_argument("--span-db", type=float, default=60.0,
+                   help="the dynamic range every map is read in: this many dB below the test source's training "
+                        "peak (default 60, the paper's; many places and front ends spread the objects wider)")
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
     r.add_argument("--reference", choices=("one-place", "streets"), default="one-place",
                    help="the default set's reference (without --source): one place (concrete ground, a wall, one "
@@ -133,7 +136,7 @@ def _report(args) -> int:
                         iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,
                         feature_epochs=1 if quick else 4, history=50 if quick else 200,
                         n_boot=(200 if quick else 1000) if args.bootstrap is None else args.bootstrap,
-                        input_normalisation=args.normalise)
+                        input_normalisation=args.normalise, span_db=args.span_db)
     notes = []
     if sources:
         test = _named(args.test, "--test")

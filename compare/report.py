@@ -154,6 +154,8 @@ class ReportSettings:
             raise ReportError(f"n_boot must be >= 1 (bootstrap resamples), got {self.n_boot}")
         if not 0 < self.ci_level < 1:
             raise ReportError(f"ci_level must lie in (0, 1), got {self.ci_level}")
+        if not 10.0 <= self.span_db <= 200.0:
+            raise ReportError(f"span_db must lie in [10, 200] dB (the window below the peak), got {self.span_db}")
 
 
 TRAINING_SETTINGS = ("steps", "batch", "width", "history", "min_area", "close_bins", "span_db", "test_fraction",

@@ -426,6 +426,25 @@ def test_reference_workers_follow_the_processes_cpu_budget(monkeypatch, value, e
     assert reference_workers() == (expected or len(os.sched_getaffinity(0)))
 
 
+def test_the_dynamic_range_spans_what_it_is_told(data, tmp_path, capsys):
+    """``--span-db``: the window every map is read in runs that many dB below the test
+    source's training peak (the paper's 60 by default); out of [10, 200] dB it is an error
+    naming the flag."""
+    from compare.report import _dynamic_range
+    from compare.sources import load_source
+
+    src = load_source("test", data["test"])
+    peak = np.ceil(src.clean.max())
+    for span in (60.0, 80.0):
+        dr = _dynamic_range(src, span)
+        assert (dr.floor_db, dr.ceiling_db) == (peak - span, peak)
+    with pytest.raises(ReportError, match=r"span_db must lie in \[10, 200\]"):
+        ReportSettings(span_db=5.0)
+    assert cli.main(["report", "--source", f"a={data['a']}", "--test", f"t={data['test']}", "--span-db", "300",
+                     "-o", str(tmp_path / "r")]) == 2
+    assert "--span-db must lie in [10, 200]" in capsys.readouterr().err
+
+
 def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, tmp_path):
     """``input_normalisation="floor"``: every map shifted so that its median sits at the test
     source's training floor, its clean twin alike, so a source 20 dB hotter everywhere (a
