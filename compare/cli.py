@@ -72,14 +72,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bootstrap resamples of the held-out sequences behind every interval (default 1000; "
                         "--quick 200)")
     r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
-    r.add_argument("--span-db", type=float, default=60.0,
+    r.add_argument("--span-db", type=float,
                    help="the dynamic range every map is read in: this many dB below the test source's training "
-                        "peak (default 60, the paper's; many places and front ends spread the objects wider)")
+                        "peak (default 80 with the streets reference, whose drawn places and front ends spread "
+                        "the objects' peaks over 60 dB; 60, the paper's, otherwise)")
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
-    r.add_argument("--reference", choices=("one-place", "streets"), default="one-place",
-                   help="the default set's reference (without --source): one place (concrete ground, a wall, one "
-                        "front end; default) or drawn streets (100 places, a front end per sequence), which adds "
-                        "the fast-streets training set")
+    r.add_argument("--reference", choices=("streets", "one-place"),
+                   help="the default set's reference (without --source): drawn streets (100 places, a front end "
+                        "per sequence; default), which adds the fast-streets training set, or one place (concrete "
+                        "ground, a wall, one front end: the reference before 0.8)")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)
@@ -117,7 +118,7 @@ def _report(args) -> int:
     sources = dict(_named(v, "--source") for v in args.source)
     if len(sources) != len(args.source):
         raise ReportError("--source: every NAME must differ")
-    if sources and args.reference != "one-place":
+    if sources and args.reference is not None:
         raise ReportError("--reference chooses the default set's reference; with --source give --test instead")
     if sources and not args.test:
         raise ReportError("--test NAME=PATH is required with --source (the labelled source to test on)")
@@ -127,16 +128,18 @@ def _report(args) -> int:
         import torch
 
         device = "cuda" if torch.cuda.is_available() else "cpu"
-    from .defaults import BUDGETS_STREETS
+    from .defaults import BUDGETS_STREETS, SPAN_DB, SPAN_DB_STREETS
 
-    default_budgets = BUDGETS_STREETS if not sources and args.reference == "streets" else DEFAULT_BUDGETS
+    streets = not sources and (args.reference or "streets") == "streets"
+    default_budgets = BUDGETS_STREETS if streets else DEFAULT_BUDGETS
+    span_db = (SPAN_DB_STREETS if streets else SPAN_DB) if args.span_db is None else args.span_db
     st = ReportSettings(budgets=_budgets(args.budgets) if args.budgets else ((2, 5) if quick else default_budgets),
                         seeds=(2 if quick else 3) if args.seeds is None else args.seeds,
                         steps=(20 if quick else 300) if args.steps is None else args.steps,
                         iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,
                         feature_epochs=1 if quick else 4, history=50 if quick else 200,
                         n_boot=(200 if quick else 1000) if args.bootstrap is None else args.bootstrap,
-                        input_normalisation=args.normalise, span_db=args.span_db)
+                        input_normalisation=args.normalise, span_db=span_db)
     notes = []
     if sources:
         test = _named(args.test, "--test")
@@ -148,7 +151,7 @@ def _report(args) -> int:
             raise ReportError("--test needs --source (without --source the default set brings its own test source)")
         from .defaults import build
 
-        sources, test, notes = build(out / "data", quick=quick, world=args.reference)
+        sources, test, notes = build(out / "data", quick=quick, world="streets" if streets else "one-place")
     run_report(sources, test, out, st, notes=notes)
     return 0
 

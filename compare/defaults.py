@@ -109,6 +109,13 @@ sequences: a street frame ray traced on one core costs about twice a one-place f
 (its cars, fronts and posts), and 1 250 of them would take the report past two hours."""
 BUDGETS_STREETS = (10, 20, 40, 80, 100, 200, 400, 800)
 """The budget curve of the streets reference: its training part is 80 places, 800 sequences."""
+SPAN_DB = 60.0
+"""The dynamic range of the one-place report, dB below the reference's training peak (the paper's)."""
+SPAN_DB_STREETS = 80.0
+"""The dynamic range of the streets report. Its drawn places, front ends and up to three
+objects spread the objects' peaks over 60 dB (5th-95th percentile -127 to -67 dBm in the
+held-out part): read in the paper's 60 dB, 18 % of the held-out objects lie under the
+window's floor and no detector can find them (80 dB: 3.5 %; 90 dB: 1.9 %)."""
 STREETS_SAMPLES_PER_POINT = 1000
 """Rays per scattering point of the streets reference (the one-place reference's 2 000
 costs it a quarter more for a map within 0.1 dB of it in all but one box of 18)."""
@@ -117,9 +124,9 @@ SEEDS = {"reference": 7, "reference-streets": 23, "fast": 11, "fast-streets": 19
 SEQUENCES_PER_PLACE = {"reference": 10, "fast-streets": 5}
 """Sequences in one drawn street: the full streets reference's 1 000 visit 100 places (its
 quick 14, 2), fast-streets' 1 000 visit 200."""
-WORLDS = ("one-place", "streets")
-"""What ``compare report --reference`` may give: the reference in one place (concrete ground,
-a wall, one front end) or in drawn streets with drawn front ends."""
+WORLDS = ("streets", "one-place")
+"""What ``compare report --reference`` may give: the reference in drawn streets with drawn
+front ends (the default) or in one place (concrete ground, a wall, one front end)."""
 
 
 def config(name: str, n_sequences: int, *, world: str = "one-place") -> dict:

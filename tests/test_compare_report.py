@@ -279,7 +279,7 @@ def test_import_compare_loads_no_torch_or_cv2():
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("quick") / "report"
-    assert cli.main(["report", "--quick", "-o", str(out)]) == 0
+    assert cli.main(["report", "--quick", "--reference", "one-place", "-o", str(out)]) == 0
     return out
 
 
@@ -548,10 +548,12 @@ def test_report_refuses_reference_with_sources(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_quick_report_in_streets(tmp_path):
-    """The default set with the streets reference, on tiny sizes (ray tracing two drawn
-    streets): fast-streets joins the sources and the notes say what the reference is."""
+    """The default set (the streets reference) on tiny sizes (ray tracing two drawn
+    streets): fast-streets joins the sources, the notes say what the reference is, and the
+    maps are read in the streets' 80 dB."""
     out = tmp_path / "report"
-    assert cli.main(["report", "--quick", "--reference", "streets", "-o", str(out)]) == 0
+    assert cli.main(["report", "--quick", "-o", str(out)]) == 0
     res = json.loads((out / "results.json").read_text())
+    assert res["settings"]["span_db"] == 80.0
     assert set(res["cost"]) == {"fast", "fast-streets", "chirp", "neural", "reference"}
     assert "drawn streets" in (out / "report.md").read_text()
