@@ -600,6 +600,7 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
                               "train_places": places["train"], "test_places": places["test"],
                               "split": places["split"]},
                      "paper": PAPER}
+    results["test"]["objects_under_floor"] = _objects_under_floor(test_test, dr)
     # ---- the noisy input's PSNR, CFAR
     results["noisy_input"] = _noisy_input_scores(test_test, dr)
     # each source's noise regime: its own noisy maps against its own clean ones (the
@@ -687,6 +688,24 @@ def _dynamic_range(test_train: Source, span_db: float) -> DynamicRange:
     """The report's dynamic range: ``span_db`` below the test source's training part's peak (rounded up)."""
     ref = test_train.clean if test_train.clean is not None else test_train.noisy
     return DynamicRange(math.ceil(float(np.max(ref))) - span_db, math.ceil(float(np.max(ref))))
+
+
+def _objects_under_floor(src: Source, dr: DynamicRange) -> float | None:
+    """Share of a source's labelled objects (box rows, every frame) whose strongest bin in
+    the box lies under the dynamic range's floor: what no detector reading that window can
+    find. Read in the clean maps where the source has them (the object itself, not the
+    noise over it), else in the noisy ones; an object split at +-v_max (two rows) by its
+    stronger part; None without boxes."""
+    if not len(src.boxes):
+        return None
+    maps = src.clean if src.clean is not None else src.noisy
+    peak: dict[tuple[int, int, int], float] = {}
+    for r in src.boxes:
+        key = (int(r[Box.SEQUENCE]), int(r[Box.FRAME]), int(r[Box.TARGET]))
+        box = maps[key[0], key[1], r[Box.DOPPLER_LO]:r[Box.DOPPLER_HI] + 1, r[Box.RANGE_LO]:r[Box.RANGE_HI] + 1]
+        v = float(box.max())
+        peak[key] = max(v, peak.get(key, -math.inf))
+    return float(np.mean(np.array(list(peak.values())) < dr.floor_db))
 
 
 def _noisy_input_scores(test_test: Source, dr: DynamicRange) -> dict:
@@ -1004,6 +1023,14 @@ def _f(x, fmt=".3f"):
     return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
 
 
+def _under_floor_text(t: dict) -> str:
+    u = t.get("objects_under_floor")
+    if u is None:
+        return ""
+    return (f"; {100 * u:.1f} % of the held-out objects peak under its floor, where no detector reading it can "
+            f"find them (--span-db widens it)")
+
+
 def _pm(ms, fmt=".3f"):
     return f"{_f(ms[0], fmt)} +- {_f(ms[1], fmt)}"
 
@@ -1024,7 +1051,8 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
         b.append(("p", n))
     b.append(("p", f"Dynamic range of every number that needs one: [{dr['floor_db']:g}, {dr['ceiling_db']:g}] "
                    f"{r['power_unit']} ({dr['ceiling_db'] - dr['floor_db']:g} dB below the test source's training "
-                   f"peak, rounded up). Matching: {_matching_rule_text(st)} (greedy by decreasing score, each "
+                   f"peak, rounded up){_under_floor_text(t)}. Matching: {_matching_rule_text(st)} (greedy by "
+                   f"decreasing score, each "
                    f"detection taking the free box of highest IoU, one to one; "
                    f"an object split at +-v_max is one object; an unmatched detection centred inside a box is a "
                    f"duplicate, any other a false alarm). Detectors: {st['steps']} steps of batch "

@@ -445,6 +445,31 @@ def test_the_dynamic_range_spans_what_it_is_told(data, tmp_path, capsys):
     assert "--span-db must lie in [10, 200]" in capsys.readouterr().err
 
 
+def test_the_share_of_objects_under_the_windows_floor(data, tiny_report):
+    """The report says how many held-out objects peak under its window's floor (none of
+    them can be found): each object's strongest clean bin in its box, an object split at
+    +-v_max by its stronger part; all of them under a floor above the strongest, none
+    under one below the weakest."""
+    from compare.report import _objects_under_floor
+    from compare.sources import load_source
+    from fmcw_sim.db import DynamicRange
+
+    src = load_source("test", data["test"])
+    peaks: dict = {}
+    for s, f, t, _, d0, d1, r0, r1 in src.boxes.tolist():
+        peaks[(s, f, t)] = max(peaks.get((s, f, t), -np.inf), float(src.clean[s, f, d0:d1 + 1, r0:r1 + 1].max()))
+    p = np.array(list(peaks.values()))
+    for floor in (p.min() - 1.0, float(np.median(p)), p.max() + 1.0):
+        got = _objects_under_floor(src, DynamicRange(floor, floor + 60.0))
+        assert got == pytest.approx(np.mean(p < floor))
+    assert _objects_under_floor(src, DynamicRange(p.max() + 1.0, p.max() + 61.0)) == 1.0
+    assert _objects_under_floor(src, DynamicRange(p.min() - 1.0, p.min() + 59.0)) == 0.0
+    res, out = tiny_report
+    u = res["test"]["objects_under_floor"]
+    assert 0.0 <= u <= 1.0
+    assert f"{100 * u:.1f} % of the held-out objects peak under its floor" in (out / "r" / "report.md").read_text()
+
+
 def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, tmp_path):
     """``input_normalisation="floor"``: every map shifted so that its median sits at the test
     source's training floor, its clean twin alike, so a source 20 dB hotter everywhere (a
