@@ -74,8 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--test-fraction", type=float, default=0.2, help="held-out share of the test source")
     r.add_argument("--span-db", type=float,
                    help="the dynamic range every map is read in: this many dB below the test source's training "
-                        "peak (default 80 with the streets reference, whose drawn places and front ends spread "
-                        "the objects' peaks over 60 dB; 60, the paper's, otherwise)")
+                        "peak (default 80 with the streets reference, which brings most of its drawn noise floors "
+                        "into the window, as measured maps have them; 60, the paper's, otherwise)")
     r.add_argument("--quick", action="store_true", help="the whole default on tiny sizes (a few minutes)")
     r.add_argument("--reference", choices=("streets", "one-place"),
                    help="the default set's reference (without --source): drawn streets (100 places, a front end "

@@ -112,10 +112,13 @@ BUDGETS_STREETS = (10, 20, 40, 80, 100, 200, 400, 800)
 SPAN_DB = 60.0
 """The dynamic range of the one-place report, dB below the reference's training peak (the paper's)."""
 SPAN_DB_STREETS = 80.0
-"""The dynamic range of the streets report. Its drawn places, front ends and up to three
-objects spread the objects' peaks over 60 dB (5th-95th percentile -127 to -67 dBm in the
-held-out part): read in the paper's 60 dB, 18 % of the held-out objects lie under the
-window's floor and no detector can find them (80 dB: 3.5 %; 90 dB: 1.9 %)."""
+"""The dynamic range of the streets report. Measured maps show their radar's noise floor
+inside the window (the paper's noisy maps score 6.57 dB PSNR against their clean ones),
+and the streets' drawn front ends are there to vary that floor. Their held-out sequences'
+floors (map medians) lie at -137 / -127 / -118 dBm (10th / 50th / 90th percentile): in
+the paper's 60 dB below the training peak (-111 dBm) 0.5 % of them show, in 80 dB
+(-131 dBm) 68.5 %; the objects' peaks (median -94 dBm) stay far above either floor
+(1.6 % of them under 60 dB's, 0.1 % under 80 dB's)."""
 STREETS_SAMPLES_PER_POINT = 1000
 """Rays per scattering point of the streets reference (the one-place reference's 2 000
 costs it a quarter more for a map within 0.1 dB of it in all but one box of 18)."""

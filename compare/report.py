@@ -601,6 +601,7 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
                               "split": places["split"]},
                      "paper": PAPER}
     results["test"]["objects_under_floor"] = _objects_under_floor(test_test, dr)
+    results["test"]["floors_in_window"] = _floors_in_window(test_test, dr)
     # ---- the noisy input's PSNR, CFAR
     results["noisy_input"] = _noisy_input_scores(test_test, dr)
     # each source's noise regime: its own noisy maps against its own clean ones (the
@@ -706,6 +707,14 @@ def _objects_under_floor(src: Source, dr: DynamicRange) -> float | None:
         v = float(box.max())
         peak[key] = max(v, peak.get(key, -math.inf))
     return float(np.mean(np.array(list(peak.values())) < dr.floor_db))
+
+
+def _floors_in_window(src: Source, dr: DynamicRange) -> float:
+    """Share of a source's sequences whose noise floor (the median of its noisy maps) lies
+    inside the dynamic range: measured maps show their radar's floor there (the paper's
+    score 6.57 dB PSNR against their clean ones), a window above every floor hides it."""
+    med = np.median(src.noisy.reshape(src.n_sequences, -1), axis=1)
+    return float(np.mean(med > dr.floor_db))
 
 
 def _noisy_input_scores(test_test: Source, dr: DynamicRange) -> dict:
@@ -1027,8 +1036,10 @@ def _under_floor_text(t: dict) -> str:
     u = t.get("objects_under_floor")
     if u is None:
         return ""
-    return (f"; {100 * u:.1f} % of the held-out objects peak under its floor, where no detector reading it can "
+    text = (f"; {100 * u:.1f} % of the held-out objects peak under its floor, where no detector reading it can "
             f"find them (--span-db widens it)")
+    f = t.get("floors_in_window")
+    return text if f is None else text + f", and the noise floor of {100 * f:.1f} % of the held-out sequences shows"
 
 
 def _pm(ms, fmt=".3f"):

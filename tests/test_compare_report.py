@@ -465,9 +465,28 @@ def test_the_share_of_objects_under_the_windows_floor(data, tiny_report):
     assert _objects_under_floor(src, DynamicRange(p.max() + 1.0, p.max() + 61.0)) == 1.0
     assert _objects_under_floor(src, DynamicRange(p.min() - 1.0, p.min() + 59.0)) == 0.0
     res, out = tiny_report
-    u = res["test"]["objects_under_floor"]
-    assert 0.0 <= u <= 1.0
-    assert f"{100 * u:.1f} % of the held-out objects peak under its floor" in (out / "r" / "report.md").read_text()
+    u, f = res["test"]["objects_under_floor"], res["test"]["floors_in_window"]
+    assert 0.0 <= u <= 1.0 and 0.0 <= f <= 1.0
+    md = (out / "r" / "report.md").read_text()
+    assert f"{100 * u:.1f} % of the held-out objects peak under its floor" in md
+    assert f"the noise floor of {100 * f:.1f} % of the held-out sequences shows" in md
+
+
+def test_the_share_of_sequences_whose_floor_shows(data):
+    """A sequence's noise floor shows when its noisy maps' median lies inside the window:
+    every one under a window whose floor is below the lowest median, none above the
+    highest, and between them the share of medians above the cut (neither 0 nor 1)."""
+    from compare.report import _floors_in_window
+    from compare.sources import load_source
+    from fmcw_sim.db import DynamicRange
+
+    src = load_source("test", data["test"])
+    med = np.median(src.noisy.reshape(src.n_sequences, -1), axis=1)
+    assert _floors_in_window(src, DynamicRange(med.min() - 1.0, med.max() + 60.0)) == 1.0
+    assert _floors_in_window(src, DynamicRange(med.max() + 1.0, med.max() + 61.0)) == 0.0
+    cut = float(np.sort(med)[len(med) // 2 - 1])
+    assert _floors_in_window(src, DynamicRange(cut, cut + 60.0)) == pytest.approx(np.mean(med > cut))
+    assert 0.0 < _floors_in_window(src, DynamicRange(cut, cut + 60.0)) < 1.0
 
 
 def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, tmp_path):
