@@ -520,7 +520,7 @@ def test_floor_normalised_input_makes_a_receivers_floor_level_irrelevant(data, t
 
 
 def test_streets_reference_draws_places_and_front_ends_none_of_the_training_sets_has():
-    """``--reference streets``: the full reference visits 100 drawn streets (>= 100), each
+    """The streets reference (the default): the full reference visits 100 drawn streets (>= 100), each
     sequence with a front end of its own; ``fast-streets`` (rd-direct, the image method in
     its own 200 streets, drawn front ends) shares none of its places."""
     from compare import defaults
@@ -539,7 +539,7 @@ def test_streets_reference_draws_places_and_front_ends_none_of_the_training_sets
     assert len({(i.adc.bits if i.adc else None, i.leakage.power_dbm) for i in imps}) > 6
     assert any(i.phase_noise is not None for i in imps)
     assert all(fast.sequence_scene(s).impairments.phase_noise is None for s in range(12))
-    with pytest.raises(ValueError, match="world.*allowed: one-place, streets"):
+    with pytest.raises(ValueError, match="world.*allowed: streets, one-place"):
         defaults.config("reference", 4, world="moon")
 
 
