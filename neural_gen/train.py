@@ -329,6 +329,9 @@ class Trainer:
         self.opt["discriminator"].step()
 
         self.opt["generator"].zero_grad(set_to_none=True)
+        # the generator's step needs the discriminator's input gradient only: its weight
+        # gradients (a third of its backward pass) would be computed and thrown away
+        self.D.requires_grad_(False)
         loss_adv = self.bce(judge(fake), ones)
         fg = self.s.foreground_weight
         # bins above the floor (-1) in the true map or in the generated one: energy drawn where
@@ -338,6 +341,7 @@ class Trainer:
         loss_l1 = torch.mean(w_real * torch.abs(fake - real)) / (torch.mean(w_real) if fg else 1.0)
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
+        self.D.requires_grad_(True)
         self.opt["generator"].step()
         return [loss_d.item(), loss_adv.item(), loss_l1.item()]
 

@@ -340,6 +340,27 @@ def test_a_resumed_run_takes_the_same_next_steps(tiny, tmp_path):
     assert a.losses == b2.losses
 
 
+@pytest.mark.parametrize("recipe", ["paper", "paired"])
+def test_the_generator_step_leaves_the_discriminators_gradients_alone(tiny, tmp_path, recipe):
+    """The generator's step back-propagates through the discriminator for its input
+    gradient only: the discriminator's weight gradients stay those of its own step (none
+    computed, none added), and it is trainable again for the next iteration."""
+    tr = Trainer([tiny], tmp_path / "run", TrainSettings(recipe=recipe, iterations=2, **SMALL), log=lambda *_: None)
+    seen = {}
+    step = tr.opt["discriminator"].step
+
+    def snapshot(*a, **k):
+        seen.update({n: p.grad.clone() for n, p in tr.D.named_parameters()})
+        return step(*a, **k)
+
+    tr.opt["discriminator"].step = snapshot
+    tr.step()
+    assert seen and all(p.requires_grad for p in tr.D.parameters())
+    for n, p in tr.D.named_parameters():
+        assert torch.equal(p.grad, seen[n]), n
+    assert all(p.grad is not None for p in tr.G.parameters())
+
+
 def test_resume_refuses_other_settings_and_out_refuses_a_used_directory(tiny, tmp_path):
     Trainer([tiny], tmp_path / "r", TrainSettings(iterations=1, **SMALL), log=lambda *_: None).run()
     with pytest.raises(FileExistsError, match="out_dir: .* exists and is not empty"):
