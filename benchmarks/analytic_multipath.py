@@ -151,12 +151,12 @@ def census(n: int) -> dict:
     street = streets.with_overrides(n_sequences=n, frames=1, sequences_per_place=1)
     counts, below = [], {20: [], 30: [], 40: []}
     for s in range(n):
-        movers = list(free.sequence_scene(s).targets)
+        fr = free.sequence_scene(s).with_overrides(backend="analytic", fidelity="rd-direct")
+        movers = list(fr.targets)
         if not movers:
             continue
         sc = street.sequence_scene(s).with_overrides(backend="analytic", fidelity="rd-direct",
                                                      raytrace={"clutter_diffuse": True}, targets=movers)
-        fr = free.sequence_scene(s).with_overrides(backend="analytic", fidelity="rd-direct")
         r = sc.radar
         moving = backend_for(sc).paths(sc, 0.0, np.zeros((r.n_tx, 1)), include_static=False).paths
         a2 = np.abs(moving.amplitude[0, 0]) ** 2
