@@ -2,10 +2,10 @@
 
     fmcw-sim render-dataset scenes/paper_dataset.yaml -o out/sim40.h5 --n-sequences 40
     python benchmarks/train_step.py --data out/sim40.h5 [--recipe paired] [--width 0.5] [--batch 16]
-        [--steps 12] [--profile]
+        [--architecture paper|sequence] [--peak-weight W] [--steps 12] [--profile]
 
-One iteration is a discriminator step, a generator step and a predictor step
-(`neural_gen.train.Trainer.step`), the batches drawn from the dataset as training draws
+One iteration is a discriminator step, a generator step and (the paper's architecture)
+a predictor step (`neural_gen.train.Trainer.step`), the batches drawn from the dataset as training draws
 them. Prints the median seconds per iteration over ``--steps`` (the first two, warm-up,
 left out), iterations per hour, the share spent assembling the two batches, and with
 ``--profile`` the operators that take the time (torch.profiler, three iterations). One
@@ -31,13 +31,15 @@ def main() -> None:
     ap.add_argument("--recipe", default="paired", choices=("paper", "paired"))
     ap.add_argument("--width", type=float, default=0.5)
     ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--architecture", default="paper", choices=("paper", "sequence"))
+    ap.add_argument("--peak-weight", type=float, default=0.0)
     ap.add_argument("--steps", type=int, default=12)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         s = TrainSettings(recipe=args.recipe, width=args.width, batch=args.batch, seed=0, iterations=10**6,
-                          device=args.device)
+                          device=args.device, architecture=args.architecture, peak_weight=args.peak_weight)
         tr = Trainer([args.data], f"{tmp}/run", s, log=lambda *_: None)
         times = []
         for _ in range(args.steps):
@@ -50,12 +52,15 @@ def main() -> None:
         for _ in range(args.steps):
             t0 = time.perf_counter()
             tr._batch(tr.pairs, rng)
-            tr._batch(tr.seqs, rng)
+            if tr.seqs is not None:
+                tr._batch(tr.seqs, rng)
             batches.append(time.perf_counter() - t0)
         batch = statistics.median(batches)
-        print("| recipe | width | batch | threads | s / iteration | iterations / hour | batch assembly |")
-        print("|---|---|---|---|---|---|---|")
-        print(f"| {args.recipe} | {args.width:g} | {args.batch} | {torch.get_num_threads()} | {step:.3f} | "
+        print("| architecture | recipe | width | batch | threads | s / iteration | iterations / hour | "
+              "batch assembly |")
+        print("|---|---|---|---|---|---|---|---|")
+        print(f"| {args.architecture} | {args.recipe} | {args.width:g} | {args.batch} | {torch.get_num_threads()} | "
+              f"{step:.3f} | "
               f"{3600 / step:.0f} | {batch:.3f} s ({100 * batch / step:.0f} %) |")
         if args.profile:
             from torch.profiler import ProfilerActivity, profile

@@ -2,16 +2,11 @@
 
 The paper's system (its Fig. 6, and the authors' earlier denoiser, its Fig. 3):
 
-1. `Denoiser`: three convolutional autoencoders in parallel, one on each of
-   three consecutive noisy frames (t-1, t, t+1), whose outputs a 1 x 1 convolution
-   fuses into one clean frame t. The paper gives no layer table for it; each CAE
-   here is a small encoder-decoder (two 3 x 3 convolutions with 2 x 2 pooling down,
-   two transposed convolutions up; ``width`` scales the channels). Trained on one
-   source's (noisy, clean) pairs with binary cross-entropy on maps in [0, 1] of a
-   stated `DynamicRange` (the clean maps of simulated data are
-   sparse: BCE's gradient does not vanish on the empty background the way MSE's
-   through a sigmoid does). At the first and last frame of a sequence the missing
-   neighbour is the frame itself.
+1. `Denoiser` (`neural_gen.denoiser`, which also makes the generator's clean
+   targets from labelled maps without clean twins): three convolutional autoencoders
+   in parallel, one on each of three consecutive noisy frames (t-1, t, t+1), whose
+   outputs a 1 x 1 convolution fuses into one clean frame t, trained on one source's
+   (noisy, clean) pairs.
 2. `ForegroundDetector`: OpenCV contrib's ``bgsegm`` MOG (KaewTraKulPong &
    Bowden 2001, the algorithm of MATLAB's ``vision.ForegroundDetector`` that the paper
    used) with three Gaussian modes and background ratio 0.7, on 8-bit frames
@@ -41,180 +36,14 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import torch
 from fmcw_sim.db import DynamicRange
-from torch import nn
+# the denoiser has one implementation, shared with the generator's path from labelled maps
+# without clean twins; its names stay importable from here
+from neural_gen.denoiser import Denoiser, DenoiserSettings, denoise, train_denoiser, triplets  # noqa: F401
 
 if not hasattr(cv2, "bgsegm"):  # pragma: no cover - the dependency is opencv-contrib
     raise ImportError("compare's foreground detector needs OpenCV's contrib modules (cv2.bgsegm): "
                       "pip install opencv-contrib-python-headless (not opencv-python)")
-
-
-# ------------------------------------------------------------------ denoiser
-class _Cae(nn.Module):
-    """One convolutional autoencoder: (B, 1, H, W) -> (B, 1, H, W); H, W divisible by 4."""
-
-    def __init__(self, width: float = 1.0):
-        super().__init__()
-        c1, c2 = max(4, round(16 * width)), max(4, round(32 * width))
-        self.net = nn.Sequential(
-            nn.Conv2d(1, c1, 3, padding=1), nn.ReLU(),                 # (c1, H, W)
-            nn.MaxPool2d(2),                                           # (c1, H/2, W/2)
-            nn.Conv2d(c1, c2, 3, padding=1), nn.ReLU(),                # (c2, H/2, W/2)
-            nn.MaxPool2d(2),                                           # (c2, H/4, W/4)
-            nn.ConvTranspose2d(c2, c1, 2, stride=2), nn.ReLU(),        # (c1, H/2, W/2)
-            nn.ConvTranspose2d(c1, c1, 2, stride=2), nn.ReLU(),        # (c1, H, W)
-            nn.Conv2d(c1, 1, 3, padding=1),                            # (1, H, W)
-        )
-
-    def forward(self, x):
-        return self.net(x)
-
-
-class Denoiser(nn.Module):
-    """Three CAEs on frames t-1, t, t+1 (channels of the input), fused by a 1 x 1
-    convolution into the logits of the clean frame t: (B, 3, H, W) -> (B, 1, H, W)."""
-
-    def __init__(self, width: float = 1.0):
-        super().__init__()
-        self.caes = nn.ModuleList(_Cae(width) for _ in range(3))
-        self.fuse = nn.Conv2d(3, 1, 1)
-
-    def forward(self, x):
-        """Denoise frame t from frames t-1, t and t+1.
-
-        Parameters
-        ----------
-        x : Tensor, shape (B, 3, H, W)
-            Noisy frames in [0, 1]; H and W divisible by 4.
-
-        Returns
-        -------
-        Tensor, shape (B, 1, H, W)
-            Logits of the clean frame t (a sigmoid gives [0, 1]).
-        """
-        return self.fuse(torch.cat([cae(x[:, i:i + 1]) for i, cae in enumerate(self.caes)], dim=1))
-
-
-def triplets(seq: np.ndarray) -> np.ndarray:
-    """(F, H, W) frames -> (F, 3, H, W): each frame with its neighbours (edge frames repeat).
-
-    Parameters
-    ----------
-    seq : ndarray, shape (F, H, W)
-        One sequence.
-
-    Returns
-    -------
-    ndarray, shape (F, 3, H, W)
-        Frames t-1, t, t+1 as channels: the `Denoiser`'s input.
-    """
-    idx = np.arange(len(seq))
-    return np.stack([seq[np.maximum(idx - 1, 0)], seq, seq[np.minimum(idx + 1, len(seq) - 1)]], axis=1)
-
-
-@dataclass(frozen=True)
-class DenoiserSettings:
-    """How a `Denoiser` is trained (`train_denoiser`).
-
-    Attributes
-    ----------
-    epochs : int
-        Passes over the training frames.
-    batch : int
-        Frames per optimiser step.
-    learning_rate : float
-        Adam's learning rate.
-    width : float
-        Channel multiplier of the autoencoders.
-    foreground_weight : float
-        Weight of the bins whose clean target is above 0 (objects are a few % of a map).
-    """
-
-    epochs: int = 8
-    batch: int = 16
-    learning_rate: float = 1e-3
-    width: float = 1.0
-    #: weight of the bins whose clean target is above 0 (objects are a few % of a map)
-    foreground_weight: float = 10.0
-
-
-def train_denoiser(noisy_unit: np.ndarray, clean_unit: np.ndarray, settings: DenoiserSettings, *,
-                   seed: int, device: str | torch.device = "cpu", log=None) -> tuple[Denoiser, float]:
-    """Train a `Denoiser` on sequences of (noisy, clean) maps in [0, 1].
-
-    Binary cross-entropy on logits, with the clean maps' non-zero bins weighted by
-    ``settings.foreground_weight``; Adam.
-
-    Parameters
-    ----------
-    noisy_unit, clean_unit : ndarray, shape (S, F, H, W)
-        Maps in [0, 1] of one stated dynamic range.
-    settings : DenoiserSettings
-        Width, epochs, batch, learning rate, foreground weight.
-    seed : int
-        Seeds the initial weights and the batches.
-    device : str or torch.device
-    log : callable, optional
-        Called with a line per epoch.
-
-    Returns
-    -------
-    net : Denoiser
-        In eval mode.
-    seconds : float
-        Training wall-clock time (s).
-    """
-    t0 = time.perf_counter()
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
-    x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)     # (S F, 3, H, W)
-    y = clean_unit.reshape(-1, 1, *clean_unit.shape[-2:]).astype(np.float32)      # (S F, 1, H, W)
-    # channels-last memory: 1.6x faster training steps on CPU (oneDNN; benchmarks/detector_cost.py)
-    net = Denoiser(settings.width).to(device, memory_format=torch.channels_last)
-    opt = torch.optim.Adam(net.parameters(), lr=settings.learning_rate)
-    for epoch in range(settings.epochs):
-        order = rng.permutation(len(x))
-        total = 0.0
-        for i in range(0, len(order), settings.batch):
-            j = order[i:i + settings.batch]
-            xb = torch.from_numpy(x[j]).to(device).contiguous(memory_format=torch.channels_last)
-            yb = torch.from_numpy(y[j]).to(device).contiguous(memory_format=torch.channels_last)
-            w = 1.0 + (settings.foreground_weight - 1.0) * (yb > 0).float()
-            loss = nn.functional.binary_cross_entropy_with_logits(net(xb), yb, weight=w)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += loss.item() * len(j)
-        if log is not None:
-            log(f"denoiser epoch {epoch + 1}/{settings.epochs}: loss {total / len(x):.4f}")
-    net.eval()
-    return net, time.perf_counter() - t0
-
-
-@torch.no_grad()
-def denoise(net: Denoiser, noisy_unit: np.ndarray, *, batch: int = 64,
-            device: str | torch.device = "cpu") -> np.ndarray:
-    """Clean frames in [0, 1] (S, F, H, W) from noisy sequences in [0, 1] (S, F, H, W).
-
-    Parameters
-    ----------
-    net : Denoiser
-    noisy_unit : ndarray, shape (S, F, H, W)
-        Noisy maps in [0, 1].
-    batch : int
-        Frames per forward pass.
-    device : str or torch.device
-
-    Returns
-    -------
-    ndarray of float32, shape (S, F, H, W)
-    """
-    x = np.concatenate([triplets(s) for s in noisy_unit]).astype(np.float32)
-    net = net.to(memory_format=torch.channels_last)
-    out = [torch.sigmoid(net(torch.from_numpy(x[i:i + batch]).to(device).contiguous(
-        memory_format=torch.channels_last))).cpu().numpy() for i in range(0, len(x), batch)]
-    return np.concatenate(out)[:, 0].reshape(noisy_unit.shape)
 
 
 # ------------------------------------------------------------------ foreground detector

@@ -89,10 +89,33 @@ def save_checkpoint(directory: str | Path, config: dict, networks: dict[str, tor
     ValueError
         ``config`` lacks a required key.
     """
-    directory = Path(directory)
     missing = [k for k in REQUIRED if k not in config]
     if missing:
         raise ValueError(f"checkpoint config lacks {missing}")
+    return write_folder(directory, config, networks, training)
+
+
+def write_folder(directory: str | Path, config: dict, networks: dict[str, torch.nn.Module],
+                 training: dict | None = None) -> Path:
+    """Write ``config.json``, a ``<name>.safetensors`` per network and an optional
+    ``training.pt`` into a temporary sibling of ``directory``, then rename it over
+    ``directory`` (an older folder there is replaced only once the new one is whole).
+
+    Parameters
+    ----------
+    directory : str or Path
+    config : dict
+        JSON-serialisable.
+    networks : dict of str to torch.nn.Module
+    training : dict, optional
+        Tensors and plain containers.
+
+    Returns
+    -------
+    Path
+        ``directory``.
+    """
+    directory = Path(directory)
     directory.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
     try:

@@ -1,9 +1,12 @@
 """``neural-gen``: train the Generator-Predictor, sample datasets from it.
 
     neural-gen train --data SIM.h5 [--data MORE.h5 ...] --out RUN_DIR [--recipe paper|paired]
-                     [--iterations N] [--batch B] [--resume] [--init CHECKPOINT] [--seed S]
+                     [--architecture paper|sequence] [--iterations N] [--batch B] [--resume]
+                     [--init CHECKPOINT] [--seed S] [--measured LABELLED.h5 --denoiser DENOISER]
+    neural-gen train-denoiser --data SIM.h5 -o DENOISER [--epochs 8]
     neural-gen sample [--checkpoint RUN_DIR/checkpoint] --n N -o OUT.h5 [--boxes random|BOXES.h5]
-                      [--noise simulated|EMPTY.h5] [--seed S] [--batch B]
+                      [--noise simulated|EMPTY.h5|object-free:LABELLED.h5|front-ends:CONFIG.yaml]
+                      [--noise-per set|sequence] [--seed S] [--batch B]
     neural-gen evaluate --checkpoint RUN_DIR/checkpoint [--checkpoint ...] --data HELDOUT.h5 -o DIR
                         [--train TRAIN.h5]
 
@@ -30,9 +33,12 @@ FLAGS = {
               "iterations": "--iterations", "batch": "--batch", "resume": "--resume", "init": "--init",
               "checkpoint_every": "--checkpoint-every", "preview_every": "--preview-every",
               "foreground_weight": "--foreground-weight", "l1_weight": "--l1-weight", "train": "--train",
-              "predictor_on_generated": "--predictor-on-generated", "seed": "--seed"},
+              "predictor_on_generated": "--predictor-on-generated", "seed": "--seed",
+              "architecture": "--architecture", "peak_weight": "--peak-weight", "measured": "--measured",
+              "denoiser": "--denoiser"},
     "sample": {"checkpoint": "--checkpoint", "n": "--n", "out": "-o", "boxes": "--boxes", "noise": "--noise",
-               "batch": "--batch"},
+               "batch": "--batch", "noise_per": "--noise-per", "noise_draws": "--noise-draws"},
+    "train-denoiser": {"paths": "--data", "data": "--data", "out": "-o"},
     "evaluate": {"heldout": "--data", "out_dir": "-o", "train": "--train"},
 }
 
@@ -63,8 +69,10 @@ def _train(args) -> int:
                              preview_every=args.preview_every, device=args.device,
                              time_limit_min=args.time_limit_min, foreground_weight=args.foreground_weight,
                              l1_weight=args.l1_weight, train=args.train,
-                             predictor_on_generated=args.predictor_on_generated)
-    trainer = Trainer(args.data, args.out, settings, resume=args.resume, init=args.init, log=print)
+                             predictor_on_generated=args.predictor_on_generated, architecture=args.architecture,
+                             peak_weight=args.peak_weight)
+    trainer = Trainer(args.data or [], args.out, settings, resume=args.resume, init=args.init,
+                      measured=args.measured or [], denoiser=args.denoiser, log=print)
     every = max(1, settings.iterations // 50)
 
     def progress(it, total, losses):
@@ -74,7 +82,8 @@ def _train(args) -> int:
                 print(f"iteration {it}/{total}: predictor {p:.5f}", flush=True)
                 return
             extra = f" L1 {l1:.4f}" if settings.recipe == "paired" else ""
-            print(f"iteration {it}/{total}: D {d:.4f} G {g:.4f}{extra} predictor {p:.5f}", flush=True)
+            extra += "" if settings.architecture == "sequence" else f" predictor {p:.5f}"
+            print(f"iteration {it}/{total}: D {d:.4f} G {g:.4f}{extra}", flush=True)
 
     ckpt = trainer.run(progress=progress)
     print(f"checkpoint: {ckpt} ({trainer.iteration} iterations, {trainer.seconds:.0f} s)")
@@ -86,7 +95,16 @@ def _sample(args) -> int:
     from .sample import sample
 
     sample(args.checkpoint or default_checkpoint(), args.n, args.out, boxes=args.boxes, noise=args.noise,
-           seed=args.seed, batch=args.batch, device=args.device, overwrite=args.overwrite)
+           seed=args.seed, batch=args.batch, device=args.device, overwrite=args.overwrite, noise_per=args.noise_per,
+           noise_draws=args.noise_draws)
+    return 0
+
+
+def _train_denoiser(args) -> int:
+    from .denoiser import DenoiserSettings, train_on_dataset
+
+    settings = DenoiserSettings(epochs=args.epochs, width=args.width)
+    train_on_dataset(args.data, args.out, settings, seed=args.seed, device=args.device)
     return 0
 
 
@@ -105,7 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     t = sub.add_parser("train", help="train generator and predictor on datasets with clean maps and boxes")
-    t.add_argument("--data", action="append", required=True, help="a dataset (repeat for more; one radar)")
+    t.add_argument("--data", action="append", help="a dataset (repeat for more; one radar); one without clean maps "
+                                                   "is learnt as --measured")
+    t.add_argument("--measured", action="append",
+                   help="a labelled set learnt without its clean maps (never read): its targets are the --denoiser's "
+                        "output (repeat for more)")
+    t.add_argument("--denoiser", help="a denoiser folder (neural-gen train-denoiser) for --measured sets")
     t.add_argument("--out", required=True, help="run directory (checkpoint/, sample grids, losses.png)")
     t.add_argument("--recipe", default="paper", choices=("paper", "paired"))
     t.add_argument("--conditioning", default=None, choices=("paper", "class"),
@@ -132,6 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--predictor-on-generated", type=float, default=0.0,
                    help="probability that a predictor input is the generator's frame for the window's boxes "
                         "instead of the simulator's (default 0, the paper's)")
+    t.add_argument("--architecture", default="paper", choices=("paper", "sequence"),
+                   help="paper (default: generator of frame t -> predictor of t..t+4) or sequence (one generator "
+                        "of the five frames from every frame's box map; the shipped checkpoint's)")
+    t.add_argument("--peak-weight", type=float, default=0.0,
+                   help="weight, relative to --l1-weight, of the L1 between 4 x 4 max-pooled maps (paired; "
+                        "default 0)")
     t.add_argument("--time-limit-min", type=float, default=None,
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)
@@ -141,12 +170,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--out", required=True, help="output dataset (.h5)")
     s.add_argument("--boxes", default="random", help="random (default) or a dataset whose first frames' boxes to use")
     s.add_argument("--noise", default="simulated",
-                   help="simulated (default: 50 empty maps rendered by fmcw-sim) or a dataset of empty maps")
+                   help="simulated (default: 50 empty maps rendered by fmcw-sim), a dataset of empty maps, "
+                        "object-free:LABELLED.h5 (its bins outside the boxes) or front-ends:CONFIG.yaml (empty maps of "
+                        "front ends drawn from a dataset config, one per sequence)")
+    s.add_argument("--noise-per", default="set", choices=("set", "sequence"),
+                   help="a noise dataset's maps pooled (set, the paper's) or one of its sequences per generated one")
+    s.add_argument("--noise-draws", type=_positive_int, default=32,
+                   help="front ends drawn for --noise front-ends:CONFIG (default 32)")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--batch", type=_positive_int, default=64)
     s.add_argument("--overwrite", action="store_true")
     s.add_argument("--device", default="auto")
     s.set_defaults(func=_sample)
+    d = sub.add_parser("train-denoiser", help="train the paper's 3-CAE denoiser on simulated (noisy, clean) pairs "
+                                              "(it makes the clean targets of --measured sets)")
+    d.add_argument("--data", action="append", required=True, help="a dataset with clean maps (repeat for more)")
+    d.add_argument("-o", "--out", required=True, help="the denoiser's folder (config.json, denoiser.safetensors)")
+    d.add_argument("--epochs", type=_positive_int, default=8)
+    d.add_argument("--width", type=float, default=1.0)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--device", default="cpu")
+    d.set_defaults(func=_train_denoiser)
     e = sub.add_parser("evaluate", help="compare generated frames with held-out simulated ones")
     e.add_argument("--checkpoint", action="append", required=True, help="a checkpoint (repeat to compare several)")
     e.add_argument("--data", required=True, help="held-out simulated dataset (clean maps, boxes)")

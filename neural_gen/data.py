@@ -8,7 +8,10 @@ with one `fmcw_sim.db.DynamicRange`, which the checkpoint stores. Two views:
 * `GeneratorPairs`: (box map, clean frame in [-1, 1]) per labelled frame, the
   generator's and discriminator's data;
 * `PredictorSequences`: (clean frame t, clean frames t .. t+4 in [0, 1]), the
-  predictor's.
+  predictor's;
+* `SequencePairs`: (the box maps of frames t .. t+4, those five clean frames in
+  [-1, 1]), the data of the ``sequence`` architecture (one generator of the five
+  frames, `neural_gen.networks`).
 
 Augmentation (the paper's, both optional and drawn from the item's own random
 stream, so that a run is reproducible): ``mirror`` flips a frame in velocity (map and
@@ -271,3 +274,75 @@ class PredictorSequences(torch.utils.data.Dataset):
         rng = np.random.default_rng([self.seed, int(i), self.epoch])
         x, y = self.item(int(i), rng)
         return torch.from_numpy(x), torch.from_numpy(y)
+
+
+class SequencePairs(torch.utils.data.Dataset):
+    """(box maps of frames t .. t+F-1, those F clean frames): ``(F * C, D, R)`` float32 (the
+    frames' box maps stacked, frame-major) and ``(F, D, R)`` in [-1, 1], every window of F
+    frames inside a sequence; the ``sequence`` architecture's data.
+
+    The augmentations are `GeneratorPairs`' applied to the whole window: ``mirror``
+    flips every frame and its boxes in velocity; ``combine`` adds a second window's
+    objects frame by frame (power sum, union of the boxes).
+    """
+
+    def __init__(self, source: MapSource, *, frames: int = 5, conditioning: str = "class", mirror: bool = False,
+                 combine: float = 0.0, seed: int = 0):
+        n_channels(conditioning)
+        if not 0.0 <= combine <= 1.0:
+            raise ValueError(f"combine is a probability in [0, 1], got {combine}")
+        self.source, self.frames, self.conditioning = source, frames, conditioning
+        self.mirror, self.combine, self.seed = mirror, combine, seed
+        self.windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
+                        for f in range(r.n_frames - frames + 1)]
+        if not self.windows:
+            longest = max(r.n_frames for r in source.readers)
+            raise DataError(f"the sequence generator needs sequences of at least {frames} frames; the longest has "
+                            f"{longest}")
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.windows)
+
+    def _window(self, i: int):
+        k, s, f = self.windows[i]
+        out = []
+        for j in range(self.frames):
+            boxes = self.source.boxes(k, s, f + j)
+            out.append((self.source.clean_db(k, s, f + j), boxes, self.source.directions(k, s, f + j, boxes)))
+        return out
+
+    def item(self, i: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Window ``i`` with augmentations drawn from ``rng`` (numpy arrays).
+
+        Parameters
+        ----------
+        i : int
+            Window index, 0 <= i < ``len(self)``.
+        rng : numpy.random.Generator
+            Draws the augmentations.
+
+        Returns
+        -------
+        box_maps : ndarray of float32, shape (frames * channels, D, R)
+            Frame t's box map, then frame t+1's, ...
+        targets : ndarray of float32, shape (frames, D, R)
+            The clean maps in [-1, 1] of the source's dynamic range.
+        """
+        window = self._window(i)
+        if self.combine and rng.random() < self.combine:
+            other = self._window(int(rng.integers(len(self))))
+            window = [(fs.add_map_noise(c, c2), np.concatenate([b, b2]), np.concatenate([d, d2]))
+                      for (c, b, d), (c2, b2, d2) in zip(window, other)]
+        if self.mirror and rng.random() < 0.5:
+            window = [(mirror_doppler(c, axis=0), *_mirror_labels(b, d, c.shape[0])) for c, b, d in window]
+        shape = window[0][0].shape
+        cond = np.concatenate([box_map(b, shape, self.conditioning, directions=d, classes=self.source.classes)
+                               for _, b, d in window])
+        unit = self.source.dynamic_range.to_unit(np.stack([c for c, _, _ in window]))
+        return cond, (2.0 * unit - 1.0).astype(np.float32)
+
+    def __getitem__(self, i: int):
+        rng = np.random.default_rng([self.seed, int(i), self.epoch])
+        cond, target = self.item(int(i), rng)
+        return torch.from_numpy(cond), torch.from_numpy(target)

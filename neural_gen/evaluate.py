@@ -1,8 +1,11 @@
 """The cross-check of the Generator-Predictor against the simulator (``neural-gen evaluate``).
 
-On held-out simulated sequences, the networks get each sequence's first-frame boxes
-(and, for the ``class`` conditioning, the objects' directions) and their five clean
-frames are compared with the simulator's true clean frames t .. t+4:
+On held-out simulated sequences, the networks get each sequence's boxes (and, for
+the ``class`` conditioning, the objects' directions): frame t's for the ``paper``
+architecture (its predictor makes the next frames from frame t alone), every frame's
+for ``sequence`` (what `neural_gen.sample` gives it: the boxes of every frame are
+known when sampling); their five clean frames are compared with the simulator's true
+clean frames t .. t+4:
 
 * PSNR and SSIM per horizon, on maps normalised to [0, 1] by the checkpoint's
   dynamic range (stated in the report): PSNR = 10 log10(1 / MSE); SSIM as
@@ -10,12 +13,13 @@ frames are compared with the simulator's true clean frames t .. t+4:
 * box energy: the fraction of the generated frame's above-floor power
   (10^(x/10) - 10^(floor/10), summed) inside the requested boxes dilated by 2 bins
   (the issue asks for >= 0.9); the simulator's own fraction beside it;
-* per class, each object's Doppler and range extent (rows and columns of its dilated
-  box holding a bin within 20 dB of the box's peak), generated over simulated: the
-  median ratio (the issue asks for 1 +- 0.2);
-* per class, each object's peak level (the strongest bin of its dilated box, within
-  the dynamic range), generated minus simulated in dB: the median, which says whether
-  an object of the right extent is drawn as bright as the simulator's;
+* per class and horizon, each object's Doppler and range extent (rows and columns of
+  its dilated box of that frame holding a bin within 20 dB of the box's peak),
+  generated over simulated: the median ratio (asked: 1 +- 0.2 at every horizon);
+* per class and horizon, each object's peak level (the strongest bin of its dilated
+  box, within the dynamic range), generated minus simulated in dB: the median, which
+  says whether an object of the right extent is drawn as bright as the simulator's
+  (asked: within 3 dB);
 * range drift over the five frames: the slope (bins per frame) of each object's
   power-weighted range centroid, generated against simulated and against the
   Doppler velocity's v T_frame / dr;
@@ -37,7 +41,7 @@ import numpy as np
 from fmcw_sim.boxes import Box
 from fmcw_sim.dataset import DatasetError, open_dataset
 
-from .checkpoint import chain_totals
+from .checkpoint import CheckpointError, chain_totals, load_config
 from .conditioning import box_directions
 from .metrics import (DILATE_BINS, box_energy_by_frame, box_peak_db, copying_banks, copying_distances,
                       drift_bins_per_frame, extents, psnr_db, range_centroid, ssim)
@@ -56,10 +60,11 @@ def generate_for(checkpoint: str | Path, boxes_per_seq, dirs_per_seq, *, batch: 
     ----------
     checkpoint : str or Path
         A checkpoint folder.
-    boxes_per_seq : sequence of ndarray, each shape (k_i, 8)
-        First-frame box rows of each sequence.
-    dirs_per_seq : sequence of ndarray, each shape (k_i,)
-        +1 (away) or -1 (approaching) per box.
+    boxes_per_seq : sequence
+        Per sequence, frame t's box rows (k, 8) or a list of every frame's
+        (`neural_gen.sample.clean_frames`).
+    dirs_per_seq : sequence
+        +1 (away) or -1 (approaching) per box, as ``boxes_per_seq``.
     batch : int
         Sequences per forward pass.
     device : str
@@ -121,11 +126,19 @@ def evaluate(checkpoints, heldout: str | Path, out_dir: str | Path, *, train: st
         raise FileExistsError(f"out_dir: {out} exists and is not empty")
     ds, seqs = _heldout_sequences(heldout, max_sequences)
     boxes = [ds.frame_boxes(s, 0) for s in seqs]
-    dirs = [box_directions(b, ds.frame_targets(s, 0)) for s, b in zip(seqs, boxes)]
+    frame_boxes = [[ds.frame_boxes(s, f) for f in range(ds.n_frames)] for s in seqs]
+    frame_dirs = [[box_directions(b, ds.frame_targets(s, f)) for f, b in enumerate(fb)]
+                  for s, fb in zip(seqs, frame_boxes)]
     banks = None if train is None else _memorisation_banks(_training_set(train), ds, log)
     results = {}
     for ck in checkpoints:
-        gen, config, dr = generate_for(ck, boxes, dirs, device=device)
+        try:
+            frames = int(load_config(ck)["frames_out"])
+        except CheckpointError as exc:
+            raise EvaluateError(f"checkpoint: {exc}") from None
+        if ds.n_frames < frames:
+            raise EvaluateError(f"heldout: sequences of {ds.n_frames} frames; the checkpoint makes {frames}")
+        gen, config, dr = generate_for(ck, frame_boxes, frame_dirs, device=device)
         sim = _simulated_frames(ds, seqs, ck, config, frames=gen.shape[1])
         r = _checkpoint_metrics(ds, seqs, boxes, gen, sim, config, dr, banks)
         results[str(ck)] = r
@@ -172,6 +185,7 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     """Every metric of one checkpoint's frames ``gen`` against the simulator's ``sim`` (metrics.json's entry)."""
     gu, su = dr.to_unit(gen), dr.to_unit(sim)
     r = {"dynamic_range": dr.to_dict(), "n_sequences": len(seqs), "recipe": config["recipe"],
+         "architecture": config.get("architecture", "paper"),
          "width": config["width"], "conditioning": config["conditioning"], "iteration": config["iteration"],
          # a fine-tuned checkpoint records its whole history beside this run's
          **dict(zip(("iterations_total", "train_seconds_total"), chain_totals(config)))}
@@ -179,10 +193,16 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     r["psnr_db"] = [float(np.mean([psnr_db(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
     r["ssim"] = [float(np.mean([ssim(gu[i, h], su[i, h]) for i in range(len(seqs))])) for h in range(frames)]
     r.update(_box_energies(ds, seqs, gen, sim, dr))
-    per_class, drifts = _objects(ds, boxes, gen, sim, dr)
-    r["extent_ratio"] = {k: {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
-                             "peak_db_difference": float(np.median(v["peak"])), "n": len(v["doppler"])}
-                         for k, v in per_class.items() if v["doppler"]}
+    per_class, drifts = _objects(ds, seqs, boxes, gen, sim, dr)
+
+    def summary(v):
+        return {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
+                "peak_db_difference": float(np.median(v["peak"])), "n": len(v["doppler"])}
+
+    # frame t's (the 0.7 report's), and every horizon's against that frame's boxes
+    r["extent_ratio"] = {k: summary(v[0]) for k, v in per_class.items() if v[0]["doppler"]}
+    r["extent_ratio_by_horizon"] = {k: [summary(h) if h["doppler"] else None for h in v]
+                                    for k, v in per_class.items()}
     r["drift_bins_per_frame"] = _drift_summary(drifts)
     if banks is not None:
         r["memorisation"] = _memorisation(banks, seqs, gu, su, dr)
@@ -202,21 +222,24 @@ def _box_energies(ds, seqs, gen, sim, dr) -> dict:
     return r
 
 
-def _objects(ds, boxes, gen, sim, dr) -> tuple[dict, list]:
-    """Per class, each object's extent ratios and peak difference; per object, its range drifts."""
+def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
+    """Per class and horizon, each object's extent ratios and peak difference (against
+    that frame's boxes); per object, its range drifts."""
     frames = gen.shape[1]
-    per_class: dict[str, dict[str, list[float]]] = {}
+    per_class: dict[str, list[dict[str, list[float]]]] = {}
     drifts = []
     for i, b in enumerate(boxes):
+        for h in range(frames):
+            for row in ds.frame_boxes(seqs[i], h):
+                name = ds.classes[int(row[Box.CLASS_ID])]
+                eg, es = extents(gen[i, h], row), extents(sim[i, h], row)
+                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": []} for _ in range(frames)])[h]
+                if es[0] and es[1]:
+                    c["doppler"].append(eg[0] / es[0])
+                    c["range"].append(eg[1] / es[1])
+                    c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
+                                     - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
         for row in b:
-            name = ds.classes[int(row[Box.CLASS_ID])]
-            eg, es = extents(gen[i, 0], row), extents(sim[i, 0], row)
-            c = per_class.setdefault(name, {"doppler": [], "range": [], "peak": []})
-            if es[0] and es[1]:
-                c["doppler"].append(eg[0] / es[0])
-                c["range"].append(eg[1] / es[1])
-                c["peak"].append(box_peak_db(gen[i, 0], row, dr.floor_db, dr.ceiling_db)
-                                 - box_peak_db(sim[i, 0], row, dr.floor_db, dr.ceiling_db))
             dg = drift_bins_per_frame([range_centroid(gen[i, h], row, dr.floor_db) for h in range(frames)])
             dsim = drift_bins_per_frame([range_centroid(sim[i, h], row, dr.floor_db) for h in range(frames)])
             v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
@@ -310,6 +333,53 @@ def _figure(out: Path, ck: Path, boxes, gen, sim, config, dr) -> None:
     plt.close(fig)
 
 
+TARGETS = {"box_energy": 0.9, "extent": 0.2, "peak_db": 3.0, "drift_bins_per_frame": 0.15, "copying_ratio": 0.95}
+"""What a checkpoint is asked to meet on held-out simulated sequences (`targets`): box energy at
+every horizon at least, extent ratios within 1 +- this, peak level within +- this many dB
+(per class, every horizon), each object's range drift within this many bins a frame of the
+simulator's (median), copying ratio at least."""
+
+
+def targets(r: dict) -> dict:
+    """The checks of `TARGETS` on one checkpoint's metrics, each at its worst horizon / class.
+
+    Parameters
+    ----------
+    r : dict
+        One checkpoint's entry of `evaluate`'s results.
+
+    Returns
+    -------
+    dict
+        Per target: ``value`` (the worst one), ``asked`` and ``met`` (bool; None when it
+        could not be measured: no copying check without ``train``).
+    """
+    out = {}
+    be = [x for x in r.get("box_energy_generated_by_horizon", [r["box_energy_generated"]]) if x is not None]
+    out["box_energy"] = {"value": min(be), "asked": f">= {TARGETS['box_energy']}",
+                         "met": min(be) >= TARGETS["box_energy"]}
+    by_h = r.get("extent_ratio_by_horizon") or {k: [v] for k, v in r["extent_ratio"].items()}
+    cells = [(k, h, v) for k, hs in by_h.items() for h, v in enumerate(hs) if v is not None]
+    if cells:
+        ext = max(max(abs(v["doppler"] - 1), abs(v["range"] - 1)) for _, _, v in cells)
+        peak = max(abs(v["peak_db_difference"]) for _, _, v in cells)
+        out["extent"] = {"value": ext, "asked": f"within 1 +- {TARGETS['extent']}",
+                         "met": ext <= TARGETS["extent"]}
+        out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
+                          "met": peak <= TARGETS["peak_db"]}
+    dd = r["drift_bins_per_frame"]
+    d = (None if dd.get("generated_median") is None or dd.get("simulated_median") is None
+         else abs(dd["generated_median"] - dd["simulated_median"]))
+    out["drift_bins_per_frame"] = {"value": d, "asked": f"<= {TARGETS['drift_bins_per_frame']}",
+                                   "met": None if d is None else d <= TARGETS["drift_bins_per_frame"]}
+    # the stricter reading, object by object (a centroid's slope over five frames is noisy): said, not checked
+    out["drift_per_object"] = {"value": dd.get("median_abs_difference"), "asked": "(said)", "met": None}
+    c = r.get("memorisation", {}).get("generated", {}).get("ratio_median")
+    out["copying_ratio"] = {"value": c, "asked": f">= {TARGETS['copying_ratio']}",
+                            "met": None if c is None else c >= TARGETS["copying_ratio"]}
+    return out
+
+
 def _fmt(x, spec: str) -> str:
     return "" if x is None else format(x, spec)
 
@@ -355,6 +425,25 @@ def _report(results: dict, heldout: str) -> str:
               "box energy asked >= 0.9; copying ratio ~1 when nothing is copied; iterations and training "
               "time include a fine-tuned checkpoint's earlier runs):", ""]
     lines += side_by_side(results) + [""]
+    names = {"box_energy": "box energy, lowest horizon", "extent": "extent ratio, farthest from 1 (any class, "
+             "horizon, axis)", "peak_db": "peak level, largest difference (dB, either sign)",
+             "drift_bins_per_frame": "range drift, generated median - simulated median (bins / frame, either sign)",
+             "drift_per_object": "range drift, median over objects of the difference (bins / frame, either sign)",
+             "copying_ratio": "copying ratio"}
+    checks = {ck: targets(r) for ck, r in results.items()}
+    lines += ["Targets, each at its worst horizon and class:", "",
+              "| target | asked | " + " | ".join(Path(ck).parent.name if Path(ck).name == "checkpoint"
+                                               else Path(ck).name for ck in results) + " |",
+              "|---|---|" + "---|" * len(results)]
+    for key, label in names.items():
+        cells = []
+        for ck in results:
+            t = checks[ck][key] if key in checks[ck] else None
+            verdict = "" if t is None or t["met"] is None else f" ({'met' if t['met'] else 'not met'})"
+            cells.append("" if t is None or t["value"] is None else f"{t['value']:.3f}{verdict}")
+        asked = next((checks[ck][key]["asked"] for ck in results if key in checks[ck]), "")
+        lines.append(f"| {label} | {asked} | " + " | ".join(cells) + " |")
+    lines.append("")
     for ck, r in results.items():
         dr = r["dynamic_range"]
         lines += [f"## {ck}", "",
@@ -376,6 +465,15 @@ def _report(results: dict, heldout: str) -> str:
                   "(dB) |", "|---|---|---|---|---|"]
         lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} |"
                   for k, v in r["extent_ratio"].items()]
+        if r.get("extent_ratio_by_horizon"):
+            lines += ["", "Per horizon (each frame's objects against the simulator's boxes of that frame): Doppler / "
+                          "range extent ratio, peak difference (dB):", "",
+                      "| class | " + " | ".join(f"t+{h}" for h in range(len(r["psnr_db"]))) + " |",
+                      "|---|" + "---|" * len(r["psnr_db"])]
+            for k, hs in r["extent_ratio_by_horizon"].items():
+                lines.append(f"| {k} | " + " | ".join(
+                    "" if v is None else f"{v['doppler']:.2f} / {v['range']:.2f}, {v['peak_db_difference']:+.1f}"
+                    for v in hs) + " |")
         d = r["drift_bins_per_frame"]
         if d["generated_median"] is not None:
             lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "

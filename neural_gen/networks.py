@@ -48,7 +48,9 @@ def _deconv(c_in: int, c_out: int) -> nn.ConvTranspose2d:
 
 
 class Generator(nn.Module):
-    """Table I (a): a box map (``in_channels`` x M x M) to one clean map in [-1, 1] (tanh).
+    """Table I (a): a box map (``in_channels`` x M x M) to one clean map in [-1, 1] (tanh);
+    with ``out_channels = F`` (the ``sequence`` architecture: the box maps of F frames in,
+    ``in_channels = F x C``) the F clean frames, one per output channel.
 
     Shapes for M = 128, width 1 (batch first):
 
@@ -63,13 +65,15 @@ class Generator(nn.Module):
         deconv 64, BN, ReLU        (B, 64, 64, 64)
         up 2                       (B, 64, 128, 128)
         deconv 32, BN, ReLU        (B, 32, 128, 128)
-        deconv 1, tanh             (B, 1, 128, 128)
+        deconv 1, tanh             (B, 1, 128, 128)   (B, F, 128, 128) with F out
     """
 
-    def __init__(self, *, map_size: int = 128, width: float = 1.0, in_channels: int = 1):
+    def __init__(self, *, map_size: int = 128, width: float = 1.0, in_channels: int = 1, out_channels: int = 1):
         super().__init__()
         _check_size(map_size, 4)
-        self.map_size, self.width, self.in_channels = map_size, width, in_channels
+        if in_channels < 1 or out_channels < 1:
+            raise ValueError(f"in_channels and out_channels must be >= 1, got {in_channels}, {out_channels}")
+        self.map_size, self.width, self.in_channels, self.out_channels = map_size, width, in_channels, out_channels
         c32, c64, c128 = _ch(32, width), _ch(64, width), _ch(128, width)
         self.net = nn.Sequential(
             _conv(in_channels, c32), nn.ReLU(), nn.MaxPool2d(2),
@@ -80,7 +84,7 @@ class Generator(nn.Module):
             _deconv(c128, c64), nn.BatchNorm2d(c64, momentum=BN_MOMENTUM), nn.ReLU(),
             nn.Upsample(scale_factor=2, mode="nearest"),
             _deconv(c64, c32), nn.BatchNorm2d(c32, momentum=BN_MOMENTUM), nn.ReLU(),
-            _deconv(c32, 1), nn.Tanh(),
+            _deconv(c32, out_channels), nn.Tanh(),
         )
 
     def forward(self, box_map: torch.Tensor) -> torch.Tensor:
@@ -93,7 +97,7 @@ class Generator(nn.Module):
 
         Returns
         -------
-        Tensor, shape (B, 1, M, M)
+        Tensor, shape (B, out_channels, M, M)
             Clean maps in [-1, 1].
         """
         return self.net(box_map)

@@ -6,16 +6,34 @@
   extents drawn from the training data's boxes of that class, stored in the
   checkpoint; its place uniform over the half of the map of its direction), or taken
   from a dataset's first frame of each sequence (``boxes=PATH``).
-* The generator makes the clean frame; the predictor maps it (in [0, 1]) to five
-  frames: the current one and the next four, the system's output, as in the paper.
-* Labels: every frame carries the requested boxes, moved in range by the radial
-  velocity at the box's Doppler centre times the frame period (an object moves at its
-  Doppler velocity); the truth rows hold the box centre's range and velocity.
+* The boxes of every frame: the first frame's, moved in range by the radial velocity
+  at the box's Doppler centre times the frame period (an object moves at its Doppler
+  velocity; the truth rows hold the box centre's range and velocity), or a dataset's
+  own boxes of frames t .. t+4.
+* ``paper`` architecture: the generator makes the clean frame t from its box map; the
+  predictor maps it (in [0, 1]) to five frames, the current one and the next four, as
+  in the paper. ``sequence``: one generator makes the five frames from the five box
+  maps (`neural_gen.train`).
+* Labels: every frame carries its boxes.
 * Noise (the paper's step, `pixel_noise`): every pixel from a randomly chosen one
-  of N empty maps, added in power. ``noise="simulated"`` renders N = 50 empty frames
-  with ``fmcw_sim`` at the checkpoint's radar (thermal noise, no target);
-  ``noise=PATH`` takes the maps of a dataset of empty maps (measured or simulated, in
-  the checkpoint's power unit).
+  of N empty maps, added in power. Where the maps come from (`noise_groups`):
+
+  - ``simulated``: N = 50 empty frames rendered with ``fmcw_sim`` at the
+    checkpoint's radar (thermal noise, no target);
+  - ``PATH``: the maps of a dataset of empty maps (measured or simulated, in the
+    checkpoint's power unit);
+  - ``object-free:PATH``: the noisy maps of a labelled set (a measured import), each
+    bin drawn only from the maps where it lies outside every box (dilated by 2
+    bins): the set's own noise where it has no empty maps;
+  - ``front-ends:CONFIG``: a dataset config's scene without its moving objects,
+    rendered for ``noise_draws`` drawn front ends (and places, when the config draws
+    them) of ``EMPTY_FRAMES_PER_DRAW`` frames each: each generated sequence takes its
+    noise from one draw, so that a neural set spans noise regimes as a simulated
+    one does.
+
+  ``noise_per="sequence"`` makes a ``PATH`` or ``object-free:PATH`` source draw each
+  generated sequence's noise from one of its sequences (in turn) instead of pooling
+  every map (``"set"``, the paper's).
 """
 
 from __future__ import annotations
@@ -35,12 +53,17 @@ import fmcw_sim as fs
 
 from . import __version__
 from .checkpoint import CheckpointError, chain_totals, load_config, load_weights
-from .conditioning import CLASS_CHANNELS, box_directions, box_map, n_channels
+from .conditioning import CLASS_CHANNELS, box_directions, box_map
 from .networks import Generator, Predictor
-from .train import pick_device
+from .train import architecture_of, build_networks, pick_device
 
 N_EMPTY_MAPS = 50
 """Empty maps the paper draws its noise pixels from."""
+EMPTY_FRAMES_PER_DRAW = 10
+"""Empty frames rendered per drawn front end (``noise="front-ends:CONFIG"``)."""
+NOISE_DRAWS = 32
+"""Front ends drawn for ``noise="front-ends:CONFIG"`` (default of ``noise_draws``)."""
+NOISE_PER = ("set", "sequence")
 
 
 class SampleError(ValueError):
@@ -107,13 +130,196 @@ def dataset_empty_maps(path: str | Path, map_shape, power_unit: str) -> np.ndarr
     return np.stack([np.asarray(r.rd_db[s, f]) for s in range(r.n_sequences) for f in range(r.n_frames)])
 
 
+def _open_labelled(path, map_shape, power_unit, what: str):
+    try:
+        r = open_dataset(path)
+    except DatasetError as exc:
+        raise SampleError(f"{what}: {exc}") from None
+    if r.map_shape != tuple(map_shape):
+        raise SampleError(f"{what}: {Path(path).name} holds {r.map_shape} maps, the checkpoint makes "
+                          f"{tuple(map_shape)}")
+    if r.attrs.power_unit != power_unit:
+        raise SampleError(f"{what}: {Path(path).name} is in {r.attrs.power_unit!r}, the checkpoint's maps in "
+                          f"{power_unit!r}")
+    return r
+
+
+def object_free_maps(path: str | Path, map_shape, power_unit: str, dilate: int = 2) -> list[tuple]:
+    """The noisy maps of a labelled dataset, per sequence, with the bins that lie outside
+    every box of their frame (dilated by ``dilate`` bins): noise where a set has no
+    empty maps. Only the noisy maps and boxes are read.
+
+    Parameters
+    ----------
+    path : str or Path
+        A dataset with boxes in the checkpoint's map shape and power unit.
+    map_shape : (int, int)
+    power_unit : str
+    dilate : int
+        Bins added around each box on every side.
+
+    Returns
+    -------
+    list of (maps, free)
+        Per sequence: maps (F, D, R) in dB and ``free`` (F, D, R) bool.
+
+    Raises
+    ------
+    SampleError
+        The set cannot be read, does not fit, or has no object-free bin.
+    """
+    from .metrics import dilated_mask
+
+    r = _open_labelled(path, map_shape, power_unit, "noise")
+    out = []
+    for s in range(r.n_sequences):
+        maps = np.asarray(r.rd_db[s], np.float32)
+        free = np.stack([~dilated_mask(r.frame_boxes(s, f), maps.shape[1:], dilate) for f in range(r.n_frames)])
+        out.append((maps, free))
+    if not any(f.any() for _, f in out):
+        raise SampleError(f"noise: {Path(path).name} has no bin outside its boxes to draw noise from")
+    return out
+
+
+def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draws: int = NOISE_DRAWS,
+                         frames: int = EMPTY_FRAMES_PER_DRAW, seed: int = 0) -> list[np.ndarray]:
+    """Empty maps of ``draws`` front ends (and places) drawn from a dataset config: its
+    scene rendered without moving objects, ``frames`` frames per draw.
+
+    Parameters
+    ----------
+    config : str or Path
+        A dataset config (YAML) whose radar makes the checkpoint's maps, with its
+        ``front_end`` (and ``environment``) distributions.
+    map_shape : (int, int)
+    power_unit : str
+    draws : int
+        Front ends drawn (the rendered sequences).
+    frames : int
+        Frames per draw.
+    seed : int
+        The rendering seed (the config's own is replaced).
+
+    Returns
+    -------
+    list of ndarray, each (frames, D, R)
+        One group of empty maps per draw, in dB.
+
+    Raises
+    ------
+    SampleError
+        The config cannot be read, or its maps do not fit the checkpoint.
+    """
+    import tempfile
+
+    try:
+        cfg = fs.load_dataset_config(config).model_dump(mode="json")
+    except (OSError, ValueError) as exc:
+        raise SampleError(f"noise: front-ends:{config}: {str(exc).splitlines()[0]}") from None
+    cfg.pop("base_dir", None)
+    cfg.update(objects={"min": 0, "max": 0}, n_sequences=int(draws), frames=int(frames), seed=int(seed))
+    base = Path(config).resolve().parent
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            dc = fs.dataset_config_from_dict(cfg, base_dir=base)
+        except ValueError as exc:
+            raise SampleError(f"noise: front-ends:{config}: {str(exc).splitlines()[0]}") from None
+        path = fs.render_dataset_to_file(dc, Path(tmp) / "empty.h5")
+        r = _open_labelled(path, map_shape, power_unit, "noise")
+        return [np.asarray(r.rd_db[s], np.float32) for s in range(r.n_sequences)]
+
+
+def masked_pixel_noise(maps: np.ndarray, free: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
+    """`pixel_noise` restricted, bin by bin, to the maps where the bin is free: each
+    bin from a random one of the maps whose ``free`` holds there (from any map where
+    none does).
+
+    Parameters
+    ----------
+    maps : ndarray, shape (N, D, R)
+    free : ndarray of bool, shape (N, D, R), or None (every bin of every map)
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of float32, shape (D, R)
+    """
+    if free is None:
+        return pixel_noise(maps, rng)
+    free = np.asarray(free, bool)
+    count = free.sum(0)
+    free = np.where(count > 0, free, True)  # a bin busy in every map: any map
+    count = free.sum(0)
+    rank = np.minimum((rng.random(count.shape) * count).astype(np.int64), count - 1)
+    pick = np.argmax(np.cumsum(free, axis=0) > rank[None], axis=0)
+    return np.take_along_axis(maps, pick[None], axis=0)[0].astype(np.float32)
+
+
+def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: str = "set",
+                 draws: int = NOISE_DRAWS, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """The maps the noise step draws from, in groups: a generated sequence takes its
+    pixels from one group (module docstring).
+
+    Parameters
+    ----------
+    noise : str
+        ``simulated``, a dataset path, ``object-free:PATH`` or ``front-ends:CONFIG``.
+    radar : fmcw_sim.RadarConfig
+        The checkpoint's radar (for ``simulated``).
+    map_shape : (int, int)
+    power_unit : str
+    noise_per : {"set", "sequence"}
+        Pool a dataset's maps into one group, or one group per sequence.
+    draws : int
+        Front ends drawn for ``front-ends:``.
+    seed : int
+
+    Returns
+    -------
+    list of (maps (N, D, R), free (N, D, R) bool or None)
+
+    Raises
+    ------
+    SampleError
+        An unknown ``noise_per``, or a noise source that cannot be read or does not fit.
+    """
+    if noise_per not in NOISE_PER:
+        raise SampleError(f"noise_per must be one of {', '.join(NOISE_PER)}, got {noise_per!r}")
+    if noise == "simulated":
+        return [(simulated_empty_maps(radar, seed=seed), None)]
+    if noise.startswith("front-ends:"):
+        if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
+            raise SampleError(f"noise_draws must be an integer >= 1, got {draws!r}")
+        return [(m, None) for m in front_end_empty_maps(noise.split(":", 1)[1], map_shape, power_unit, draws=draws,
+                                                        seed=seed)]
+    if noise.startswith("object-free:"):
+        groups = object_free_maps(noise.split(":", 1)[1], map_shape, power_unit)
+        if noise_per == "set":
+            return [(np.concatenate([m for m, _ in groups]), np.concatenate([f for _, f in groups]))]
+        return [g for g in groups if g[1].any()]
+    if noise_per == "set":
+        return [(dataset_empty_maps(noise, map_shape, power_unit), None)]
+    r = _open_labelled(noise, map_shape, power_unit, "noise")
+    return [(np.asarray(r.rd_db[s], np.float32), None) for s in range(r.n_sequences)]
+
+
+def _noise_name(noise: str) -> str:
+    """``noise`` as the dataset records it: file names without their folders."""
+    kind, _, path = noise.partition(":")
+    if noise == "simulated":
+        return noise
+    if kind in ("object-free", "front-ends") and path:
+        return f"{kind}:{Path(path).name}"
+    return Path(noise).name
+
+
 @dataclass(frozen=True)
 class System:
     """A checkpoint's generator and predictor, ready to run, with what they need."""
 
     config: dict
     generator: Generator
-    predictor: Predictor
+    predictor: Predictor | None  # None: the sequence architecture
     dynamic_range: DynamicRange
     classes: tuple[str, ...]
     device: torch.device
@@ -122,6 +328,16 @@ class System:
     def map_shape(self) -> tuple[int, int]:
         """Shape (D, R) in bins of the maps the checkpoint makes."""
         return tuple(self.config["map_shape"])
+
+    @property
+    def frames(self) -> int:
+        """Frames of a sequence the system makes (t .. t + frames - 1)."""
+        return int(self.config["frames_out"])
+
+    @property
+    def architecture(self) -> str:
+        """``paper`` (generator -> predictor) or ``sequence`` (one generator of every frame)."""
+        return architecture_of(self.config)
 
 
 def load_system(checkpoint: str | Path, device: str = "auto") -> System:
@@ -146,17 +362,35 @@ def load_system(checkpoint: str | Path, device: str = "auto") -> System:
     config = load_config(checkpoint)
     n_d, _ = config["map_shape"]
     dev = pick_device(device)
-    G = Generator(map_size=n_d, width=config["width"], in_channels=n_channels(config["conditioning"]))
-    P = Predictor(map_size=n_d, width=config["width"], frames_out=int(config["frames_out"]))
+    G, _, P = build_networks(config, n_d)
     load_weights(checkpoint, "generator", G)
-    load_weights(checkpoint, "predictor", P)
-    G.to(dev).eval(), P.to(dev).eval()
+    G.to(dev).eval()
+    if P is not None:
+        load_weights(checkpoint, "predictor", P)
+        P.to(dev).eval()
     return System(config, G, P, DynamicRange(**config["dynamic_range"]), tuple(config.get("classes", CLASSES)), dev)
 
 
+def _per_frame(system: System, boxes, directions) -> tuple[list, list]:
+    """Each frame's box rows and directions of one sequence: as given (a list per frame),
+    or the first frame's moved by their Doppler velocities (`moved_boxes`)."""
+    if isinstance(boxes, (list, tuple)):
+        if len(boxes) < system.frames or len(directions) < system.frames:
+            raise SampleError(f"boxes: {len(boxes)} frames of boxes given, the checkpoint makes {system.frames}")
+        return list(boxes[:system.frames]), list(directions[:system.frames])
+    radar = fs.radar_from_dict(system.config["radar"])
+    out_b, out_d = [], []
+    for f in range(system.frames):
+        b, _, kept = moved_boxes(np.asarray(boxes).reshape(-1, 8), f, radar, system.map_shape[1])
+        out_b.append(b)
+        out_d.append(np.asarray(directions, np.float32)[kept])
+    return out_b, out_d
+
+
 def clean_frames(system: System, boxes, directions) -> np.ndarray:
-    """The system's clean frames (len(boxes), frames_out, D, R) in dB for first-frame box
-    rows and their directions: box maps -> generator -> predictor (in [0, 1]).
+    """The system's clean frames (len(boxes), frames_out, D, R) in dB for box rows and
+    their directions: box maps -> generator -> predictor (in [0, 1]) for the ``paper``
+    architecture, box maps of every frame -> generator for ``sequence``.
 
     Bins below the first 8-bit step of the checkpoint's dynamic range (u < 1/255) are
     below that range: they hold no power the networks can state, and read
@@ -167,21 +401,34 @@ def clean_frames(system: System, boxes, directions) -> np.ndarray:
     ----------
     system : System
         From `load_system`.
-    boxes : sequence of ndarray, each shape (k_i, 8)
-        First-frame box rows of each sequence.
-    directions : sequence of ndarray, each shape (k_i,)
-        +1 (away) or -1 (approaching) per box.
+    boxes : sequence, one item per sequence
+        Each the box rows (k, 8) of frame t (for ``sequence``, moved to the next
+        frames by `moved_boxes`), or a list of ``frames_out`` such arrays, one per
+        frame (the ``paper`` architecture uses frame t's).
+    directions : sequence, one item per sequence
+        +1 (away) or -1 (approaching) per box, as ``boxes``: an array, or a list of
+        one per frame.
 
     Returns
     -------
     ndarray of float32, shape (len(boxes), frames_out, D, R)
         Clean frames in dB of the checkpoint's power unit.
     """
-    cond = np.stack([box_map(np.asarray(b), system.map_shape, system.config["conditioning"], directions=d,
-                             classes=system.classes) for b, d in zip(boxes, directions)])
+    conditioning = system.config["conditioning"]
+
+    def one(b, d):
+        return box_map(np.asarray(b).reshape(-1, 8), system.map_shape, conditioning, directions=np.asarray(d),
+                       classes=system.classes)
+
+    if system.predictor is None:
+        cond = np.stack([np.concatenate([one(b, d) for b, d in zip(*_per_frame(system, bs, ds))])
+                         for bs, ds in zip(boxes, directions)])
+    else:
+        cond = np.stack([one(b[0], d[0]) if isinstance(b, (list, tuple)) else one(b, d)
+                         for b, d in zip(boxes, directions)])
     with torch.no_grad():
         g = system.generator(torch.from_numpy(cond).to(system.device))
-        seq = system.predictor((g + 1) / 2).cpu().numpy()
+        seq = ((g + 1) / 2 if system.predictor is None else system.predictor((g + 1) / 2)).cpu().numpy()
     out = system.dynamic_range.from_unit(seq)
     out[seq < 1.0 / 255.0] = MAP_FLOOR_DB
     return out
@@ -225,11 +472,33 @@ def random_boxes(config: dict, rng: np.random.Generator) -> tuple[np.ndarray, np
     return np.array(rows, np.int32).reshape(-1, 8), np.array(dirs, np.float32)
 
 
-def _moved(boxes: np.ndarray, frame: int, radar, n_r: int) -> tuple[np.ndarray, np.ndarray]:
-    """Boxes of ``frame``: shifted in range by v T_frame per frame; and their truth rows."""
+def moved_boxes(boxes: np.ndarray, frame: int, radar, n_r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The box rows of ``frame``: frame 0's shifted in range by v T_frame per frame (v the
+    velocity of the box's Doppler centre), clipped to the map; with their truth rows.
+
+    Parameters
+    ----------
+    boxes : ndarray of int, shape (k, 8)
+        Frame 0's box rows.
+    frame : int
+        Frames after frame 0.
+    radar : fmcw_sim.RadarConfig
+        Gives the velocity axis, range resolution and frame period.
+    n_r : int
+        Range bins of the map.
+
+    Returns
+    -------
+    boxes : ndarray of int32, shape (m, 8)
+        m <= k: a box moved wholly off the map is dropped.
+    truth : ndarray of float64, shape (m, 6)
+        The box centre's range and velocity (``fmcw_sim.boxes.TARGET_COLUMNS``).
+    kept : ndarray of int, shape (m,)
+        The rows of ``boxes`` that stayed on the map.
+    """
     v_axis, dr = radar.velocity_axis_mps, radar.range_resolution_m
-    out, truth = [], []
-    for b in boxes:
+    out, truth, kept = [], [], []
+    for k, b in enumerate(boxes):
         v = float(v_axis[(int(b[Box.DOPPLER_LO]) + int(b[Box.DOPPLER_HI])) // 2])
         shift = int(round(v * radar.frame_period_s * frame / dr))
         lo, hi = int(b[Box.RANGE_LO]) + shift, int(b[Box.RANGE_HI]) + shift
@@ -239,12 +508,15 @@ def _moved(boxes: np.ndarray, frame: int, radar, n_r: int) -> tuple[np.ndarray, 
         m = b.copy()
         m[Box.FRAME], m[Box.RANGE_LO], m[Box.RANGE_HI] = frame, lo, hi
         out.append(m)
+        kept.append(k)
         truth.append([b[Box.SEQUENCE], frame, b[Box.TARGET], b[Box.CLASS_ID], (lo + hi) / 2 * dr, v])
-    return np.array(out, np.int32).reshape(-1, 8), np.array(truth, np.float64).reshape(-1, 6)
+    return (np.array(out, np.int32).reshape(-1, 8), np.array(truth, np.float64).reshape(-1, 6),
+            np.array(kept, np.int64))
 
 
 def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "random", noise: str = "simulated",
-           seed: int = 0, batch: int = 64, device: str = "auto", overwrite: bool = False, log=print) -> Path:
+           seed: int = 0, batch: int = 64, device: str = "auto", overwrite: bool = False, noise_per: str = "set",
+           noise_draws: int = NOISE_DRAWS, log=print) -> Path:
     """Generate ``n`` sequences of 5 frames into the dataset ``out`` (``source: neural``).
 
     Box maps (drawn, or taken from a dataset) -> generator -> predictor -> the noise
@@ -264,8 +536,11 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
         ``"random"`` (0-2 objects per sequence, drawn like the paper's) or the path of a
         dataset whose sequences' first-frame boxes are used in turn.
     noise : str
-        ``"simulated"`` (50 empty frames rendered by fmcw_sim at the checkpoint's radar)
-        or the path of a dataset of empty maps in the checkpoint's power unit.
+        ``"simulated"`` (50 empty frames rendered by fmcw_sim at the checkpoint's radar),
+        the path of a dataset of empty maps in the checkpoint's power unit,
+        ``"object-free:PATH"`` (a labelled set's bins outside its boxes) or
+        ``"front-ends:CONFIG"`` (empty maps of front ends drawn from a dataset config,
+        one draw per generated sequence); see `noise_groups`.
     seed : int
         Seeds the boxes drawn, the simulated empty maps and the noise pixels.
     batch : int
@@ -274,6 +549,10 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
         ``"auto"``, ``"cpu"`` or a CUDA device (`neural_gen.train.pick_device`).
     overwrite : bool
         Replace ``out`` if it exists.
+    noise_per : {"set", "sequence"}
+        A dataset's maps pooled (the paper's) or one of its sequences per generated one.
+    noise_draws : int
+        Front ends drawn for ``front-ends:`` (each generated sequence takes one at random).
     log : callable
         Called with one line of text when done (default ``print``).
 
@@ -328,8 +607,12 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
     frames = int(config["frames_out"])
     rng = np.random.default_rng(seed)
 
+    def moved(b, d):  # frame t's boxes moved to every frame, with truth rows
+        per = [moved_boxes(b, f, radar, n_r) for f in range(frames)]
+        return [p[0] for p in per], [np.asarray(d, np.float32)[p[2]] for p in per], [p[1] for p in per]
+
     if boxes == "random":
-        requests = [random_boxes(config, rng) for _ in range(n)]
+        requests = [moved(*random_boxes(config, rng)) for _ in range(n)]
     else:
         try:
             src = open_dataset(boxes)
@@ -340,15 +623,27 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
                               f"{(n_d, n_r)}")
         if len(src.boxes) == 0:
             raise SampleError(f"boxes: {Path(boxes).name} holds no boxes")
+        # the sequence architecture draws every frame from its own boxes: a dataset's
+        # boxes of frames t .. t+4 where it has them (the paper's predictor sees frame t's)
+        own = system.predictor is None and src.n_frames >= frames
         requests = []
         for i in range(n):
             s = i % src.n_sequences
-            b = src.frame_boxes(s, 0)
-            requests.append((b, box_directions(b, src.frame_targets(s, 0))))
-    if noise == "simulated":
-        empties = simulated_empty_maps(radar, seed=seed)
+            if own:
+                bs = [src.frame_boxes(s, f) for f in range(frames)]
+                ts = [np.asarray(src.frame_targets(s, f), np.float64).reshape(-1, 6) for f in range(frames)]
+                requests.append((bs, [box_directions(b, t) for b, t in zip(bs, ts)], ts))
+            else:
+                b = src.frame_boxes(s, 0)
+                requests.append(moved(b, box_directions(b, src.frame_targets(s, 0))))
+    groups = noise_groups(noise, radar, (n_d, n_r), config["power_unit"], noise_per=noise_per, draws=noise_draws,
+                          seed=seed)
+    # the group of each generated sequence: in turn for a dataset's sequences, at random
+    # for drawn front ends (a draw is a draw; its own stream, so that boxes stay those of the seed)
+    if noise.startswith("front-ends:"):
+        group_of = np.random.default_rng([seed, 1]).integers(len(groups), size=n)
     else:
-        empties = dataset_empty_maps(noise, (n_d, n_r), config["power_unit"])
+        group_of = np.arange(n) % len(groups)
     startup = time.perf_counter() - t_start
 
     attrs = DatasetAttrs(source="neural", backend="neural", fidelity="neural", power_unit=config["power_unit"],
@@ -356,8 +651,10 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
                          extra={"checkpoint": str(Path(checkpoint).name), "checkpoint_iteration": config["iteration"],
                                 "checkpoint_train_seconds": chain_totals(config)[1],
                                 "recipe": config["recipe"], "conditioning": config["conditioning"],
+                                "architecture": system.architecture,
                                 "boxes": "random" if boxes == "random" else Path(boxes).name,
-                                "noise": "simulated" if noise == "simulated" else Path(noise).name,
+                                "noise": _noise_name(noise),
+                                "noise_per": noise_per, "noise_groups": len(groups),
                                 "dynamic_range_json": json.dumps(dr.to_dict())})
     with DatasetWriter(out, attrs, (n, frames, n_d, n_r), resume=False) as w:
         w.add_startup_seconds(startup)
@@ -365,14 +662,14 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
             t0 = time.perf_counter()
             chunk = range(start, min(n, start + batch))
             clean = clean_frames(system, [requests[i][0] for i in chunk], [requests[i][1] for i in chunk])
-            noisy = np.stack([[fs.add_map_noise(clean[j, f], pixel_noise(empties, rng)) for f in range(frames)]
-                              for j in range(len(chunk))])
+            noisy = np.stack([[fs.add_map_noise(clean[j, f], masked_pixel_noise(*groups[group_of[i]], rng))
+                               for f in range(frames)] for j, i in enumerate(chunk)])
             w.add_seconds(time.perf_counter() - t0)
             for j, i in enumerate(chunk):
-                b = np.asarray(requests[i][0]).copy()
-                b[:, Box.SEQUENCE] = i
-                for f in range(frames):
-                    fb, ft = _moved(b, f, radar, n_r)
+                for f, (fb, ft) in enumerate(zip(requests[i][0], requests[i][2])):
+                    fb, ft = np.asarray(fb).copy(), np.asarray(ft).copy()
+                    fb[:, Box.SEQUENCE], fb[:, Box.FRAME] = i, f
+                    ft[:, Truth.SEQUENCE], ft[:, Truth.FRAME] = i, f
                     w.write_frame(i, f, noisy[j, f], clean[j, f], boxes=fb, targets=ft)
         path = w.commit()
     log(f"wrote {path}: {n} sequences x {frames} frames")

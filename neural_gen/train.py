@@ -24,8 +24,30 @@ Recipes:
   where the sigmoid's gradient vanishes (its outputs at 5e-4); the logit loss's
   gradient, sigmoid(z) - y, does not.
 
-Each iteration takes one discriminator step, one generator step and one predictor
-step, on batches whose frames and augmentations are drawn from
+Two architectures (``TrainSettings.architecture``):
+
+* ``paper`` (the paper's Fig. 1): the generator makes frame t from its box map, the
+  predictor (Table II) maps that frame to frames t .. t+4.
+* ``sequence``: one conditional generator of the five frames. Its input is the box
+  maps of frames t .. t+4 stacked (the boxes of every frame are known when sampling:
+  `neural_gen.sample` moves them by each object's Doppler velocity), its output the
+  five clean frames, one per channel (Table I (a)'s network with 5 x C channels in and
+  5 out); the discriminator judges the five frames with their box maps, so that a
+  sequence that does not hold together, not only a bad frame, reads as generated.
+  Why: the paper's predictor, trained on the simulator's frames t, loses the objects
+  when it gets the generator's (box energy 0.96 at t, 0.52 at t+4 for the 0.7.1
+  checkpoint), and trained on generated frames it blurs them (the simulator's
+  sequence is an uncertain target for a frame that only resembles its frame t:
+  docs/evidence/neural-checkpoints.md). A generator of the whole sequence has no such
+  hand-over; every frame is drawn from its own boxes, and the paired L1 sees all five.
+
+``peak_weight`` (beyond the paper) adds to the paired L1 the L1 between the maps
+max-pooled over 4 x 4 bins, weighted like it: a blurred object (the L1's median of
+an uncertain peak position) is as bright as the true one within a 4 x 4 window, so
+this term asks for the peak level without asking for its bin.
+
+Each iteration takes one discriminator step, one generator step and (``paper``) one
+predictor step, on batches whose frames and augmentations are drawn from
 ``np.random.default_rng([seed, iteration])``: a resumed run draws what an
 uninterrupted one would, and with the optimiser states restored it takes the same
 next step (tested). The networks' initial weights come from ``torch.manual_seed(seed)``.
@@ -48,9 +70,14 @@ from . import __version__
 from .checkpoint import (FORMAT, FORMAT_VERSION, CheckpointError, chain_totals, load_config, load_training,
                          load_weights, save_checkpoint)
 from .conditioning import n_channels
-from .data import GeneratorPairs, MapSource, PredictorSequences
+from .data import DataError, GeneratorPairs, MapSource, PredictorSequences, SequencePairs
 from .networks import Discriminator, Generator, Predictor
 
+ARCHITECTURES = ("paper", "sequence")
+"""``paper``: generator of frame t -> predictor of t .. t+4; ``sequence``: one generator of the
+five frames (module docstring)."""
+PEAK_POOL = 4
+"""Bins (each axis) of the max-pooling window of the ``peak_weight`` term."""
 RECIPES = ("paper", "paired")
 """Training recipes: ``paper`` (the paper's vanilla GAN) and ``paired`` (a conditional GAN with
 L1; see the module docstring)."""
@@ -102,6 +129,11 @@ class TrainSettings:
     predictor_on_generated : float
         Probability that a predictor sample's input is the generator's frame instead
         of the simulator's.
+    architecture : {"paper", "sequence"}
+        The paper's generator -> predictor, or one generator of the five frames.
+    peak_weight : float
+        Weight, relative to ``l1_weight``, of the L1 between 4 x 4 max-pooled maps
+        (``paired``; 0: none, the 0.7 recipe).
     extra : dict
         Free-form notes stored with the settings.
     """
@@ -136,6 +168,8 @@ class TrainSettings:
     #: frame t; the targets stay the simulator's sequence. 0: the paper's predictor,
     #: which only ever sees true frames and at sampling time gets generated ones
     predictor_on_generated: float = 0.0
+    architecture: str = "paper"
+    peak_weight: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -161,6 +195,14 @@ class TrainSettings:
         p = self.predictor_on_generated
         if isinstance(p, bool) or not (isinstance(p, (int, float)) and 0.0 <= p <= 1.0):
             raise ValueError(f"predictor_on_generated must be a probability in [0, 1], got {p!r}")
+        if self.architecture not in ARCHITECTURES:
+            raise ValueError(f"architecture must be one of {', '.join(ARCHITECTURES)}, got {self.architecture!r}")
+        if self.architecture == "sequence" and (self.train != "all" or p > 0):
+            raise ValueError("train: the sequence architecture has no predictor to train alone or on generated "
+                             "frames (train 'all', predictor_on_generated 0)")
+        w = self.peak_weight
+        if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+            raise ValueError(f"peak_weight must be a finite number >= 0, got {w!r}")
 
 
 def pick_device(device: str) -> torch.device:
@@ -185,7 +227,7 @@ class Trainer:
     """Owns the networks, their optimisers, the data and the checkpoints of one run."""
 
     def __init__(self, data, out_dir: str | Path, settings: TrainSettings, *, resume: bool = False,
-                 init: str | Path | None = None, log=print):
+                 init: str | Path | None = None, measured=(), denoiser: str | Path | None = None, log=print):
         self.out = Path(out_dir)
         self.s = settings
         self.log = log
@@ -197,7 +239,7 @@ class Trainer:
                 raise CheckpointError(f"resume: {ckpt} does not exist (nothing to resume)")
             prior = load_config(ckpt)
             self._check_same(prior, settings)
-        elif self.out.exists() and any(self.out.iterdir()):
+        elif self.out.exists() and any(p.name != TARGETS_DIR for p in self.out.iterdir()):
             raise FileExistsError(f"out_dir: {self.out} exists and is not empty (resume continues that run; or give "
                                   "another directory)")
         base = load_config(init) if init is not None else None
@@ -205,7 +247,18 @@ class Trainer:
             self._check_same_networks(base, settings)
         # a resumed or fine-tuned run keeps the normalisation its weights were trained with
         dr = next((DynamicRange(**cfg["dynamic_range"]) for cfg in (prior, base) if cfg is not None), None)
-        self.source = MapSource(data, dynamic_range=dr)
+        data = [Path(p) for p in data]
+        #: labelled sets without clean twins (measured): their targets are denoised, their
+        #: clean maps (where a set treated as measured has some) never read
+        self.measured = [Path(p) for p in measured] + [p for p in data if not has_clean_maps(p)]
+        data = [p for p in data if p not in self.measured]
+        self.denoiser = None if denoiser is None else Path(denoiser)
+        if self.measured and self.denoiser is None:
+            raise DataError(f"denoiser: {self.measured[0].name} has no clean maps to learn from (or is treated as "
+                            "measured); give a denoiser (neural-gen train-denoiser on the simulator's pairs) to make "
+                            "its clean targets")
+        targets = self._denoised_targets() if self.measured else []
+        self.source = MapSource(data + targets, dynamic_range=dr)
         for cfg, what in ((prior, "resume"), (base, "init")):
             if cfg is not None and tuple(cfg["map_shape"]) != tuple(self.source.map_shape):
                 raise CheckpointError(f"{what}: the checkpoint's maps are {cfg['map_shape']}, the data's "
@@ -213,28 +266,32 @@ class Trainer:
         n_d, n_r = self.source.map_shape
         if n_d != n_r or n_d % 8:
             raise ValueError(f"maps must be square with a side divisible by 8 for these networks, got {n_d} x {n_r}")
-        c = n_channels(settings.conditioning)
-        self.pairs = GeneratorPairs(self.source, conditioning=settings.conditioning, mirror=settings.mirror,
-                                    combine=settings.combine, seed=settings.seed)
-        self.seqs = PredictorSequences(self.source, frames_out=settings.frames_out, mirror=settings.mirror,
-                                       seed=settings.seed, conditioning=settings.conditioning)
+        n_channels(settings.conditioning)  # an unknown conditioning fails here
+        sequence = settings.architecture == "sequence"
+        if sequence:
+            self.pairs = SequencePairs(self.source, frames=settings.frames_out, conditioning=settings.conditioning,
+                                       mirror=settings.mirror, combine=settings.combine, seed=settings.seed)
+            self.seqs = None
+        else:
+            self.pairs = GeneratorPairs(self.source, conditioning=settings.conditioning, mirror=settings.mirror,
+                                        combine=settings.combine, seed=settings.seed)
+            self.seqs = PredictorSequences(self.source, frames_out=settings.frames_out, mirror=settings.mirror,
+                                           seed=settings.seed, conditioning=settings.conditioning)
         if settings.train == "predictor" and init is None and not resume:
             raise ValueError("train: 'predictor' fine-tunes the predictor of a pretrained generator; give init "
                              "(a checkpoint)")
         torch.manual_seed(settings.seed)
-        self.G = Generator(map_size=n_d, width=settings.width, in_channels=c).to(self.device)
-        self.D = Discriminator(map_size=n_d, width=settings.width,
-                               in_channels=1 + (c if settings.recipe == "paired" else 0)).to(self.device)
-        self.P = Predictor(map_size=n_d, width=settings.width, frames_out=settings.frames_out).to(self.device)
+        self.G, self.D, self.P = build_networks(settings, n_d)
+        for net in self.networks.values():
+            net.to(self.device)
         # channels-last memory: 1.3-1.7x faster convolutions on CPU (oneDNN), same results
         self.memory_format = torch.channels_last
-        for net in (self.G, self.D, self.P):
+        for net in self.networks.values():
             net.to(memory_format=self.memory_format)
-        self.opt = {
-            "discriminator": torch.optim.RMSprop(self.D.parameters(), lr=settings.lr_discriminator),
-            "generator": torch.optim.RMSprop(self.G.parameters(), lr=settings.lr_generator),
-            "predictor": torch.optim.RMSprop(self.P.parameters(), lr=settings.lr_predictor),
-        }
+        rates = {"discriminator": settings.lr_discriminator, "generator": settings.lr_generator,
+                 "predictor": settings.lr_predictor}
+        self.opt = {name: torch.optim.RMSprop(net.parameters(), lr=rates[name])
+                    for name, net in self.networks.items()}
         self.iteration = 0
         self.losses: list[list[float]] = []  # per iteration: d, g, (l1), p
         self.seconds = 0.0
@@ -261,14 +318,43 @@ class Trainer:
             self.log(f"resuming {self.out} at iteration {self.iteration}")
         self.bce = nn.BCEWithLogitsLoss()
 
+    def _denoised_targets(self) -> list[Path]:
+        """The measured sets' clean targets: each a dataset in ``<out>/targets`` whose
+        clean maps are the denoiser's (`neural_gen.denoiser.denoise_dataset`), made once
+        and reused by a resumed run when made by the same denoiser from the same set."""
+        from fmcw_sim.dataset import open_dataset
+
+        from .denoiser import denoise_dataset
+
+        out = []
+        for k, src in enumerate(self.measured):
+            target = self.out / TARGETS_DIR / f"{k:02d}_{src.stem}.denoised.h5"
+            if target.exists():
+                with open_dataset(target) as r:
+                    extra = dict(r.attrs.extra)
+                if extra.get("denoised_from") == src.name and extra.get("denoiser") == self.denoiser.name:
+                    self.log(f"reusing the denoised targets {target}")
+                    out.append(target)
+                    continue
+            target.parent.mkdir(parents=True, exist_ok=True)
+            out.append(denoise_dataset(self.denoiser, src, target, device=str(self.device), log=self.log))
+        return out
+
     @property
     def networks(self) -> dict[str, nn.Module]:
-        """The three networks by checkpoint name: generator, discriminator, predictor."""
-        return {"generator": self.G, "discriminator": self.D, "predictor": self.P}
+        """The networks by checkpoint name: generator, discriminator and (``paper``
+        architecture) predictor."""
+        nets = {"generator": self.G, "discriminator": self.D}
+        if self.P is not None:
+            nets["predictor"] = self.P
+        return nets
 
     @staticmethod
     def _check_same_networks(base: dict, s: TrainSettings) -> None:
         """A fine-tune loads the checkpoint's weights: its networks must be built alike."""
+        if architecture_of(base) != s.architecture:
+            raise CheckpointError(f"init: the checkpoint's networks are the {architecture_of(base)!r} architecture, "
+                                  f"not {s.architecture!r}: fine-tune with the same architecture")
         for key in ("recipe", "conditioning", "width", "frames_out"):
             if base[key] != getattr(s, key):
                 raise CheckpointError(f"init: the checkpoint's networks were made with {key} = {base[key]!r}, not "
@@ -276,6 +362,9 @@ class Trainer:
 
     @staticmethod
     def _check_same(prior: dict, s: TrainSettings) -> None:
+        if architecture_of(prior) != s.architecture:
+            raise CheckpointError(f"resume: the run was made with architecture = {architecture_of(prior)!r}, not "
+                                  f"{s.architecture!r}")
         for key in ("recipe", "conditioning", "width", "frames_out"):
             if prior[key] != getattr(s, key):
                 raise CheckpointError(f"resume: the run was made with {key} = {prior[key]!r}, not "
@@ -300,13 +389,16 @@ class Trainer:
             of this iteration (NaN for a network not trained).
         """
         rng = np.random.default_rng([self.s.seed, self.iteration])
-        self.P.train()
         if self.s.train == "all":
             self.G.train(), self.D.train()
             losses = self._gan_step(rng)
         else:  # the predictor alone; the generator is as loaded
             losses = [math.nan, math.nan, math.nan]
-        loss_p = self._predictor_step(rng)
+        if self.P is None:  # the sequence architecture: the generator made every frame
+            loss_p = math.nan
+        else:
+            self.P.train()
+            loss_p = self._predictor_step(rng)
         self.iteration += 1
         out = [*losses, loss_p]
         self.losses.append(out)
@@ -339,6 +431,12 @@ class Trainer:
         # spreading energy around an object cheap: blobs 2x the simulator's extent)
         w_real = 1.0 + fg * ((real > -1.0) | (fake.detach() > -1.0 + 2.0 * DRAWN)).float() if fg else 1.0
         loss_l1 = torch.mean(w_real * torch.abs(fake - real)) / (torch.mean(w_real) if fg else 1.0)
+        if paired and self.s.peak_weight:
+            # the same L1 on 4 x 4 max-pooled maps: a peak's level, not its bin (module docstring)
+            pf, pr = (nn.functional.max_pool2d(x, PEAK_POOL) for x in (fake, real))
+            w_p = 1.0 + fg * ((pr > -1.0) | (pf.detach() > -1.0 + 2.0 * DRAWN)).float() if fg else 1.0
+            loss_l1 = loss_l1 + self.s.peak_weight * torch.mean(w_p * torch.abs(pf - pr)) / (
+                torch.mean(w_p) if fg else 1.0)
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.D.requires_grad_(True)
@@ -392,7 +490,7 @@ class Trainer:
         return {
             "format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__,
             "map_shape": list(self.source.map_shape), "width": self.s.width, "conditioning": self.s.conditioning,
-            "recipe": self.s.recipe, "frames_out": self.s.frames_out,
+            "recipe": self.s.recipe, "frames_out": self.s.frames_out, "architecture": self.s.architecture,
             "dynamic_range": self.source.dynamic_range.to_dict(), "power_unit": self.source.power_unit,
             "radar": json.loads(self.source.radar.to_json()), "classes": list(self.source.classes),
             "box_sizes": self.source.box_sizes(), "data_seed": self.s.seed, "iteration": self.iteration,
@@ -401,6 +499,9 @@ class Trainer:
             "init": self.lineage,
             "total_iterations": self.iteration + (self.lineage["iterations"] if self.lineage else 0),
             "total_train_seconds": self.seconds + (self.lineage["train_seconds"] if self.lineage else 0.0),
+            # sets learnt without their clean maps, and the denoiser that made their targets
+            "measured": [p.name for p in self.measured],
+            "denoiser": None if self.denoiser is None else str(self.denoiser),
         }
 
     def save(self) -> Path:
@@ -478,20 +579,34 @@ class Trainer:
         rng = np.random.default_rng([self.s.seed, 2**31 - 1])  # the same frames every time
         cond, real = self._batch(self.pairs, rng)
         cond, real = cond[:n], real[:n]
-        self.G.eval(), self.P.eval()
+        was = {name: net.training for name, net in self.networks.items()}
+        for net in self.networks.values():
+            net.eval()
         fake = self.G(cond)
-        frames = self.P((fake + 1) / 2)
-        cols = 3 + frames.shape[1]
+        c = n_channels(self.s.conditioning)
+        if self.P is None:  # box map of frame t, the generated frames, the true ones
+            pics_of = [lambda i: cond[i, :c].sum(0)] + [lambda i, h=h: (fake[i, h] + 1) / 2
+                                                        for h in range(fake.shape[1])]
+            pics_of += [lambda i, h=h: (real[i, h] + 1) / 2 for h in range(real.shape[1])]
+            titles = ["box map t"] + [f"gen t+{h}" for h in range(fake.shape[1])] + [
+                f"true t+{h}" for h in range(real.shape[1])]
+        else:
+            frames = self.P((fake + 1) / 2)
+            pics_of = [lambda i: cond[i].sum(0), lambda i: (fake[i, 0] + 1) / 2, lambda i: (real[i, 0] + 1) / 2]
+            pics_of += [lambda i, h=h: frames[i, h] for h in range(frames.shape[1])]
+            titles = ["box map", "generated", "true"] + [f"t+{k}" for k in range(frames.shape[1])]
+        for name, net in self.networks.items():
+            net.train(was[name])
+        cols = len(pics_of)
         fig, axes = plt.subplots(len(cond), cols, figsize=(1.6 * cols, 1.6 * len(cond)), squeeze=False)
         for i in range(len(cond)):
-            pics = [cond[i].sum(0), (fake[i, 0] + 1) / 2, (real[i, 0] + 1) / 2] + list(frames[i])
-            for j, p in enumerate(pics):
-                axes[i, j].imshow(p.cpu().numpy(), origin="lower", cmap="viridis", vmin=0 if j else None,
+            for j, pic in enumerate(pics_of):
+                axes[i, j].imshow(pic(i).cpu().numpy(), origin="lower", cmap="viridis", vmin=0 if j else None,
                                   vmax=1 if j else None)
                 axes[i, j].set_axis_off()
-        for j, t in enumerate(["box map", "generated", "true"] + [f"t+{k}" for k in range(frames.shape[1])]):
+        for j, t in enumerate(titles):
             axes[0, j].set_title(t, fontsize=7)
-        fig.suptitle(f"iteration {self.iteration} ({self.s.recipe})", fontsize=8)
+        fig.suptitle(f"iteration {self.iteration} ({self.s.recipe}, {self.s.architecture})", fontsize=8)
         fig.savefig(png, dpi=70)
         plt.close(fig)
 
@@ -514,7 +629,8 @@ class Trainer:
         fig, ax = plt.subplots(figsize=(7, 3.5))
         p_loss = "predictor (BCE)" if self.s.recipe == "paired" else "predictor (MSE)"
         for k, label in enumerate(("discriminator (BCE)", "generator (BCE)", "generator L1", p_loss)):
-            if (k == 2 and self.s.recipe != "paired") or (k < 3 and self.s.train == "predictor"):
+            if ((k == 2 and self.s.recipe != "paired") or (k < 3 and self.s.train == "predictor")
+                    or (k == 3 and self.P is None)):
                 continue
             w = max(1, len(a) // 100)
             smooth = np.convolve(a[:, k], np.ones(w) / w, mode="valid")
@@ -524,6 +640,79 @@ class Trainer:
         fig.tight_layout()
         fig.savefig(png, dpi=80)
         plt.close(fig)
+
+
+TARGETS_DIR = "targets"
+"""The folder of a run holding the denoised targets of its measured sets."""
+
+
+def has_clean_maps(path: str | Path) -> bool:
+    """Whether a dataset stores clean maps (without reading any).
+
+    Parameters
+    ----------
+    path : str or Path
+        A dataset in the project's format.
+
+    Returns
+    -------
+    bool
+    """
+    from fmcw_sim.dataset import DatasetError, open_dataset
+
+    try:
+        with open_dataset(path) as r:
+            return r.rd_clean_db is not None
+    except DatasetError as exc:
+        raise DataError(f"data: {exc}") from None
+
+
+def architecture_of(config: dict) -> str:
+    """A checkpoint config's architecture (``paper`` for those written before 0.8, which had no other).
+
+    Parameters
+    ----------
+    config : dict
+        A checkpoint's config.
+
+    Returns
+    -------
+    str
+        One of `ARCHITECTURES`.
+    """
+    return config.get("architecture", "paper")
+
+
+def build_networks(settings, map_size: int) -> tuple[Generator, Discriminator, Predictor | None]:
+    """The untrained networks of an architecture (CPU, float32).
+
+    Parameters
+    ----------
+    settings : TrainSettings or dict
+        What fixes the networks' shapes: ``architecture``, ``recipe``, ``conditioning``,
+        ``width``, ``frames_out`` (a checkpoint's config holds them too).
+    map_size : int
+        The maps' side in bins (a multiple of 8).
+
+    Returns
+    -------
+    generator, discriminator : nn.Module
+    predictor : nn.Module or None
+        None for the ``sequence`` architecture (its generator makes every frame).
+    """
+    get = settings.get if isinstance(settings, dict) else lambda k, d=None: getattr(settings, k, d)
+    arch = get("architecture", "paper") or "paper"
+    if arch not in ARCHITECTURES:
+        raise CheckpointError(f"architecture {arch!r} is not one of {', '.join(ARCHITECTURES)}")
+    c, frames, width = n_channels(get("conditioning")), int(get("frames_out")), float(get("width"))
+    paired = get("recipe") == "paired"
+    if arch == "sequence":
+        g = Generator(map_size=map_size, width=width, in_channels=frames * c, out_channels=frames)
+        d = Discriminator(map_size=map_size, width=width, in_channels=frames * (1 + (c if paired else 0)))
+        return g, d, None
+    g = Generator(map_size=map_size, width=width, in_channels=c)
+    d = Discriminator(map_size=map_size, width=width, in_channels=1 + (c if paired else 0))
+    return g, d, Predictor(map_size=map_size, width=width, frames_out=frames)
 
 
 def lineage_of(config: dict, path) -> dict:

@@ -1,0 +1,205 @@
+"""neural_gen's ``sequence`` architecture (one generator of the five frames from every
+frame's box map), the peak term, and what sampling and the cross-check give it. Tiny
+32 x 32 maps, a few iterations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import require_module
+
+torch = require_module("torch", "a dependency of neural_gen")
+
+import fmcw_sim as fs  # noqa: E402
+from fmcw_sim.boxes import Box  # noqa: E402
+from fmcw_sim.dataset import open_dataset  # noqa: E402
+from neural_gen import cli  # noqa: E402
+from neural_gen import evaluate as ev  # noqa: E402
+from neural_gen.checkpoint import CheckpointError, load_config  # noqa: E402
+from neural_gen.conditioning import box_directions, box_map, mirror_doppler  # noqa: E402
+from neural_gen.data import MapSource, SequencePairs  # noqa: E402
+from neural_gen.sample import clean_frames, load_system, moved_boxes, sample  # noqa: E402
+from neural_gen.train import Trainer, TrainSettings, build_networks  # noqa: E402
+
+TINY_RADAR = {"preset": "tef810x-paper", "position_m": [0, 0, 1], "samples_per_chirp": 64,
+              "sample_rate_hz": 640000.0, "chirps_per_frame": 32, "range_bins": 32}
+SMALL = dict(recipe="paired", architecture="sequence", width=0.25, batch=4, checkpoint_every=1000,
+             preview_every=1000, seed=3, combine=0.5)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    cfg = {"radar": TINY_RADAR, "frames": 6, "n_sequences": 6, "seed": 5, "objects": {"min": 1, "max": 2},
+           "class_mix": {"pedestrian": 0.5, "cyclist": 0.5}, "start_range_m": {"uniform": [1.5, 2.8]},
+           "azimuth_deg": {"uniform": [-10.0, 10.0]}, "heading": {"towards": 0.5, "spread_deg": 10.0},
+           "fidelity": "rd-direct", "noise": {"thermal": True}}
+    return fs.render_dataset_to_file(fs.dataset_config_from_dict(cfg), tmp_path_factory.mktemp("seq") / "tiny.h5")
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tiny, tmp_path_factory):
+    run = tmp_path_factory.mktemp("seqck") / "run"
+    Trainer([tiny], run, TrainSettings(iterations=2, peak_weight=1.0, **SMALL), log=lambda *_: None).run()
+    return run / "checkpoint"
+
+
+def test_the_sequence_networks_take_every_frames_box_map_and_make_every_frame():
+    """5 frames, class conditioning (2 channels): the generator takes 5 x 2 box-map channels
+    and makes 5 frames; the discriminator judges 5 frames with their 10 box-map channels
+    (paired) or the 5 frames alone (paper recipe); there is no predictor."""
+    s = TrainSettings(recipe="paired", architecture="sequence", width=0.25, frames_out=5)
+    g, d, p = build_networks(s, 32)
+    assert p is None and g.in_channels == 10 and g.out_channels == 5 and d.in_channels == 15
+    with torch.no_grad():
+        out = g(torch.zeros(3, 10, 32, 32))
+    assert out.shape == (3, 5, 32, 32) and float(out.abs().max()) <= 1.0
+    with torch.no_grad():
+        assert d(torch.zeros(3, 15, 32, 32)).shape == (3, 1)
+    _, d_paper, _ = build_networks(TrainSettings(recipe="paper", architecture="sequence", width=0.25), 32)
+    assert d_paper.in_channels == 5
+    g_paper, _, p_paper = build_networks(TrainSettings(recipe="paired", width=0.25), 32)
+    assert g_paper.in_channels == 2 and g_paper.out_channels == 1 and p_paper.frames_out == 5
+
+
+def test_sequence_pairs_stack_each_frames_box_map_with_its_frame(tiny):
+    """Item i: block f of the box-map channels is frame f's box map (its own boxes, each with
+    its object's direction), target f is frame f's clean map; a mirror flips every frame."""
+    src = MapSource([tiny])
+    pairs = SequencePairs(src, frames=5, conditioning="class")
+    assert len(pairs) == 6 * 2  # 6-frame sequences: two windows of 5 each
+    cond, target = pairs.item(1, np.random.default_rng(0))
+    k, s, f0 = pairs.windows[1]
+    assert cond.shape == (10, 32, 32) and target.shape == (5, 32, 32)
+    for f in range(5):
+        b = src.boxes(k, s, f0 + f)
+        want = box_map(b, (32, 32), "class", directions=src.directions(k, s, f0 + f, b), classes=src.classes)
+        assert np.array_equal(cond[2 * f:2 * f + 2], want)
+        assert np.allclose(target[f], 2 * src.dynamic_range.to_unit(src.clean_db(k, s, f0 + f)) - 1)
+    mirrored = SequencePairs(src, frames=5, conditioning="class", mirror=True)
+    for seed in range(20):  # find a draw that mirrors
+        c2, t2 = mirrored.item(1, np.random.default_rng(seed))
+        if not np.array_equal(t2, target):
+            break
+    assert np.allclose(t2, mirror_doppler(target, axis=-2))
+    assert np.array_equal(np.abs(c2).sum(0) > 0, mirror_doppler(np.abs(cond).sum(0) > 0, axis=0))
+
+
+def test_sampling_conditions_each_frame_on_its_own_moved_boxes(checkpoint, monkeypatch):
+    """clean_frames for the sequence architecture: the generator's input block f is the box
+    map of frame t's boxes moved f frames by their Doppler velocity (what `sample` labels)."""
+    system = load_system(checkpoint, "cpu")
+    radar = fs.radar_from_dict(system.config["radar"])
+    seen = []
+    forward = system.generator.forward
+    monkeypatch.setattr(system.generator, "forward", lambda x: seen.append(x.clone()) or forward(x))
+    n_d = system.map_shape[0]
+    boxes = np.array([[0, 0, 0, 1, n_d - 6, n_d - 2, 10, 13]], np.int32)  # receding fast: it moves
+    out = clean_frames(system, [boxes], [np.array([1.0], np.float32)])
+    assert out.shape == (1, 5, 32, 32)
+    (x,) = seen
+    starts = []
+    for f in range(5):
+        b, _, kept = moved_boxes(boxes, f, radar, 32)
+        assert list(kept) == [0]
+        starts.append(int(b[0, Box.RANGE_LO]))
+        want = box_map(b, (32, 32), "class", directions=np.array([1.0]), classes=system.classes)
+        assert np.array_equal(x[0, 2 * f:2 * f + 2].numpy(), want)
+    assert starts[-1] > starts[0]  # the boxes did move
+
+
+def test_a_resumed_sequence_run_takes_the_same_next_steps(tiny, tmp_path):
+    """Exact resume for the sequence architecture (with the peak term): 4 iterations straight
+    against 2, a checkpoint, 2 more: the same weights and losses to the last bit."""
+    s = {**SMALL, "checkpoint_every": 2, "peak_weight": 1.0}
+    a = Trainer([tiny], tmp_path / "a", TrainSettings(iterations=4, **s), log=lambda *_: None)
+    a.run()
+    Trainer([tiny], tmp_path / "b", TrainSettings(iterations=2, **s), log=lambda *_: None).run()
+    b = Trainer([tiny], tmp_path / "b", TrainSettings(iterations=4, **s), resume=True, log=lambda *_: None)
+    b.run()
+    assert set(a.networks) == set(b.networks) == {"generator", "discriminator"}
+    for name in a.networks:
+        sa, sb = a.networks[name].state_dict(), b.networks[name].state_dict()
+        assert all(torch.equal(sa[k], sb[k]) for k in sa), name
+    assert np.array_equal(np.array(a.losses), np.array(b.losses), equal_nan=True)
+    assert all(np.isnan(row[3]) for row in a.losses)  # no predictor loss
+
+
+def test_the_architecture_is_stored_and_checked_on_resume_and_init(checkpoint, tiny, tmp_path, capsys):
+    cfg = load_config(checkpoint)
+    assert cfg["architecture"] == "sequence" and not (checkpoint / "predictor.safetensors").exists()
+    with pytest.raises(CheckpointError, match="init: the checkpoint's networks are the 'sequence' architecture, "
+                                              "not 'paper'"):
+        Trainer([tiny], tmp_path / "i", TrainSettings(**{**SMALL, "architecture": "paper"}, iterations=1),
+                init=checkpoint, log=lambda *_: None)
+    with pytest.raises(ValueError, match="architecture must be one of paper, sequence"):
+        TrainSettings(architecture="video")
+    with pytest.raises(ValueError, match="no predictor to train"):
+        TrainSettings(architecture="sequence", train="predictor")
+    with pytest.raises(ValueError, match="peak_weight must be a finite number >= 0"):
+        TrainSettings(peak_weight=-1.0)
+    assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--architecture", "sequence",
+                     "--peak-weight", "-2", "--iterations", "1"]) == 2
+    assert "--peak-weight must be a finite number >= 0" in capsys.readouterr().err
+
+
+def test_the_peak_term_asks_for_the_level_not_the_bin():
+    """The peak term is the L1 of 4 x 4 max-pooled maps: an object drawn one bin off is no
+    cost to it (the plain L1 pays for it twice), a fainter one is."""
+    real = -torch.ones(1, 1, 8, 8)
+    real[0, 0, 1, 1] = 1.0
+    shifted = -torch.ones(1, 1, 8, 8)
+    shifted[0, 0, 2, 2] = 1.0
+    faint = real.clone()
+    faint[0, 0, 1, 1] = 0.0
+
+    def pooled(x):
+        return torch.nn.functional.max_pool2d(x, 4)
+
+    assert torch.equal(pooled(shifted), pooled(real)) and not torch.equal(shifted, real)
+    assert float(torch.abs(pooled(faint) - pooled(real)).sum()) == 1.0
+
+
+def test_the_peak_term_enters_the_generators_loss(tiny, tmp_path):
+    """Same data and seed, peak weight 0 and 1: the first iteration's discriminator loss is
+    the same, the generator's L1 terms larger by the pooled term."""
+    runs = [Trainer([tiny], tmp_path / f"p{w}", TrainSettings(iterations=1, peak_weight=w, **SMALL),
+                    log=lambda *_: None) for w in (0.0, 1.0)]
+    (d0, _, l0, _), (d1, _, l1, _) = (r.step() for r in runs)
+    assert d0 == d1 and l1 > l0
+
+
+def test_a_sequence_checkpoint_samples_with_a_datasets_boxes_of_every_frame(checkpoint, tiny, tmp_path):
+    """boxes=DATASET: the sequence architecture draws and labels each frame with that
+    dataset's boxes of the frame (the paper's predictor gets frame t's, moved)."""
+    out = sample(checkpoint, 3, tmp_path / "n.h5", boxes=str(tiny), seed=1, log=lambda *_: None)
+    ds, src = open_dataset(out), open_dataset(tiny)
+    assert ds.shape == (3, 5, 32, 32) and ds.attrs.extra["architecture"] == "sequence"
+    for i in range(3):
+        for f in range(5):
+            got, want = ds.frame_boxes(i, f), src.frame_boxes(i, f)
+            assert np.array_equal(got[:, Box.CLASS_ID:], want[:, Box.CLASS_ID:])
+            assert (got[:, Box.SEQUENCE] == i).all() and (got[:, Box.FRAME] == f).all()
+            assert np.array_equal(box_directions(got, ds.frame_targets(i, f)),
+                                  box_directions(want, src.frame_targets(i, f)))
+    rand = sample(checkpoint, 2, tmp_path / "r.h5", seed=1, log=lambda *_: None)
+    assert open_dataset(rand).shape == (2, 5, 32, 32)
+
+
+def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny, tmp_path):
+    """The cross-check of a sequence checkpoint: extents and peaks per class at every horizon
+    (against that frame's boxes), frame t's equal to the 0.7 figure, and the targets table
+    each at its worst horizon."""
+    r = ev.evaluate([checkpoint], tiny, tmp_path / "ev", log=lambda *_: None)
+    (res,) = r.values()
+    assert res["architecture"] == "sequence"
+    for name, hs in res["extent_ratio_by_horizon"].items():
+        assert len(hs) == 5
+        if hs[0] is not None:
+            assert hs[0] == res["extent_ratio"][name]
+    t = ev.targets(res)
+    be = [x for x in res["box_energy_generated_by_horizon"] if x is not None]
+    assert t["box_energy"]["value"] == min(be) and t["copying_ratio"]["met"] is None
+    worst = max(abs(v["peak_db_difference"]) for hs in res["extent_ratio_by_horizon"].values() for v in hs if v)
+    assert t["peak_db"]["value"] == worst and t["peak_db"]["met"] == (worst <= 3.0)
+    text = (tmp_path / "ev" / "report.md").read_text()
+    assert "Targets, each at its worst horizon" in text and "Per horizon" in text
