@@ -22,7 +22,8 @@ DESCRIPTION = "compare: the command line of the comparison (compare report, comp
 #: parameter first (``seeds must be >= 1``, ``test NAME=PATH: ...``), this CLI shows the flag
 FLAGS = {"sources": "--source", "test": "--test", "measured": "--measured", "budgets": "--budgets",
          "seeds": "--seeds", "steps": "--steps", "iou": "--iou", "n_boot": "--bootstrap",
-         "input_normalisation": "--normalise", "span_db": "--span-db"}
+         "input_normalisation": "--normalise", "span_db": "--span-db", "neural_budgets": "--neural-budgets",
+         "neural_iterations": "--neural-iterations", "neural_checkpoint": "--neural-checkpoint"}
 
 
 def in_flag_terms(message: str) -> str:
@@ -40,13 +41,13 @@ def _named(value: str, flag: str) -> tuple[str, str]:
     return name, path
 
 
-def _budgets(text: str) -> tuple[int, ...]:
+def _budgets(text: str, flag: str = "--budgets") -> tuple[int, ...]:
     try:
         out = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
-        raise ReportError(f"--budgets {text!r}: comma-separated positive integers") from None
+        raise ReportError(f"{flag} {text!r}: comma-separated positive integers") from None
     if not out or min(out) < 1:
-        raise ReportError(f"--budgets {text!r}: comma-separated positive integers")
+        raise ReportError(f"{flag} {text!r}: comma-separated positive integers")
     return out
 
 
@@ -81,6 +82,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the default set's reference (without --source): drawn streets (100 places, a front end "
                         "per sequence; default), which adds the fast-streets training set, or one place (concrete "
                         "ground, a wall, one front end: the reference before 0.8)")
+    r.add_argument("--neural-budgets", help="budgets k of the \"neural from k\" curve, comma-separated (e.g. "
+                   "10,40,200): the generator fine-tuned on k sequences of the test source's training part, its "
+                   "clean maps hidden, sampled and a detector trained on the samples (default: none; its own time, "
+                   "about --neural-iterations x 0.6 s a budget on 2 CPU cores)")
+    r.add_argument("--neural-iterations", type=int,
+                   help="fine-tuning iterations per neural budget (default 1000; --quick 3)")
+    r.add_argument("--neural-checkpoint", help="the simulator-pretrained checkpoint fine-tuned for --neural-budgets "
+                   "(default: the shipped one)")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)
@@ -139,7 +148,10 @@ def _report(args) -> int:
                         iou=args.iou, test_fraction=args.test_fraction, device=device, quick=quick,
                         feature_epochs=1 if quick else 4, history=50 if quick else 200,
                         n_boot=(200 if quick else 1000) if args.bootstrap is None else args.bootstrap,
-                        input_normalisation=args.normalise, span_db=span_db)
+                        input_normalisation=args.normalise, span_db=span_db,
+                        neural_budgets=_budgets(args.neural_budgets, "--neural-budgets") if args.neural_budgets else (),
+                        neural_iterations=(3 if quick else 1000) if args.neural_iterations is None
+                        else args.neural_iterations, neural_checkpoint=args.neural_checkpoint)
     notes = []
     if sources:
         test = _named(args.test, "--test")

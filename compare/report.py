@@ -109,6 +109,18 @@ class ReportSettings:
     device : str
     quick : bool
         The tiny sizes of ``compare report --quick``.
+    neural_budgets : tuple of int
+        Budgets k of "neural from k" (`compare.neural_budget`): the generator fine-tuned on
+        k sequences of the test source's training part, clean maps hidden; empty: none.
+    neural_iterations : int
+        Fine-tuning iterations per budget.
+    neural_checkpoint : str, optional
+        The simulator-pretrained checkpoint (default: the shipped one).
+    neural_sequences : int, optional
+        Sequences sampled per budget (default: as many as the largest source has).
+    neural_denoiser_source : str, optional
+        The source whose (noisy, clean) pairs train the targets' denoiser (default
+        ``fast-streets``, else the first simulated source with clean maps).
 
     Raises
     ------
@@ -138,6 +150,11 @@ class ReportSettings:
     ci_level: float = 0.95
     device: str = "cpu"
     quick: bool = False
+    neural_budgets: tuple[int, ...] = ()
+    neural_iterations: int = 1000
+    neural_checkpoint: str | None = None
+    neural_sequences: int | None = None
+    neural_denoiser_source: str | None = None
 
     def __post_init__(self):
         if not self.budgets or any(isinstance(b, bool) or not isinstance(b, int) or b < 1 for b in self.budgets):
@@ -156,6 +173,15 @@ class ReportSettings:
             raise ReportError(f"ci_level must lie in (0, 1), got {self.ci_level}")
         if not 10.0 <= self.span_db <= 200.0:
             raise ReportError(f"span_db must lie in [10, 200] dB (the window below the peak), got {self.span_db}")
+        if any(isinstance(b, bool) or not isinstance(b, int) or b < 1 for b in self.neural_budgets):
+            raise ReportError(f"neural_budgets must be integers >= 1 (sequences of the test source), got "
+                              f"{self.neural_budgets}")
+        if isinstance(self.neural_iterations, bool) or not isinstance(self.neural_iterations, int) \
+                or self.neural_iterations < 1:
+            raise ReportError(f"neural_iterations must be an integer >= 1, got {self.neural_iterations!r}")
+        if self.neural_sequences is not None and (not isinstance(self.neural_sequences, int)
+                                                  or self.neural_sequences < 1):
+            raise ReportError(f"neural_sequences must be an integer >= 1, got {self.neural_sequences!r}")
 
 
 TRAINING_SETTINGS = ("steps", "batch", "width", "history", "min_area", "close_bins", "span_db", "test_fraction",
@@ -586,7 +612,7 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     # ---- every check before any training
     srcs, tst = _load_checked(sources, test)
     train_idx, test_idx = split_sequences(tst.n_sequences, st.test_fraction, seed=0, groups=tst.places)
-    _check_budgets(st.budgets, tst, train_idx, test_idx)
+    _check_budgets(tuple(st.budgets) + tuple(st.neural_budgets), tst, train_idx, test_idx)
     out.mkdir(parents=True, exist_ok=True)
     test_train, test_test = tst.subset(train_idx, f"{tst.name} (training part)"), tst.subset(test_idx)
     places = _held_out_places(tst, train_idx, test_idx)
@@ -619,6 +645,14 @@ def run_report(sources: dict[str, str | Path], test: tuple[str, str | Path], out
     base = {"settings": {k: results["settings"][k] for k in TRAINING_SETTINGS}, "dynamic_range": dr.to_dict(),
             "test": source_identity(tst.path), "split": [int(i) for i in test_idx]}
     jobs = _detector_jobs(srcs, tst.name, test_train, len(train_idx), st.budgets)
+    if st.neural_budgets:  # "neural from k": the generator fine-tuned on each budget, clean maps hidden
+        from .neural_budget import neural_budget_jobs
+
+        t0 = time.perf_counter()
+        more, results["neural_budget"] = neural_budget_jobs(out, srcs, tst, test_train, st, log)
+        results["neural_budget"]["seconds"] = time.perf_counter() - t0
+        log(f"neural from k: {len(more)} sets made in {results['neural_budget']['seconds']:.0f} s")
+        jobs += more
     floor_level = float(np.median(np.median(test_train.noisy.reshape(*test_train.noisy.shape[:2], -1), axis=-1)))
     results["floor_level_db"] = floor_level
     results["detection"], examples, kept = _run_detectors(out, jobs, base, test_test, dr, st, log, floor_level)
@@ -744,8 +778,10 @@ def _own_noisy_psnr(src: Source, dr: DynamicRange, max_sequences: int = 200) -> 
 
 def _detector_jobs(srcs: dict[str, Source], test_name: str, test_train: Source, n_train: int, budgets) -> list:
     """(name, training source, budget, what it trained on) of every detector: each source, then each budget."""
+    from .neural_budget import budget_order
+
     jobs = [(name, s, None, {"source": source_identity(s.path)}) for name, s in srcs.items()]
-    order = np.random.default_rng(1).permutation(n_train)
+    order = budget_order(n_train)
     jobs += [(f"{test_name} x {b}", test_train.subset(np.sort(order[:b])), b, {"budget": b}) for b in budgets]
     return jobs
 
@@ -778,7 +814,8 @@ def _run_detectors(out: Path, jobs: list, base: dict, test_test: Source, dr: Dyn
         summary = {key: _mean_std(runs, key) for key in ("detection_rate", "false_alarms_per_frame",
                                                          "duplicates_per_frame", "precision", "f1", "psnr_db", "ssim",
                                                          "train_seconds")}
-        detection[name] = {"budget": budget, "runs": runs, "summary": summary,
+        detection[name] = {"budget": budget, "neural_budget": what.get("neural_budget"), "runs": runs,
+                           "summary": summary,
                            "train_sequences": int(train.n_sequences), "train_frames": runs[0]["train_frames"],
                            "denoiser_target": runs[0]["denoiser_target"]}
     return detection, examples, kept
@@ -968,8 +1005,15 @@ def _budget_figure(out: Path, results: dict, tst, plt) -> str:
             hi = np.array([ev[n][key]["hi"] for _, n in budgets])
             ax.plot(b, m, "o-", color="C0", label=f"trained on {tst.name} (budget)")
             ax.fill_between(b, lo, hi, color="C0", alpha=0.2, lw=0)
+        neural = sorted((v["neural_budget"], n) for n, v in det.items() if v.get("neural_budget") is not None)
+        if neural:  # the generator fine-tuned on k of those sequences
+            b = np.array([x[0] for x in neural], np.float64)
+            m = np.array([ev[n][key]["estimate"] for _, n in neural])
+            ax.plot(b, m, "s--", color="C9", label="neural from k (fine-tuned on k, clean maps hidden)")
+            ax.fill_between(b, [ev[n][key]["lo"] for _, n in neural], [ev[n][key]["hi"] for _, n in neural],
+                            color="C9", alpha=0.18, lw=0)
         for i, (name, v) in enumerate(det.items()):
-            if v["budget"] is None:
+            if v["budget"] is None and v.get("neural_budget") is None:
                 e = ev[name][key]
                 ax.axhline(e["estimate"], color=f"C{i + 1}", lw=1.2, label=f"{name} only")
                 ax.axhspan(e["lo"], e["hi"], color=f"C{i + 1}", alpha=0.12, lw=0)
@@ -1114,6 +1158,17 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
                                            "every detection kept (left, with the paper's real-data curve as dots) and "
                                            "at the headline false-alarm rate (right); synthetic-only detectors as "
                                            "horizontal lines; shaded: 95 % intervals."))
+    if r.get("neural_budget"):
+        nb = r["neural_budget"]
+        parts = [f"{k} ({c['iterations']} iterations, {c['fine_tune_seconds'] / 60:.1f} min fine-tuning, "
+                 f"{c['sample_seconds']:.0f} s sampling {c['sequences']} sequences)" for k, c in nb["budgets"].items()]
+        b.append(("p", f"**Neural from k** (the paper's question asked of the generator): for each budget k the "
+                       f"generator ({Path(nb['checkpoint']).name}, pretrained on the simulator) was fine-tuned on "
+                       f"the same k sequences as \"{t['name']} x k\", their clean maps hidden (its targets made by "
+                       f"the 3-CAE denoiser trained on {nb['denoiser']['source']}'s pairs, "
+                       f"{nb['denoiser']['seconds']:.0f} s), sampled with boxes of those k sequences' sizes and "
+                       f"noise from their own object-free bins, and a detector trained on the samples. Cost per "
+                       f"budget: " + "; ".join(parts) + f"; {nb['seconds'] / 60:.1f} min in all."))
     # cost
     rows = []
     for name, c in r["cost"].items():
@@ -1174,7 +1229,7 @@ def _compared_pairs(r: dict) -> list[tuple[str, str]]:
     """The pairs the report's differences table shows: the synthetic sources among themselves,
     each against the smallest and the largest budget, and the smallest budget against the largest."""
     det = r["detection"]
-    synth = [n for n, v in det.items() if v["budget"] is None]
+    synth = [n for n, v in det.items() if v["budget"] is None and v.get("neural_budget") is None]
     budgets = sorted((v["budget"], n) for n, v in det.items() if v["budget"] is not None)
     ends = [budgets[0][1], budgets[-1][1]] if budgets else []
     ends = list(dict.fromkeys(ends))
@@ -1182,6 +1237,12 @@ def _compared_pairs(r: dict) -> list[tuple[str, str]]:
     pairs += [(a, e) for a in synth for e in ends]
     if len(ends) == 2:
         pairs.append((ends[0], ends[1]))
+    # neural from k against the detector trained on those k sequences themselves, and the largest budget
+    by_budget = {v["budget"]: n for n, v in det.items() if v["budget"] is not None}
+    for n, v in det.items():
+        k = v.get("neural_budget")
+        if k is not None:
+            pairs += [(n, m) for m in dict.fromkeys([by_budget.get(k), budgets[-1][1] if budgets else None]) if m]
     return pairs
 
 
@@ -1277,7 +1338,7 @@ def _answer_blocks(r: dict, figs: dict) -> list[tuple]:
                                      "(detection rate against false alarms per frame) of every detector; dotted: "
                                      "CFAR; shaded: 95 % intervals; dashed verticals: the fixed false-alarm rates."))
     # breakdowns
-    shown = [n for n, v in r["detection"].items() if v["budget"] is None]
+    shown = [n for n, v in r["detection"].items() if v["budget"] is None and v.get("neural_budget") is None]
     budgets = sorted((v["budget"], n) for n, v in r["detection"].items() if v["budget"] is not None)
     shown += list(dict.fromkeys([n for _, n in budgets[:1] + budgets[-1:]]))
     groups = ev["groups"]

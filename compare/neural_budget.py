@@ -1,0 +1,174 @@
+"""The paper's question asked of the generator: "neural from k" (``compare report
+--neural-budgets``).
+
+Table III's claim is that synthetic maps generated from a *small* labelled real set train
+a detector as well as up to 1 300 real groups. For each budget k of the test source's
+training part (the same k sequences as the "reference x k" detector's, their clean maps
+hidden, as if measured):
+
+1. the k sequences are written as a labelled set without clean maps;
+2. their clean targets are made by the paper's 3-CAE denoiser, trained once on a
+   simulated source's (noisy, clean) pairs (`neural_gen.denoiser`);
+3. the simulator-pretrained generator (the shipped checkpoint, or ``neural_checkpoint``)
+   is fine-tuned on them (``neural-gen train --init ... --measured ... --denoiser ...``)
+   for ``neural_iterations`` iterations;
+4. as many sequences as the synthetic sources have are sampled from it, their boxes drawn
+   from the k sequences' box sizes, their noise from the k sequences' own object-free bins
+   (one sequence's bins per generated sequence);
+5. a detector is trained on those (every seed) and tested on the held-out part, beside
+   "reference x k".
+
+Everything is kept under ``OUT/neural_budget`` and reused by a rerun (a fine-tune resumes).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from fmcw_sim.boxes import Box, Truth
+from fmcw_sim.dataset import DatasetAttrs, DatasetWriter
+
+from .sources import ReportError, Source, load_source, source_identity
+
+
+def budget_order(n_train: int) -> np.ndarray:
+    """The seeded order of the test source's training sequences whose first k make budget k.
+
+    Parameters
+    ----------
+    n_train : int
+        Sequences in the training part.
+
+    Returns
+    -------
+    ndarray of int, shape (n_train,)
+    """
+    return np.random.default_rng(1).permutation(n_train)
+
+
+def write_measured(src: Source, path: Path) -> Path:
+    """``src`` as a labelled set without clean maps (noisy maps, boxes, truths), atomically.
+
+    Parameters
+    ----------
+    src : Source
+    path : Path
+
+    Returns
+    -------
+    Path
+    """
+    a = src.attrs
+    attrs = DatasetAttrs(source=a.source, radar=a.radar, generator=a.generator, backend=a.backend, fidelity=a.fidelity,
+                         power_unit=a.power_unit, seed=a.seed,
+                         extra={"clean_maps": "hidden (compare report --neural-budgets)", "of": Path(src.path).name})
+    with DatasetWriter(path, attrs, src.noisy.shape, velocity_mps=src.velocity_mps, with_clean=False,
+                       resume=False) as w:
+        for s in range(src.n_sequences):
+            boxes = src.boxes[src.boxes[:, Box.SEQUENCE] == s]
+            targets = src.targets[src.targets[:, Truth.SEQUENCE] == s]
+            for f in range(src.noisy.shape[1]):
+                w.write_frame(s, f, src.noisy[s, f], boxes=boxes[boxes[:, Box.FRAME] == f],
+                              targets=targets[targets[:, Truth.FRAME] == f])
+        return w.commit()
+
+
+def denoiser_source(srcs: dict[str, Source], name: str | None) -> Source:
+    """The simulated source whose (noisy, clean) pairs train the targets' denoiser: ``name``,
+    or by default ``fast-streets`` where present, else the first simulated source with
+    clean maps."""
+    if name is not None:
+        if name not in srcs or srcs[name].clean is None:
+            raise ReportError(f"neural_denoiser_source: {name!r} is not a source with clean maps (sources: "
+                              f"{', '.join(srcs)})")
+        return srcs[name]
+    for cand in ("fast-streets", *srcs):
+        s = srcs.get(cand)
+        if s is not None and s.clean is not None and s.attrs.source == "simulated":
+            return s
+    raise ReportError("neural_budgets: no simulated source with clean maps to train the targets' denoiser on")
+
+
+def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_train: Source, st, log,
+                       ) -> tuple[list, dict]:
+    """Make (or reuse) the "neural from k" sets and return their detector jobs.
+
+    Parameters
+    ----------
+    out : Path
+        The report's folder (the work goes under ``out/neural_budget``).
+    srcs : dict of str to Source
+        The report's sources (the denoiser's pairs come from one of them).
+    tst : Source
+        The test source.
+    test_train : Source
+        Its training part (budget k: the first k of `budget_order`).
+    st : compare.report.ReportSettings
+        ``neural_budgets``, ``neural_iterations``, ``neural_checkpoint``,
+        ``neural_sequences``, ``neural_denoiser_source``, ``device``, ``quick``.
+    log : callable
+
+    Returns
+    -------
+    jobs : list of (name, Source, None, what)
+        `compare.report`'s detector jobs, ``what`` holding ``neural_budget``.
+    cost : dict
+        Seconds of the denoiser, each fine-tune and each sampling, and what was made.
+    """
+    from neural_gen.checkpoint import default_checkpoint, load_config
+    from neural_gen.denoiser import DenoiserSettings, train_on_dataset
+    from neural_gen.sample import sample
+    from neural_gen.train import Trainer, TrainSettings
+
+    work = out / "neural_budget"
+    work.mkdir(parents=True, exist_ok=True)
+    pretrained = Path(st.neural_checkpoint) if st.neural_checkpoint else default_checkpoint()
+    base = load_config(pretrained)
+    cost: dict = {"checkpoint": str(pretrained), "iterations": st.neural_iterations, "budgets": {}}
+    # the denoiser that makes every budget's targets, trained once on simulated pairs
+    den_src = denoiser_source(srcs, st.neural_denoiser_source)
+    den = work / "denoiser"
+    t0 = time.perf_counter()
+    if not (den / "config.json").is_file():
+        log(f"neural from k: training the targets' denoiser on {den_src.name}'s pairs")
+        train_on_dataset([den_src.path], den, DenoiserSettings(epochs=1 if st.quick else 4, width=st.width), seed=0,
+                         device=st.device, log=lambda *_: None)
+    cost["denoiser"] = {"source": den_src.name, "seconds": time.perf_counter() - t0}
+    n_sample = st.neural_sequences or max((s.n_sequences for s in srcs.values()), default=100)
+    order = budget_order(test_train.n_sequences)
+    jobs = []
+    for k in st.neural_budgets:
+        kdir = work / f"k{k}"
+        kdir.mkdir(exist_ok=True)
+        measured = kdir / "measured.h5"
+        if not measured.exists():
+            write_measured(test_train.subset(np.sort(order[:k])), measured)
+        run = kdir / "run"
+        t0 = time.perf_counter()
+        settings = TrainSettings(recipe=base["recipe"], architecture=base.get("architecture", "paper"),
+                                 conditioning=base["conditioning"], width=base["width"],
+                                 frames_out=base["frames_out"], iterations=st.neural_iterations, seed=k,
+                                 checkpoint_every=max(1, min(500, st.neural_iterations)),
+                                 preview_every=10**9, device=st.device,
+                                 l1_weight=base["settings"].get("l1_weight", 100.0),
+                                 peak_weight=base["settings"].get("peak_weight", 0.0))
+        done = (run / "checkpoint" / "config.json").is_file()
+        if not done or load_config(run / "checkpoint")["iteration"] < st.neural_iterations:
+            log(f"neural from {k}: fine-tuning {pretrained.name} on {k} sequences ({st.neural_iterations} iterations)")
+            Trainer([], run, settings, resume=done, init=None if done else pretrained, measured=[measured],
+                    denoiser=den, log=lambda *_: None).run()
+        tuned = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        neural = kdir / "neural.h5"
+        if not neural.exists():
+            sample(run / "checkpoint", n_sample, neural, noise=f"object-free:{measured}", noise_per="sequence",
+                   seed=k, device=st.device, log=lambda *_: None)
+        cfg = load_config(run / "checkpoint")
+        cost["budgets"][k] = {"fine_tune_seconds": float(cfg["train_seconds"]), "wall_seconds": tuned,
+                              "sample_seconds": time.perf_counter() - t0, "sequences": n_sample,
+                              "iterations": int(cfg["iteration"])}
+        src = load_source(f"neural from {k}", neural)
+        jobs.append((f"neural from {k}", src, None, {"neural_budget": k, "source": source_identity(neural)}))
+    return jobs, cost
