@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--recipe", default="paired", choices=("paper", "paired"))
     ap.add_argument("--width", type=float, default=0.5)
     ap.add_argument("--batch", type=int, default=16)
-    ap.add_argument("--architecture", default="paper", choices=("paper", "sequence"))
+    ap.add_argument("--architecture", default="paper", choices=("paper", "frames", "sequence"))
     ap.add_argument("--peak-weight", type=float, default=0.0)
     ap.add_argument("--steps", type=int, default=12)
     ap.add_argument("--device", default="cpu")

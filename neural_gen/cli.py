@@ -155,9 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--predictor-on-generated", type=float, default=0.0,
                    help="probability that a predictor input is the generator's frame for the window's boxes "
                         "instead of the simulator's (default 0, the paper's)")
-    t.add_argument("--architecture", default="paper", choices=("paper", "sequence"),
-                   help="paper (default: generator of frame t -> predictor of t..t+4) or sequence (one generator "
-                        "of the five frames from every frame's box map; the shipped checkpoint's)")
+    t.add_argument("--architecture", default="paper", choices=("paper", "frames", "sequence"),
+                   help="paper (default: generator of frame t -> predictor of t..t+4), frames (the generator of "
+                        "every frame from its own box map) or sequence (one generator of the five frames from "
+                        "every frame's box map)")
     t.add_argument("--peak-weight", type=float, default=0.0,
                    help="weight, relative to --l1-weight, of the L1 between 4 x 4 max-pooled maps (paired; "
                         "default 0)")

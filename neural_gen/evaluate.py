@@ -21,8 +21,10 @@ clean frames t .. t+4:
   says whether an object of the right extent is drawn as bright as the simulator's
   (asked: within 3 dB);
 * range drift over the five frames: the slope (bins per frame) of each object's
-  power-weighted range centroid, generated against simulated and against the
-  Doppler velocity's v T_frame / dr;
+  power-weighted range centroid in its own (dilated) box of each frame (since 0.8;
+  before, in frame t's box widened by 4 bins, which clipped the faster objects),
+  generated against simulated (medians over the objects both draw; asked within 0.15
+  bins a frame) and against the Doppler velocity's v T_frame / dr;
 * memorisation (with ``train``): each generated frame's nearest-neighbour RMS
   distance to training frames over that to as many unseen held-out frames
   (`neural_gen.metrics.copying_ratio`; ~1 unless the networks copy their
@@ -240,12 +242,32 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
                     c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
                                      - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
         for row in b:
-            dg = drift_bins_per_frame([range_centroid(gen[i, h], row, dr.floor_db) for h in range(frames)])
-            dsim = drift_bins_per_frame([range_centroid(sim[i, h], row, dr.floor_db) for h in range(frames)])
+            # the object's centroid in its own box of each frame (it moves; a fixed window
+            # clipped the faster ones), the same boxes for both
+            where = [_object_box(ds.frame_boxes(seqs[i], h), row[Box.TARGET]) for h in range(frames)]
+            dg = drift_bins_per_frame([np.nan if w is None else range_centroid(gen[i, h], w, dr.floor_db, reach=0)
+                                       for h, w in enumerate(where)])
+            dsim = drift_bins_per_frame([np.nan if w is None else range_centroid(sim[i, h], w, dr.floor_db, reach=0)
+                                         for h, w in enumerate(where)])
             v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
             radar = ds.attrs.radar
             drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m))
     return per_class, drifts
+
+
+def _object_box(boxes: np.ndarray, target: int) -> np.ndarray | None:
+    """The box of one object in a frame: its rows' union (an object whose Doppler extent
+    wraps has two), or None where the frame has none."""
+    rows = np.asarray(boxes).reshape(-1, 8)
+    rows = rows[rows[:, Box.TARGET] == target]
+    if not len(rows):
+        return None
+    out = rows[0].copy()
+    for c in (Box.DOPPLER_LO, Box.RANGE_LO):
+        out[c] = rows[:, c].min()
+    for c in (Box.DOPPLER_HI, Box.RANGE_HI):
+        out[c] = rows[:, c].max()
+    return out
 
 
 def _drift_summary(drifts: list) -> dict:
@@ -257,6 +279,9 @@ def _drift_summary(drifts: list) -> dict:
     ok = fin_g & fin_s & np.isfinite(d[:, 2])
     return {"generated_median": float(np.median(d[fin_g, 0])) if fin_g.any() else None,
             "simulated_median": float(np.median(d[fin_s, 1])) if fin_s.any() else None,
+            # over the objects both have: what the target compares
+            "generated_median_both": float(np.median(d[ok, 0])) if ok.any() else None,
+            "simulated_median_both": float(np.median(d[ok, 1])) if ok.any() else None,
             "median_abs_difference": float(np.median(np.abs(d[ok, 0] - d[ok, 1]))) if ok.any() else None,
             "expected_from_doppler_median_abs": float(np.median(np.abs(d[fin_s, 2]))) if fin_s.any() else None,
             "objects": {"generated": int(fin_g.sum()), "simulated": int(fin_s.sum()), "both": int(ok.sum())}}
@@ -368,8 +393,8 @@ def targets(r: dict) -> dict:
         out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
                           "met": peak <= TARGETS["peak_db"]}
     dd = r["drift_bins_per_frame"]
-    d = (None if dd.get("generated_median") is None or dd.get("simulated_median") is None
-         else abs(dd["generated_median"] - dd["simulated_median"]))
+    g, sm = dd.get("generated_median_both"), dd.get("simulated_median_both")
+    d = None if g is None or sm is None else abs(g - sm)
     out["drift_bins_per_frame"] = {"value": d, "asked": f"<= {TARGETS['drift_bins_per_frame']}",
                                    "met": None if d is None else d <= TARGETS["drift_bins_per_frame"]}
     # the stricter reading, object by object (a centroid's slope over five frames is noisy): said, not checked
@@ -427,7 +452,8 @@ def _report(results: dict, heldout: str) -> str:
     lines += side_by_side(results) + [""]
     names = {"box_energy": "box energy, lowest horizon", "extent": "extent ratio, farthest from 1 (any class, "
              "horizon, axis)", "peak_db": "peak level, largest difference (dB, either sign)",
-             "drift_bins_per_frame": "range drift, generated median - simulated median (bins / frame, either sign)",
+             "drift_bins_per_frame": "range drift, generated median - simulated median over the objects both draw "
+                                     "(bins / frame, either sign)",
              "drift_per_object": "range drift, median over objects of the difference (bins / frame, either sign)",
              "copying_ratio": "copying ratio"}
     checks = {ck: targets(r) for ck, r in results.items()}

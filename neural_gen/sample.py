@@ -12,8 +12,9 @@
   own boxes of frames t .. t+4.
 * ``paper`` architecture: the generator makes the clean frame t from its box map; the
   predictor maps it (in [0, 1]) to five frames, the current one and the next four, as
-  in the paper. ``sequence``: one generator makes the five frames from the five box
-  maps (`neural_gen.train`).
+  in the paper. ``frames``: the generator makes every frame from its own box map.
+  ``sequence``: one generator makes the five frames from the five box maps
+  (`neural_gen.train`).
 * Labels: every frame carries its boxes.
 * Noise (the paper's step, `pixel_noise`): every pixel from a randomly chosen one
   of N empty maps, added in power. Where the maps come from (`noise_groups`):
@@ -420,6 +421,14 @@ def clean_frames(system: System, boxes, directions) -> np.ndarray:
         return box_map(np.asarray(b).reshape(-1, 8), system.map_shape, conditioning, directions=np.asarray(d),
                        classes=system.classes)
 
+    if system.architecture == "frames":  # the generator on every frame's own box map
+        cond = np.stack([one(b, d) for bs, ds in zip(boxes, directions) for b, d in zip(*_per_frame(system, bs, ds))])
+        with torch.no_grad():
+            g = system.generator(torch.from_numpy(cond).to(system.device))
+        seq = ((g + 1) / 2).reshape(len(boxes), system.frames, *system.map_shape).cpu().numpy()
+        out = system.dynamic_range.from_unit(seq)
+        out[seq < 1.0 / 255.0] = MAP_FLOOR_DB
+        return out
     if system.predictor is None:
         cond = np.stack([np.concatenate([one(b, d) for b, d in zip(*_per_frame(system, bs, ds))])
                          for bs, ds in zip(boxes, directions)])
@@ -623,8 +632,8 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
                               f"{(n_d, n_r)}")
         if len(src.boxes) == 0:
             raise SampleError(f"boxes: {Path(boxes).name} holds no boxes")
-        # the sequence architecture draws every frame from its own boxes: a dataset's
-        # boxes of frames t .. t+4 where it has them (the paper's predictor sees frame t's)
+        # the frames and sequence architectures draw every frame from its own boxes: a
+        # dataset's boxes of frames t .. t+4 where it has them (the paper's predictor sees frame t's)
         own = system.predictor is None and src.n_frames >= frames
         requests = []
         for i in range(n):

@@ -24,10 +24,15 @@ Recipes:
   where the sigmoid's gradient vanishes (its outputs at 5e-4); the logit loss's
   gradient, sigmoid(z) - y, does not.
 
-Two architectures (``TrainSettings.architecture``):
+Three architectures (``TrainSettings.architecture``):
 
 * ``paper`` (the paper's Fig. 1): the generator makes frame t from its box map, the
   predictor (Table II) maps that frame to frames t .. t+4.
+* ``frames``: the paper's generator draws every frame, each from its own box map (the
+  boxes move at their objects' Doppler velocities); no predictor. Its generator and
+  discriminator steps are exactly the ``paper`` architecture's (the predictor's step
+  draws its batch after them and touches neither), so a ``paper`` run's generator is
+  a ``frames`` generator of the same iterations.
 * ``sequence``: one conditional generator of the five frames. Its input is the box
   maps of frames t .. t+4 stacked (the boxes of every frame are known when sampling:
   `neural_gen.sample` moves them by each object's Doppler velocity), its output the
@@ -73,9 +78,9 @@ from .conditioning import n_channels
 from .data import DataError, GeneratorPairs, MapSource, PredictorSequences, SequencePairs
 from .networks import Discriminator, Generator, Predictor
 
-ARCHITECTURES = ("paper", "sequence")
-"""``paper``: generator of frame t -> predictor of t .. t+4; ``sequence``: one generator of the
-five frames (module docstring)."""
+ARCHITECTURES = ("paper", "frames", "sequence")
+"""``paper``: generator of frame t -> predictor of t .. t+4; ``frames``: the generator of every
+frame from its own boxes; ``sequence``: one generator of the five frames (module docstring)."""
 PEAK_POOL = 4
 """Bins (each axis) of the max-pooling window of the ``peak_weight`` term."""
 RECIPES = ("paper", "paired")
@@ -129,8 +134,9 @@ class TrainSettings:
     predictor_on_generated : float
         Probability that a predictor sample's input is the generator's frame instead
         of the simulator's.
-    architecture : {"paper", "sequence"}
-        The paper's generator -> predictor, or one generator of the five frames.
+    architecture : {"paper", "frames", "sequence"}
+        The paper's generator -> predictor, its generator on every frame's boxes, or
+        one generator of the five frames.
     peak_weight : float
         Weight, relative to ``l1_weight``, of the L1 between 4 x 4 max-pooled maps
         (``paired``; 0: none, the 0.7 recipe).
@@ -197,9 +203,9 @@ class TrainSettings:
             raise ValueError(f"predictor_on_generated must be a probability in [0, 1], got {p!r}")
         if self.architecture not in ARCHITECTURES:
             raise ValueError(f"architecture must be one of {', '.join(ARCHITECTURES)}, got {self.architecture!r}")
-        if self.architecture == "sequence" and (self.train != "all" or p > 0):
-            raise ValueError("train: the sequence architecture has no predictor to train alone or on generated "
-                             "frames (train 'all', predictor_on_generated 0)")
+        if self.architecture != "paper" and (self.train != "all" or p > 0):
+            raise ValueError(f"train: the {self.architecture} architecture has no predictor to train alone or on "
+                             "generated frames (train 'all', predictor_on_generated 0)")
         w = self.peak_weight
         if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
             raise ValueError(f"peak_weight must be a finite number >= 0, got {w!r}")
@@ -275,8 +281,9 @@ class Trainer:
         else:
             self.pairs = GeneratorPairs(self.source, conditioning=settings.conditioning, mirror=settings.mirror,
                                         combine=settings.combine, seed=settings.seed)
-            self.seqs = PredictorSequences(self.source, frames_out=settings.frames_out, mirror=settings.mirror,
-                                           seed=settings.seed, conditioning=settings.conditioning)
+            self.seqs = None if settings.architecture == "frames" else PredictorSequences(
+                self.source, frames_out=settings.frames_out, mirror=settings.mirror, seed=settings.seed,
+                conditioning=settings.conditioning)
         if settings.train == "predictor" and init is None and not resume:
             raise ValueError("train: 'predictor' fine-tunes the predictor of a pretrained generator; give init "
                              "(a checkpoint)")
@@ -394,7 +401,7 @@ class Trainer:
             losses = self._gan_step(rng)
         else:  # the predictor alone; the generator is as loaded
             losses = [math.nan, math.nan, math.nan]
-        if self.P is None:  # the sequence architecture: the generator made every frame
+        if self.P is None:  # frames, sequence: the generator makes every frame
             loss_p = math.nan
         else:
             self.P.train()
@@ -698,7 +705,8 @@ def build_networks(settings, map_size: int) -> tuple[Generator, Discriminator, P
     -------
     generator, discriminator : nn.Module
     predictor : nn.Module or None
-        None for the ``sequence`` architecture (its generator makes every frame).
+        None for the ``frames`` and ``sequence`` architectures (their generator makes
+        every frame).
     """
     get = settings.get if isinstance(settings, dict) else lambda k, d=None: getattr(settings, k, d)
     arch = get("architecture", "paper") or "paper"
@@ -712,7 +720,7 @@ def build_networks(settings, map_size: int) -> tuple[Generator, Discriminator, P
         return g, d, None
     g = Generator(map_size=map_size, width=width, in_channels=c)
     d = Discriminator(map_size=map_size, width=width, in_channels=1 + (c if paired else 0))
-    return g, d, Predictor(map_size=map_size, width=width, frames_out=frames)
+    return g, d, (Predictor(map_size=map_size, width=width, frames_out=frames) if arch == "paper" else None)
 
 
 def lineage_of(config: dict, path) -> dict:

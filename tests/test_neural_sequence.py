@@ -203,3 +203,29 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
     assert t["peak_db"]["value"] == worst and t["peak_db"]["met"] == (worst <= 3.0)
     text = (tmp_path / "ev" / "report.md").read_text()
     assert "Targets, each at its worst horizon" in text and "Per horizon" in text
+
+
+def test_the_frames_architecture_is_the_papers_generator_on_every_frames_boxes(tiny, tmp_path):
+    """``frames``: the same generator and discriminator steps as the paper's architecture
+    (its weights after 3 iterations are a paper run's to the last bit: the predictor's step
+    draws after them), no predictor; sampling applies the generator to each frame's own box
+    map."""
+    s = {**SMALL, "architecture": "paper"}
+    paper = Trainer([tiny], tmp_path / "p", TrainSettings(iterations=3, **s), log=lambda *_: None)
+    paper.run()
+    frames = Trainer([tiny], tmp_path / "f", TrainSettings(iterations=3, **{**s, "architecture": "frames"}),
+                     log=lambda *_: None)
+    frames.run()
+    assert set(frames.networks) == {"generator", "discriminator"}
+    for name in frames.networks:
+        a, b = paper.networks[name].state_dict(), frames.networks[name].state_dict()
+        assert all(torch.equal(a[k], b[k]) for k in a), name
+    system = load_system(tmp_path / "f" / "checkpoint", "cpu")
+    assert system.architecture == "frames" and system.predictor is None
+    src = open_dataset(tiny)
+    fb = [src.frame_boxes(0, f) for f in range(5)]
+    fd = [box_directions(b, src.frame_targets(0, f)) for f, b in enumerate(fb)]
+    out = clean_frames(system, [fb], [fd])
+    for f in range(5):
+        one = clean_frames(system, [[fb[f]] * 5], [[fd[f]] * 5])[0, 0]
+        assert np.allclose(out[0, f], one, atol=1e-5)
