@@ -780,7 +780,8 @@ def test_the_shipped_checkpoint_samples_on_a_fresh_install(tmp_path):
 
     ck = default_checkpoint()
     assert sorted(p.name for p in ck.iterdir()) == ["config.json", "discriminator.safetensors",
-                                                    "generator.safetensors", "predictor.safetensors"]
+                                                    "generator.safetensors"]
+    assert load_config(ck)["architecture"] == "frames"  # every frame from its own boxes (0.8)
     assert cli.main(["sample", "--n", "2", "-o", str(tmp_path / "x.h5"), "--batch", "2"]) == 0
     ds = open_dataset(tmp_path / "x.h5")
     assert ds.shape == (2, 5, 128, 128) and ds.attrs.source == "neural"
