@@ -76,9 +76,25 @@ def write_measured(src: Source, path: Path) -> Path:
 
 
 def denoiser_source(srcs: dict[str, Source], name: str | None) -> Source:
-    """The simulated source whose (noisy, clean) pairs train the targets' denoiser: ``name``,
-    or by default ``fast-streets`` where present, else the first simulated source with
-    clean maps."""
+    """The simulated source whose (noisy, clean) pairs train the targets' denoiser.
+
+    Parameters
+    ----------
+    srcs : dict of str to Source
+        The report's sources.
+    name : str or None
+        The one asked for; None: ``fast-streets`` where present, else the first
+        simulated source with clean maps.
+
+    Returns
+    -------
+    Source
+
+    Raises
+    ------
+    ReportError
+        ``name`` is not a source with clean maps, or no source qualifies.
+    """
     if name is not None:
         if name not in srcs or srcs[name].clean is None:
             raise ReportError(f"neural_denoiser_source: {name!r} is not a source with clean maps (sources: "

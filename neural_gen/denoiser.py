@@ -204,6 +204,7 @@ def denoise(net: Denoiser, noisy_unit: np.ndarray, *, batch: int = 64,
 DENOISER_FORMAT = "neural_gen.denoiser"
 """The ``format`` of a saved denoiser's ``config.json``."""
 DENOISER_FORMAT_VERSION = 1
+"""The version of that format this neural_gen reads and writes."""
 _DENOISER_REQUIRED = ("format", "format_version", "width", "dynamic_range", "map_shape", "power_unit")
 
 

@@ -65,6 +65,7 @@ EMPTY_FRAMES_PER_DRAW = 10
 NOISE_DRAWS = 32
 """Front ends drawn for ``noise="front-ends:CONFIG"`` (default of ``noise_draws``)."""
 NOISE_PER = ("set", "sequence")
+"""How a noise dataset's maps are grouped: pooled (``set``, the paper's) or one group per sequence."""
 
 
 class SampleError(ValueError):
