@@ -42,6 +42,14 @@ def tiny(tmp_path_factory):
     return fs.render_dataset_to_file(fs.dataset_config_from_dict(TINY), tmp_path_factory.mktemp("meas") / "tiny.h5")
 
 
+@pytest.fixture(scope="module")
+def checkpoint(tiny, tmp_path_factory):
+    """A one-iteration sequence checkpoint of the tiny maps (what sampling needs)."""
+    run = tmp_path_factory.mktemp("measck") / "run"
+    Trainer([tiny], run, TrainSettings(iterations=1, **SMALL), log=lambda *_: None).run()
+    return run / "checkpoint"
+
+
 def constant_denoiser(directory: Path, unit: float) -> Path:
     """A denoiser with a known answer: every weight 0, the fusing bias logit(unit), so that
     it maps any frame to ``unit`` in every bin."""
@@ -116,7 +124,7 @@ def test_a_set_without_clean_maps_needs_a_denoiser_and_a_resumed_run_reuses_its_
     assert "--denoiser: measured.h5 has no clean maps" in capsys.readouterr().err
     den = constant_denoiser(tmp_path / "den", 0.3)
     lines = []
-    s = {**SMALL, "checkpoint_every": 1}
+    s = {**SMALL, "checkpoint_every": 1, "width": 0.125}
     Trainer([meas], tmp_path / "r", TrainSettings(iterations=1, **s), denoiser=den, log=lines.append).run()
     Trainer([meas], tmp_path / "r", TrainSettings(iterations=2, **s), denoiser=den, resume=True,
             log=lines.append).run()
@@ -168,16 +176,14 @@ def test_object_free_noise_takes_each_bin_from_a_map_where_it_is_free():
         assert set(others.tolist()) <= {0.0, 1.0, 2.0}
 
 
-def test_sampling_draws_noise_from_a_labelled_sets_object_free_bins(tiny, tmp_path, never_read_clean):
-    run = tmp_path / "run"
-    Trainer([tiny], run, TrainSettings(iterations=1, **SMALL), log=lambda *_: None).run()
+def test_sampling_draws_noise_from_a_labelled_sets_object_free_bins(tiny, checkpoint, tmp_path, never_read_clean):
     never_read_clean.add(Path(tiny).resolve())  # from here on, tiny is a measured set
     groups = object_free_maps(tiny, (32, 32), "dBm")
     r = open_dataset(tiny)
     maps, free = groups[1]
     b = r.frame_boxes(1, 0)[0]
     assert not free[0, b[Box.DOPPLER_LO], b[Box.RANGE_LO]] and free.mean() > 0.5
-    out = sample(run / "checkpoint", 3, tmp_path / "n.h5", noise=f"object-free:{tiny}", noise_per="sequence",
+    out = sample(checkpoint, 3, tmp_path / "n.h5", noise=f"object-free:{tiny}", noise_per="sequence",
                  log=lambda *_: None)
     ds = open_dataset(out)
     assert ds.attrs.extra["noise"] == "object-free:tiny.h5" and ds.attrs.extra["noise_groups"] == 4
@@ -185,7 +191,7 @@ def test_sampling_draws_noise_from_a_labelled_sets_object_free_bins(tiny, tmp_pa
     assert np.all(ds.rd_db[...] >= ds.rd_clean_db[...] - 1e-3)
 
 
-def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(tmp_path, monkeypatch):
+def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(checkpoint, tmp_path, monkeypatch):
     """front-ends:CONFIG: the config's scene without objects, rendered for drawn front ends
     (noise figures drawn over 0-30 dB): the draws' floors differ, and each generated
     sequence takes every frame's noise from one draw."""
@@ -195,18 +201,16 @@ def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(tmp
 
     cfg = {**TINY, "n_sequences": 2, "front_end": {"noise_figure_db": {"uniform": [0.0, 30.0]}}}
     (tmp_path / "fe.yaml").write_text(yaml.safe_dump(cfg))
-    groups = ns.noise_groups(f"front-ends:{tmp_path / 'fe.yaml'}", None, (32, 32), "dBm", draws=6, seed=4)
-    floors = [float(np.median(m)) for m, free in groups]
-    assert len(groups) == 6 and all(m.shape == (10, 32, 32) for m, _ in groups) and max(floors) - min(floors) > 5
-    run = tmp_path / "run"
-    data = fs.render_dataset_to_file(fs.dataset_config_from_dict(TINY), tmp_path / "tiny.h5")
-    Trainer([data], run, TrainSettings(iterations=1, **SMALL), log=lambda *_: None).run()
-    used = []
-    draw = ns.masked_pixel_noise
+    made, used = [], []
+    groups_of, draw = ns.noise_groups, ns.masked_pixel_noise
+    monkeypatch.setattr(ns, "noise_groups", lambda *a, **k: made.append(groups_of(*a, **k)) or made[-1])
     monkeypatch.setattr(ns, "masked_pixel_noise", lambda maps, free, rng: used.append(float(np.median(maps)))
                         or draw(maps, free, rng))
-    out = sample(run / "checkpoint", 12, tmp_path / "n.h5", noise=f"front-ends:{tmp_path / 'fe.yaml'}",
+    out = sample(checkpoint, 12, tmp_path / "n.h5", noise=f"front-ends:{tmp_path / 'fe.yaml'}",
                  noise_draws=6, seed=4, log=lambda *_: None)
+    (groups,) = made
+    floors = [float(np.median(m)) for m, free in groups]
+    assert len(groups) == 6 and all(m.shape == (10, 32, 32) for m, _ in groups) and max(floors) - min(floors) > 5
     per_seq = np.array(used).reshape(12, 5)
     assert all(len(set(row)) == 1 for row in per_seq) and len(set(per_seq[:, 0])) >= 3
     assert set(per_seq[:, 0]) <= set(floors)

@@ -131,7 +131,7 @@ def test_the_architecture_is_stored_and_checked_on_resume_and_init(checkpoint, t
                                               "not 'paper'"):
         Trainer([tiny], tmp_path / "i", TrainSettings(**{**SMALL, "architecture": "paper"}, iterations=1),
                 init=checkpoint, log=lambda *_: None)
-    with pytest.raises(ValueError, match="architecture must be one of paper, sequence"):
+    with pytest.raises(ValueError, match="architecture must be one of paper, frames, sequence"):
         TrainSettings(architecture="video")
     with pytest.raises(ValueError, match="no predictor to train"):
         TrainSettings(architecture="sequence", train="predictor")
