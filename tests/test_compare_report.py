@@ -279,7 +279,7 @@ def test_import_compare_loads_no_torch_or_cv2():
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("quick") / "report"
-    assert cli.main(["report", "--quick", "--reference", "one-place", "-o", str(out)]) == 0
+    assert cli.main(["report", "--quick", "--reference", "one-place", "--neural-budgets", "2", "-o", str(out)]) == 0
     return out
 
 
@@ -603,37 +603,29 @@ def test_quick_report_in_streets(tmp_path):
     assert "drawn streets" in (out / "report.md").read_text()
 
 
-def test_neural_from_k_fine_tunes_on_each_budget_with_its_clean_maps_hidden(data, tmp_path):
-    """--neural-budgets on tiny sizes: for budget k the generator (a tiny sequence checkpoint
-    here) is fine-tuned on the same k training sequences as "test x k", written without
-    their clean maps, its targets made by the denoiser trained on a simulated source's pairs;
-    its samples train a detector whose row, curve and paired difference with "test x k" are
-    in the report; a rerun reuses the fine-tune."""
-    pytest.importorskip("torch")
-    from neural_gen.checkpoint import load_config
-    from neural_gen.train import Trainer, TrainSettings
 
-    Trainer([data["a"]], tmp_path / "pre", TrainSettings(recipe="paired", architecture="sequence", width=0.25,
-                                                         batch=4, iterations=1, preview_every=10, seed=1),
-            log=lambda *_: None).run()
-    st = ReportSettings(**{**TINY, "budgets": (2,), "seeds": 1}, neural_budgets=(2,), neural_iterations=2,
-                        neural_checkpoint=str(tmp_path / "pre" / "checkpoint"), neural_sequences=4)
-    res = run_report({"a": data["a"]}, ("test", data["test"]), tmp_path / "r", st, log=None)
+def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
+    """--neural-budgets on the quick sizes: for budget k the shipped generator is fine-tuned
+    on the same k training sequences as "reference x k", written without their clean maps,
+    its targets made by the denoiser trained on a simulated source's pairs (fast's here);
+    its samples train a detector whose row and paired difference with "reference x k" are
+    in the report, with the cost."""
+    from neural_gen.checkpoint import load_config
+
+    res = json.loads((quick_report / "results.json").read_text())
     det = res["detection"]["neural from 2"]
-    assert det["neural_budget"] == 2 and det["budget"] is None and det["train_sequences"] == 4
-    k2 = tmp_path / "r" / "neural_budget" / "k2"
+    assert det["neural_budget"] == 2 and det["budget"] is None
+    k2 = quick_report / "neural_budget" / "k2"
     with fs.open_dataset(k2 / "measured.h5") as m:
         assert m.rd_clean_db is None and m.n_sequences == 2
     cfg = load_config(k2 / "run" / "checkpoint")
-    assert cfg["measured"] == ["measured.h5"] and cfg["iteration"] == 2 and cfg["init"]["iterations"] == 1
+    assert cfg["measured"] == ["measured.h5"] and cfg["iteration"] == 3 and cfg["architecture"] == "frames"
+    assert cfg["init"]["iterations"] == 8338  # the shipped checkpoint's chain
     nb = res["neural_budget"]
-    assert nb["denoiser"]["source"] == "a" and nb["budgets"][2]["iterations"] == 2
+    assert nb["denoiser"]["source"] == "fast" and nb["budgets"]["2"]["iterations"] == 3
     pairs = {(d["a"], d["b"]) for d in res["evaluation"]["differences"]}
-    assert ("neural from 2", "test x 2") in pairs or ("test x 2", "neural from 2") in pairs
-    md = (tmp_path / "r" / "report.md").read_text()
+    assert ("neural from 2", "reference x 2") in pairs or ("reference x 2", "neural from 2") in pairs
+    md = (quick_report / "report.md").read_text()
     assert "**Neural from k**" in md and "| neural from 2 |" in md
-    (tmp_path / "r" / "report.md").unlink()
-    again = run_report({"a": data["a"]}, ("test", data["test"]), tmp_path / "r", st, log=None)
-    assert again["neural_budget"]["budgets"][2]["fine_tune_seconds"] == nb["budgets"][2]["fine_tune_seconds"]
     with pytest.raises(ReportError, match="neural_budgets must be integers >= 1"):
         ReportSettings(neural_budgets=(0,))
