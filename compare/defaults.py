@@ -14,10 +14,11 @@
   multipath and clutter in 200 streets of its own and drawn front ends (`FAST_FRONT_ENDS`);
 * ``chirp``: the same population at ``chirp`` (free space, analytic);
 * ``neural``: ``neural-gen sample`` from the shipped checkpoint (which was trained on
-  ``rd-direct``-like data of this population); in the streets world its noise step
-  draws from the empty maps of ``fast-streets``' world (`NEURAL_NOISE_DRAWS` drawn front
-  ends and streets, ``--noise front-ends:``), one draw per sequence, so that the neural
-  set spans noise regimes as the simulated sets do.
+  ``rd-direct``-like data of this population), its noise from 50 simulated empty maps.
+  Drawing the noise from ``fast-streets``' world instead (``--noise front-ends:``, its
+  streets and front ends) was measured and not kept: the neural set's floors then match
+  the reference's, but every detector trained on it finds nothing (0.000 with the 0.7.1
+  and the 0.8 checkpoints alike; docs/evidence/compare-reports.md).
 
 The population is the paper's (scenes/paper_dataset.yaml, embedded here so that an
 installed package needs no scene files). Every set has its own seed, so none shares a
@@ -33,7 +34,6 @@ benchmarks/phase_noise_cost.py; the streets reference carries it).
 from __future__ import annotations
 
 import copy
-import json
 from pathlib import Path
 
 import fmcw_sim as fs
@@ -128,8 +128,6 @@ STREETS_SAMPLES_PER_POINT = 1000
 costs it a quarter more for a map within 0.1 dB of it in all but one box of 18)."""
 SEEDS = {"reference": 7, "reference-streets": 23, "fast": 11, "fast-streets": 19, "chirp": 13, "neural": 17}
 """Each set's own seed, so that no two share a sequence (or a place)."""
-NEURAL_NOISE_DRAWS = (32, 4)
-"""Front ends (and streets) drawn for the streets world's neural noise step: (full, quick)."""
 SEQUENCES_PER_PLACE = {"reference": 10, "fast-streets": 5}
 """Sequences in one drawn street: the full streets reference's 1 000 visit 100 places (its
 quick 14, 2), fast-streets' 1 000 visit 200."""
@@ -313,14 +311,8 @@ def build(data_dir: str | Path, *, quick: bool, world: str = "one-place",
     p = d / "neural.h5"
     if not p.exists():
         n = SIZES["neural"][1 if quick else 0]
-        noise, draws = "simulated", NEURAL_NOISE_DRAWS[1 if quick else 0]
-        if streets:  # the noise of fast-streets' world: its scene without objects, drawn front ends and streets
-            noise_cfg = d / "neural-noise.json"
-            noise_cfg.write_text(json.dumps(config("fast-streets", draws), indent=1) + "\n")
-            noise = f"front-ends:{noise_cfg}"
-        where = "simulated empty maps" if noise == "simulated" else f"{draws} empty draws of fast-streets' world"
-        log(f"sampling the neural set: {n} sequences, noise from {where} ({p})")
-        sample(default_checkpoint(), n, p, seed=SEEDS["neural"], noise=noise, noise_draws=draws, log=lambda *_: None)
+        log(f"sampling the neural set: {n} sequences ({p})")
+        sample(default_checkpoint(), n, p, seed=SEEDS["neural"], log=lambda *_: None)
     paths["neural"] = p
     if streets:
         n_ref = SIZES["reference-streets"][1 if quick else 0]
