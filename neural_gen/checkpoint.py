@@ -168,18 +168,47 @@ def load_config(directory: str | Path) -> dict:
     path = directory / "config.json"
     if not path.is_file():
         raise CheckpointError(f"{directory}: no config.json: not a checkpoint")
+    return read_format_config(path, FORMAT, FORMAT_VERSION, REQUIRED)
+
+
+def read_format_config(path: Path, fmt: str, version: int, required, prefix: str = "") -> dict:
+    """A ``config.json`` of one of neural_gen's folder formats, checked: valid JSON, its
+    ``format``, every required key, its ``format_version``.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    fmt : str
+        The ``format`` it must name.
+    version : int
+        The ``format_version`` this neural_gen reads.
+    required : sequence of str
+        Keys it must hold.
+    prefix : str
+        Put before each error (the parameter the folder came in, e.g. ``"denoiser: "``).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    CheckpointError
+        Invalid JSON, another format, a missing key or another version.
+    """
     try:
         config = json.loads(path.read_text())
     except (ValueError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(config, dict) or config.get("format") != FORMAT:
-        raise CheckpointError(f"{path}: not a {FORMAT} configuration")
-    missing = [k for k in REQUIRED if k not in config]
+        raise CheckpointError(f"{prefix}{path}: not valid JSON ({exc})") from None
+    if not isinstance(config, dict) or config.get("format") != fmt:
+        raise CheckpointError(f"{prefix}{path}: not a {fmt} configuration")
+    missing = [k for k in required if k not in config]
     if missing:
-        raise CheckpointError(f"{path}: lacks {', '.join(missing)}")
-    if config["format_version"] != FORMAT_VERSION:
-        raise CheckpointError(f"{path}: format_version {config['format_version']!r}; this neural_gen reads "
-                              f"version {FORMAT_VERSION}")
+        raise CheckpointError(f"{prefix}{path}: lacks {', '.join(missing)}")
+    if config["format_version"] != version:
+        raise CheckpointError(f"{prefix}{path}: format_version {config['format_version']!r}; this neural_gen reads "
+                              f"version {version}")
     return config
 
 

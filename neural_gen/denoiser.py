@@ -258,25 +258,14 @@ def load_denoiser(directory: str | Path, device: str | torch.device = "cpu") -> 
         No such folder, not a denoiser, another format version, or weights that are
         missing, a pickle or do not fit.
     """
-    from .checkpoint import CheckpointError, load_weights
+    from .checkpoint import CheckpointError, load_weights, read_format_config
 
     directory = Path(directory)
     path = directory / "config.json"
     if not path.is_file():
         raise CheckpointError(f"denoiser: {directory} holds no config.json (a folder written by neural-gen "
                               "train-denoiser)")
-    try:
-        config = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"denoiser: {path} is not valid JSON ({exc})") from None
-    if not isinstance(config, dict) or config.get("format") != DENOISER_FORMAT:
-        raise CheckpointError(f"denoiser: {path} is not a {DENOISER_FORMAT} configuration")
-    missing = [k for k in _DENOISER_REQUIRED if k not in config]
-    if missing:
-        raise CheckpointError(f"denoiser: {path} lacks {', '.join(missing)}")
-    if config["format_version"] != DENOISER_FORMAT_VERSION:
-        raise CheckpointError(f"denoiser: {path} has format_version {config['format_version']!r}; this neural_gen "
-                              f"reads version {DENOISER_FORMAT_VERSION}")
+    config = read_format_config(path, DENOISER_FORMAT, DENOISER_FORMAT_VERSION, _DENOISER_REQUIRED, "denoiser: ")
     net = Denoiser(float(config["width"]))
     load_weights(directory, "denoiser", net)
     return net.to(device).eval(), config, DynamicRange(**config["dynamic_range"])
