@@ -152,6 +152,17 @@ def _mirror_labels(boxes: np.ndarray, dirs: np.ndarray, n_doppler: int) -> tuple
     return mirror_boxes(boxes, n_doppler), -np.repeat(dirs, counts)
 
 
+def _windows(source: MapSource, frames: int, who: str) -> list[tuple[int, int, int]]:
+    """Every (file, sequence, first frame) of a window of ``frames`` frames inside a sequence;
+    a `DataError` naming ``who`` when no sequence is that long."""
+    windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
+               for f in range(r.n_frames - frames + 1)]
+    if not windows:
+        longest = max(r.n_frames for r in source.readers)
+        raise DataError(f"{who} needs sequences of at least {frames} frames; the longest has {longest}")
+    return windows
+
+
 class GeneratorPairs(torch.utils.data.Dataset):
     """(box map, clean frame) pairs: ``(C, D, R)`` float32 and ``(1, D, R)`` in [-1, 1].
 
@@ -221,12 +232,7 @@ class PredictorSequences(torch.utils.data.Dataset):
         n_channels(conditioning)
         self.source, self.frames_out, self.mirror, self.seed = source, frames_out, mirror, seed
         self.conditioning = conditioning
-        self.windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
-                        for f in range(r.n_frames - frames_out + 1)]
-        if not self.windows:
-            longest = max(r.n_frames for r in source.readers)
-            raise DataError(f"the predictor needs sequences of at least {frames_out} frames; the longest has "
-                            f"{longest}")
+        self.windows = _windows(source, frames_out, "the predictor")
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -293,12 +299,7 @@ class SequencePairs(torch.utils.data.Dataset):
             raise ValueError(f"combine is a probability in [0, 1], got {combine}")
         self.source, self.frames, self.conditioning = source, frames, conditioning
         self.mirror, self.combine, self.seed = mirror, combine, seed
-        self.windows = [(k, s, f) for k, r in enumerate(source.readers) for s in range(r.n_sequences)
-                        for f in range(r.n_frames - frames + 1)]
-        if not self.windows:
-            longest = max(r.n_frames for r in source.readers)
-            raise DataError(f"the sequence generator needs sequences of at least {frames} frames; the longest has "
-                            f"{longest}")
+        self.windows = _windows(source, frames, "the sequence generator")
         self.epoch = 0
 
     def __len__(self) -> int:
