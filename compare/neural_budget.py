@@ -18,11 +18,14 @@ hidden, as if measured):
 5. a detector is trained on those (every seed) and tested on the held-out part, beside
    "reference x k".
 
-Everything is kept under ``OUT/neural_budget`` and reused by a rerun (a fine-tune resumes).
+Everything is kept under ``OUT/neural_budget`` and reused by a rerun (a fine-tune resumes);
+``cost.json`` there keeps the seconds each piece took when it was made, so a rerun reports
+what the kept work cost, not the seconds it took to find it.
 """
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -31,6 +34,28 @@ from fmcw_sim.boxes import Box, Truth
 from fmcw_sim.dataset import DatasetAttrs, DatasetWriter
 
 from .sources import ReportError, Source, load_source, source_identity
+
+
+class _Ledger:
+    """Seconds each piece of kept work took when it was made (``cost.json``, written
+    atomically), so that a rerun that reuses the piece reports its cost. A piece made
+    before the ledger existed has no entry: its cost is unknown (NaN), not zero."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        try:
+            self.entries = json.loads(path.read_text()) if path.is_file() else {}
+        except (OSError, ValueError):
+            self.entries = {}
+
+    def record(self, what: str, seconds: float) -> None:
+        self.entries[what] = float(seconds)
+        tmp = self.path.with_suffix(".json.part")
+        tmp.write_text(json.dumps(self.entries, indent=1, sort_keys=True))
+        tmp.replace(self.path)
+
+    def seconds(self, what: str) -> float:
+        return float(self.entries.get(what, float("nan")))
 
 
 def budget_order(n_train: int) -> np.ndarray:
@@ -143,15 +168,17 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
     pretrained = Path(st.neural_checkpoint) if st.neural_checkpoint else default_checkpoint()
     base = load_config(pretrained)
     cost: dict = {"checkpoint": str(pretrained), "iterations": st.neural_iterations, "budgets": {}}
+    made = _Ledger(work / "cost.json")
     # the denoiser that makes every budget's targets, trained once on simulated pairs
     den_src = denoiser_source(srcs, st.neural_denoiser_source)
     den = work / "denoiser"
-    t0 = time.perf_counter()
     if not (den / "config.json").is_file():
         log(f"neural from k: training the targets' denoiser on {den_src.name}'s pairs")
+        t0 = time.perf_counter()
         train_on_dataset([den_src.path], den, DenoiserSettings(epochs=1 if st.quick else 4, width=st.width), seed=0,
                          device=st.device, log=lambda *_: None)
-    cost["denoiser"] = {"source": den_src.name, "seconds": time.perf_counter() - t0}
+        made.record("denoiser", time.perf_counter() - t0)
+    cost["denoiser"] = {"source": den_src.name, "seconds": made.seconds("denoiser")}
     n_sample = st.neural_sequences or max((s.n_sequences for s in srcs.values()), default=100)
     order = budget_order(test_train.n_sequences)
     jobs = []
@@ -176,14 +203,15 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
             Trainer([], run, settings, resume=done, init=None if done else pretrained, measured=[measured],
                     denoiser=den, log=lambda *_: None).run()
         tuned = time.perf_counter() - t0
-        t0 = time.perf_counter()
         neural = kdir / "neural.h5"
         if not neural.exists():
+            t0 = time.perf_counter()
             sample(run / "checkpoint", n_sample, neural, noise=f"object-free:{measured}", noise_per="sequence",
                    seed=k, device=st.device, log=lambda *_: None)
+            made.record(f"sample k{k}", time.perf_counter() - t0)
         cfg = load_config(run / "checkpoint")
         cost["budgets"][k] = {"fine_tune_seconds": float(cfg["train_seconds"]), "wall_seconds": tuned,
-                              "sample_seconds": time.perf_counter() - t0, "sequences": n_sample,
+                              "sample_seconds": made.seconds(f"sample k{k}"), "sequences": n_sample,
                               "iterations": int(cfg["iteration"])}
         src = load_source(f"neural from {k}", neural)
         jobs.append((f"neural from {k}", src, None, {"neural_budget": k, "source": source_identity(neural)}))

@@ -1160,15 +1160,23 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
                                            "horizontal lines; shaded: 95 % intervals."))
     if r.get("neural_budget"):
         nb = r["neural_budget"]
+        def secs(x: float) -> str:
+            return "an unrecorded time" if not math.isfinite(x) else f"{x:.0f} s"
+
         parts = [f"{k} ({c['iterations']} iterations, {c['fine_tune_seconds'] / 60:.1f} min fine-tuning, "
-                 f"{c['sample_seconds']:.0f} s sampling {c['sequences']} sequences)" for k, c in nb["budgets"].items()]
+                 f"{secs(c['sample_seconds'])} sampling {c['sequences']} sequences)" for k, c in nb["budgets"].items()]
+        made = [nb["denoiser"]["seconds"], *(c["fine_tune_seconds"] + c["sample_seconds"]
+                                             for c in nb["budgets"].values())]
+        this_run = f"{nb['seconds'] / 60:.1f} min"
+        total = (f"{sum(made) / 60:.1f} min in all (this run: {this_run})" if all(map(math.isfinite, made))
+                 else f"this run {this_run} (part of the kept work made before its cost was recorded)")
         b.append(("p", f"**Neural from k** (the paper's question asked of the generator): for each budget k the "
                        f"generator ({Path(nb['checkpoint']).name}, pretrained on the simulator) was fine-tuned on "
                        f"the same k sequences as \"{t['name']} x k\", their clean maps hidden (its targets made by "
                        f"the 3-CAE denoiser trained on {nb['denoiser']['source']}'s pairs, "
-                       f"{nb['denoiser']['seconds']:.0f} s), sampled with boxes of those k sequences' sizes and "
+                       f"{secs(nb['denoiser']['seconds'])}), sampled with boxes of those k sequences' sizes and "
                        f"noise from their own object-free bins, and a detector trained on the samples. Cost per "
-                       f"budget: " + "; ".join(parts) + f"; {nb['seconds'] / 60:.1f} min in all."))
+                       f"budget: " + "; ".join(parts) + f"; {total}."))
     # cost
     rows = []
     for name, c in r["cost"].items():

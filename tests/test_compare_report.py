@@ -623,9 +623,27 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
     assert cfg["init"]["iterations"] == 8338  # the shipped checkpoint's chain
     nb = res["neural_budget"]
     assert nb["denoiser"]["source"] == "fast" and nb["budgets"]["2"]["iterations"] == 3
+    # the seconds each kept piece took are recorded when it is made, for a rerun to report
+    made = json.loads((quick_report / "neural_budget" / "cost.json").read_text())
+    assert set(made) == {"denoiser", "sample k2"} and all(v > 0 for v in made.values())
+    assert nb["denoiser"]["seconds"] == made["denoiser"] and nb["budgets"]["2"]["sample_seconds"] == made["sample k2"]
     pairs = {(d["a"], d["b"]) for d in res["evaluation"]["differences"]}
     assert ("neural from 2", "reference x 2") in pairs or ("reference x 2", "neural from 2") in pairs
     md = (quick_report / "report.md").read_text()
-    assert "**Neural from k**" in md and "| neural from 2 |" in md
+    assert "**Neural from k**" in md and "| neural from 2 |" in md and "min in all (this run:" in md
     with pytest.raises(ReportError, match="neural_budgets must be integers >= 1"):
         ReportSettings(neural_budgets=(0,))
+
+
+def test_the_neural_budget_ledger_keeps_what_kept_work_cost(tmp_path):
+    """A piece of kept work reports the seconds it took when it was made, across reruns;
+    one made before the ledger existed reports NaN (unknown), never 0."""
+    from compare.neural_budget import _Ledger
+
+    a = _Ledger(tmp_path / "cost.json")
+    assert np.isnan(a.seconds("denoiser"))
+    a.record("denoiser", 111.0)
+    b = _Ledger(tmp_path / "cost.json")
+    assert b.seconds("denoiser") == 111.0 and np.isnan(b.seconds("sample k10"))
+    (tmp_path / "cost.json").write_text("{not json")
+    assert np.isnan(_Ledger(tmp_path / "cost.json").seconds("denoiser"))
