@@ -23,7 +23,8 @@ DESCRIPTION = "compare: the command line of the comparison (compare report, comp
 FLAGS = {"sources": "--source", "test": "--test", "measured": "--measured", "budgets": "--budgets",
          "seeds": "--seeds", "steps": "--steps", "iou": "--iou", "n_boot": "--bootstrap",
          "input_normalisation": "--normalise", "span_db": "--span-db", "neural_budgets": "--neural-budgets",
-         "neural_iterations": "--neural-iterations", "neural_checkpoint": "--neural-checkpoint"}
+         "neural_iterations": "--neural-iterations", "neural_checkpoint": "--neural-checkpoint",
+         "neural_noise": "--neural-noise"}
 
 
 def in_flag_terms(message: str) -> str:
@@ -90,6 +91,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fine-tuning iterations per neural budget (default 1000; --quick 3)")
     r.add_argument("--neural-checkpoint", help="the simulator-pretrained checkpoint fine-tuned for --neural-budgets "
                    "(default: the shipped one)")
+    # the choices are compare.report.NEURAL_NOISES (not imported here: the parser stays light; tested)
+    r.add_argument("--neural-noise", choices=("object-free", "simulated"), default="object-free",
+                   help="the noise step of --neural-budgets: the k sequences' own object-free bins (default, the "
+                        "paper's) or the simulator's empty maps (as the report's neural set)")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)
@@ -151,7 +156,8 @@ def _report(args) -> int:
                         input_normalisation=args.normalise, span_db=span_db,
                         neural_budgets=_budgets(args.neural_budgets, "--neural-budgets") if args.neural_budgets else (),
                         neural_iterations=(3 if quick else 1000) if args.neural_iterations is None
-                        else args.neural_iterations, neural_checkpoint=args.neural_checkpoint)
+                        else args.neural_iterations, neural_checkpoint=args.neural_checkpoint,
+                        neural_noise=args.neural_noise)
     notes = []
     if sources:
         test = _named(args.test, "--test")

@@ -14,7 +14,8 @@ hidden, as if measured):
    for ``neural_iterations`` iterations;
 4. as many sequences as the synthetic sources have are sampled from it, their boxes drawn
    from the k sequences' box sizes, their noise from the k sequences' own object-free bins
-   (one sequence's bins per generated sequence);
+   (one sequence's bins per generated sequence; ``neural_noise="simulated"``: the
+   simulator's empty maps, as the report's neural set);
 5. a detector is trained on those (every seed) and tested on the held-out part, beside
    "reference x k".
 
@@ -148,7 +149,7 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
         Its training part (budget k: the first k of `budget_order`).
     st : compare.report.ReportSettings
         ``neural_budgets``, ``neural_iterations``, ``neural_checkpoint``,
-        ``neural_sequences``, ``neural_denoiser_source``, ``device``, ``quick``.
+        ``neural_sequences``, ``neural_denoiser_source``, ``neural_noise``, ``device``, ``quick``.
     log : callable
 
     Returns
@@ -167,7 +168,8 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
     work.mkdir(parents=True, exist_ok=True)
     pretrained = Path(st.neural_checkpoint) if st.neural_checkpoint else default_checkpoint()
     base = load_config(pretrained)
-    cost: dict = {"checkpoint": str(pretrained), "iterations": st.neural_iterations, "budgets": {}}
+    cost: dict = {"checkpoint": str(pretrained), "iterations": st.neural_iterations, "noise": st.neural_noise,
+                  "budgets": {}}
     made = _Ledger(work / "cost.json")
     # the denoiser that makes every budget's targets, trained once on simulated pairs
     den_src = denoiser_source(srcs, st.neural_denoiser_source)
@@ -203,15 +205,19 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
             Trainer([], run, settings, resume=done, init=None if done else pretrained, measured=[measured],
                     denoiser=den, log=lambda *_: None).run()
         tuned = time.perf_counter() - t0
-        neural = kdir / "neural.h5"
+        # the k sequences' own object-free bins (one sequence's per generated sequence), or
+        # the simulator's empty maps: each kept in its own file
+        own = st.neural_noise == "object-free"
+        neural = kdir / ("neural.h5" if own else f"neural-{st.neural_noise}.h5")
+        piece = f"sample k{k}" + ("" if own else f" {st.neural_noise}")
         if not neural.exists():
             t0 = time.perf_counter()
-            sample(run / "checkpoint", n_sample, neural, noise=f"object-free:{measured}", noise_per="sequence",
-                   seed=k, device=st.device, log=lambda *_: None)
-            made.record(f"sample k{k}", time.perf_counter() - t0)
+            sample(run / "checkpoint", n_sample, neural, noise=f"object-free:{measured}" if own else "simulated",
+                   noise_per="sequence" if own else "set", seed=k, device=st.device, log=lambda *_: None)
+            made.record(piece, time.perf_counter() - t0)
         cfg = load_config(run / "checkpoint")
         cost["budgets"][k] = {"fine_tune_seconds": float(cfg["train_seconds"]), "wall_seconds": tuned,
-                              "sample_seconds": made.seconds(f"sample k{k}"), "sequences": n_sample,
+                              "sample_seconds": made.seconds(piece), "sequences": n_sample,
                               "iterations": int(cfg["iteration"])}
         src = load_source(f"neural from {k}", neural)
         jobs.append((f"neural from {k}", src, None, {"neural_budget": k, "source": source_identity(neural)}))

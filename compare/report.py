@@ -51,6 +51,8 @@ from .sources import ReportError, Source, check_compatible, load_source, source_
 
 DEFAULT_BUDGETS = (10, 20, 40, 80, 100, 200, 400, 1000)
 """Training budgets of the test source (sequences) when none are given: some of Table III's."""
+NEURAL_NOISES = ("object-free", "simulated")
+"""The noise steps of "neural from k" (`ReportSettings.neural_noise`)."""
 PAPER = {"synthetic_only_detection_rate": 0.952, "real_4008_detection_rate": 0.965, "denoised_psnr_db": 28.35,
          "noisy_psnr_db": 6.57, "budget_curve": {10: .860, 20: .875, 40: .884, 80: .853, 100: .921, 150: .924,
                                                  200: .916, 250: .913, 300: .915, 400: .946, 500: .950, 800: .945,
@@ -121,6 +123,10 @@ class ReportSettings:
     neural_denoiser_source : str, optional
         The source whose (noisy, clean) pairs train the targets' denoiser (default
         ``fast-streets``, else the first simulated source with clean maps).
+    neural_noise : {"object-free", "simulated"}
+        The noise step of "neural from k": the k sequences' own object-free bins (the
+        paper's, noise of the set learnt from) or the simulator's empty maps of the
+        fine-tuned checkpoint's radar (as the report's neural set).
 
     Raises
     ------
@@ -155,6 +161,7 @@ class ReportSettings:
     neural_checkpoint: str | None = None
     neural_sequences: int | None = None
     neural_denoiser_source: str | None = None
+    neural_noise: str = "object-free"
 
     def __post_init__(self):
         if not self.budgets or any(isinstance(b, bool) or not isinstance(b, int) or b < 1 for b in self.budgets):
@@ -179,6 +186,8 @@ class ReportSettings:
         if isinstance(self.neural_iterations, bool) or not isinstance(self.neural_iterations, int) \
                 or self.neural_iterations < 1:
             raise ReportError(f"neural_iterations must be an integer >= 1, got {self.neural_iterations!r}")
+        if self.neural_noise not in NEURAL_NOISES:
+            raise ReportError(f"neural_noise must be one of {', '.join(NEURAL_NOISES)}, got {self.neural_noise!r}")
         if self.neural_sequences is not None and (not isinstance(self.neural_sequences, int)
                                                   or self.neural_sequences < 1):
             raise ReportError(f"neural_sequences must be an integer >= 1, got {self.neural_sequences!r}")
@@ -1167,6 +1176,8 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
                  f"{secs(c['sample_seconds'])} sampling {c['sequences']} sequences)" for k, c in nb["budgets"].items()]
         made = [nb["denoiser"]["seconds"], *(c["fine_tune_seconds"] + c["sample_seconds"]
                                              for c in nb["budgets"].values())]
+        noise_said = ("noise from the simulator's empty maps" if nb.get("noise") == "simulated"
+                      else "noise from their own object-free bins")
         this_run = f"{nb['seconds'] / 60:.1f} min"
         total = (f"{sum(made) / 60:.1f} min in all (this run: {this_run})" if all(map(math.isfinite, made))
                  else f"this run {this_run} (part of the kept work made before its cost was recorded)")
@@ -1175,7 +1186,7 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
                        f"the same k sequences as \"{t['name']} x k\", their clean maps hidden (its targets made by "
                        f"the 3-CAE denoiser trained on {nb['denoiser']['source']}'s pairs, "
                        f"{secs(nb['denoiser']['seconds'])}), sampled with boxes of those k sequences' sizes and "
-                       f"noise from their own object-free bins, and a detector trained on the samples. Cost per "
+                       f"{noise_said}, and a detector trained on the samples. Cost per "
                        f"budget: " + "; ".join(parts) + f"; {total}."))
     # cost
     rows = []

@@ -635,6 +635,37 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
         ReportSettings(neural_budgets=(0,))
 
 
+def test_neural_from_k_can_take_the_simulators_noise(quick_report, tmp_path):
+    """--neural-noise simulated: the kept fine-tune and denoiser are reused, the samples
+    (a file of their own beside the object-free ones) carry the simulator's empty maps,
+    not the k sequences' bins; the CLI's choices are the library's."""
+    from compare.neural_budget import neural_budget_jobs
+    from compare.report import NEURAL_NOISES
+    from compare.sources import load_source, split_sequences
+
+    work = tmp_path / "neural_budget"
+    shutil.copytree(quick_report / "neural_budget", work)
+    data = quick_report / "data"
+    srcs = {n: load_source(n, data / f"{n}.h5") for n in ("fast", "chirp")}
+    tst = load_source("reference", data / "reference.zarr")
+    train_idx, _ = split_sequences(tst.n_sequences, 0.2, seed=0, groups=tst.places)
+    st = ReportSettings(quick=True, budgets=(2,), neural_budgets=(2,), neural_iterations=3, neural_noise="simulated",
+                        neural_sequences=2)
+    jobs, cost = neural_budget_jobs(tmp_path, srcs, tst, tst.subset(train_idx), st, log=lambda *_: None)
+    assert cost["noise"] == "simulated" and cost["budgets"][2]["iterations"] == 3
+    assert (work / "k2" / "neural-simulated.h5").is_file() and (work / "k2" / "neural.h5").is_file()
+    with fs.open_dataset(work / "k2" / "neural-simulated.h5") as ds:
+        assert ds.n_sequences == 2 and ds.rd_clean_db is not None
+    made = json.loads((work / "cost.json").read_text())
+    assert made["sample k2 simulated"] == cost["budgets"][2]["sample_seconds"] > 0
+    assert cost["denoiser"]["seconds"] == made["denoiser"]  # reused, its recorded cost
+    choices = next(a.choices for a in cli.build_parser()._subparsers._group_actions[0].choices["report"]._actions
+                   if a.dest == "neural_noise")
+    assert tuple(choices) == NEURAL_NOISES
+    with pytest.raises(ReportError, match="neural_noise must be one of object-free, simulated"):
+        ReportSettings(neural_noise="street")
+
+
 def test_the_neural_budget_ledger_keeps_what_kept_work_cost(tmp_path):
     """A piece of kept work reports the seconds it took when it was made, across reruns;
     one made before the ledger existed reports NaN (unknown), never 0."""
