@@ -51,6 +51,14 @@ max-pooled over 4 x 4 bins, weighted like it: a blurred object (the L1's median 
 an uncertain peak position) is as bright as the true one within a 4 x 4 window, so
 this term asks for the peak level without asking for its bin.
 
+``level_weight`` (beyond the paper) adds the 1-D Wasserstein distance between the
+levels of the generated and the true bins inside each class's boxes (dilated by
+``LEVEL_DILATE`` bins, the evaluation's margin): both sets of levels sorted and compared
+rank by rank, weighted like the L1. It is blind to where in the box a level is drawn,
+so it asks for the object's peak level and for as many bright bins as the simulator's
+(an extent) where the L1, uncertain of a peak's bin, settles for its median: blurred,
+faint objects.
+
 Each iteration takes one discriminator step, one generator step and (``paper``) one
 predictor step, on batches whose frames and augmentations are drawn from
 ``np.random.default_rng([seed, iteration])``: a resumed run draws what an
@@ -83,6 +91,9 @@ ARCHITECTURES = ("paper", "frames", "sequence")
 frame from its own boxes; ``sequence``: one generator of the five frames (module docstring)."""
 PEAK_POOL = 4
 """Bins (each axis) of the max-pooling window of the ``peak_weight`` term."""
+LEVEL_DILATE = 2
+"""Bins (each side) by which the boxes are grown for the ``level_weight`` term (as
+`neural_gen.metrics.DILATE_BINS`)."""
 RECIPES = ("paper", "paired")
 """Training recipes: ``paper`` (the paper's vanilla GAN) and ``paired`` (a conditional GAN with
 L1; see the module docstring)."""
@@ -140,6 +151,10 @@ class TrainSettings:
     peak_weight : float
         Weight, relative to ``l1_weight``, of the L1 between 4 x 4 max-pooled maps
         (``paired``; 0: none, the 0.7 recipe).
+    level_weight : float
+        Weight, relative to ``l1_weight``, of the 1-D Wasserstein distance between the
+        generated and true levels inside each class's dilated boxes (``paired``; 0: none;
+        module docstring).
     extra : dict
         Free-form notes stored with the settings.
     """
@@ -176,6 +191,7 @@ class TrainSettings:
     predictor_on_generated: float = 0.0
     architecture: str = "paper"
     peak_weight: float = 0.0
+    level_weight: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -206,9 +222,57 @@ class TrainSettings:
         if self.architecture != "paper" and (self.train != "all" or p > 0):
             raise ValueError(f"train: the {self.architecture} architecture has no predictor to train alone or on "
                              "generated frames (train 'all', predictor_on_generated 0)")
-        w = self.peak_weight
-        if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
-            raise ValueError(f"peak_weight must be a finite number >= 0, got {w!r}")
+        for name in ("peak_weight", "level_weight"):
+            w = getattr(self, name)
+            if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
+
+
+def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, conditioning: str,
+                   foreground_weight: float = 0.0) -> torch.Tensor:
+    """The 1-D Wasserstein distance between generated and true levels inside the boxes.
+
+    For every map and every class channel (``class`` conditioning; the one box channel
+    for ``paper``), the bins of the boxes dilated by `LEVEL_DILATE` are taken from both
+    maps, each set sorted, and the sorted levels compared rank by rank (mean absolute
+    difference: the W1 distance of the two empirical distributions). Ranks where either
+    level is above the floor weigh ``1 + foreground_weight`` (as the paired L1's bins).
+
+    Parameters
+    ----------
+    fake, real : Tensor, shape (B, F, D, R)
+        Generated and true maps in [-1, 1] (F frames: 1, or 5 for ``sequence``).
+    cond : Tensor, shape (B, F * C, D, R)
+        Their box maps (C channels a frame).
+    conditioning : {"paper", "class"}
+    foreground_weight : float
+
+    Returns
+    -------
+    Tensor
+        A scalar: the weighted mean over the ranks of every (map, frame, class) with a
+        box; 0 when no map has one.
+    """
+    b, f = fake.shape[:2]
+    c = cond.shape[1] // f
+    boxes = cond.reshape(b, f, c, *cond.shape[2:])
+    inside = (boxes < 0.5) if conditioning == "paper" else (boxes != 0)
+    k = 2 * LEVEL_DILATE + 1
+    grown = nn.functional.max_pool2d(inside.float().reshape(b * f * c, 1, *cond.shape[2:]), k, stride=1,
+                                     padding=LEVEL_DILATE).reshape(inside.shape) > 0
+    total, weight = fake.new_zeros(()), fake.new_zeros(())
+    for i in range(b):
+        for j in range(f):
+            for ch in range(c):
+                m = grown[i, j, ch]
+                if not bool(m.any()):
+                    continue
+                vf, _ = torch.sort(fake[i, j][m])
+                vr, _ = torch.sort(real[i, j][m])
+                w = 1.0 + foreground_weight * ((vr > -1.0) | (vf.detach() > -1.0 + 2.0 * DRAWN)).float()
+                total = total + torch.sum(w * torch.abs(vf - vr))
+                weight = weight + torch.sum(w)
+    return total / weight if float(weight) > 0 else total
 
 
 def pick_device(device: str) -> torch.device:
@@ -444,6 +508,8 @@ class Trainer:
             w_p = 1.0 + fg * ((pr > -1.0) | (pf.detach() > -1.0 + 2.0 * DRAWN)).float() if fg else 1.0
             loss_l1 = loss_l1 + self.s.peak_weight * torch.mean(w_p * torch.abs(pf - pr)) / (
                 torch.mean(w_p) if fg else 1.0)
+        if paired and self.s.level_weight:
+            loss_l1 = loss_l1 + self.s.level_weight * level_distance(fake, real, cond, self.s.conditioning, fg)
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.D.requires_grad_(True)

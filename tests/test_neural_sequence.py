@@ -4,6 +4,8 @@ frame's box map), the peak term, and what sampling and the cross-check give it. 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import require_module
@@ -166,6 +168,51 @@ def test_the_peak_term_enters_the_generators_loss(tiny, tmp_path):
                     log=lambda *_: None) for w in (0.0, 1.0)]
     (d0, _, l0, _), (d1, _, l1, _) = (r.step() for r in runs)
     assert d0 == d1 and l1 > l0
+
+
+def test_the_level_term_is_blind_to_where_in_the_box_a_level_is_drawn():
+    """The level term compares the sorted levels inside each class's dilated boxes (a 1-D
+    Wasserstein distance): an object drawn elsewhere in its box costs nothing, one drawn
+    fainter costs its level difference over the box's bins, one drawn outside the dilated
+    box (or in the other class's channel) is missed inside it; a known answer."""
+    from neural_gen.train import LEVEL_DILATE, level_distance
+
+    cond = torch.zeros(1, 2, 16, 16)
+    cond[0, 1, 4:8, 4:8] = 1.0  # one cyclist box (channel 1), rows/cols 4..7
+    real = -torch.ones(1, 1, 16, 16)
+    real[0, 0, 5, 5] = 1.0
+    moved = -torch.ones(1, 1, 16, 16)
+    moved[0, 0, 7, 4] = 1.0
+    assert float(level_distance(moved, real, cond, "class")) == 0.0
+    assert float(torch.abs(moved - real).sum()) == 4.0  # the L1 pays twice for the bin
+    faint = real.clone()
+    faint[0, 0, 5, 5] = 0.0
+    n_bins = (4 + 2 * LEVEL_DILATE) ** 2  # the 4 x 4 box grown by 2 bins each side
+    assert math.isclose(float(level_distance(faint, real, cond, "class")), 1.0 / n_bins, rel_tol=1e-6)
+    # weighted like the L1: the rank that holds the object weighs 1 + fg
+    fg = 20.0
+    assert math.isclose(float(level_distance(faint, real, cond, "class", fg)), (1 + fg) / (n_bins + fg),
+                        rel_tol=1e-6)
+    outside = -torch.ones(1, 1, 16, 16)
+    outside[0, 0, 14, 14] = 1.0
+    assert math.isclose(float(level_distance(outside, real, cond, "class")), 2.0 / n_bins, rel_tol=1e-6)
+    # the paper's one-channel box map: boxes are its 0s on a white 1
+    paper = torch.ones(1, 1, 16, 16)
+    paper[0, 0, 4:8, 4:8] = 0.0
+    assert float(level_distance(moved, real, paper, "paper")) == 0.0
+    assert float(level_distance(real, real, torch.zeros(1, 2, 16, 16), "class")) == 0.0  # no box: no cost
+
+
+def test_the_level_term_enters_the_generators_loss(tiny, tmp_path, capsys):
+    """Same data and seed, level weight 0 and 1: the first discriminator loss is the same,
+    the generator's L1 terms larger by the level term; a negative weight is refused."""
+    runs = [Trainer([tiny], tmp_path / f"q{w}", TrainSettings(iterations=1, level_weight=w, **SMALL),
+                    log=lambda *_: None) for w in (0.0, 1.0)]
+    (d0, _, l0, _), (d1, _, l1, _) = (r.step() for r in runs)
+    assert d0 == d1 and l1 > l0
+    assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--level-weight", "-1",
+                     "--iterations", "1"]) == 2
+    assert "--level-weight must be a finite number >= 0" in capsys.readouterr().err
 
 
 def test_a_sequence_checkpoint_samples_with_a_datasets_boxes_of_every_frame(checkpoint, tiny, tmp_path):
