@@ -199,7 +199,8 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
                                  preview_every=10**9, device=st.device,
                                  l1_weight=base["settings"].get("l1_weight", 100.0),
                                  peak_weight=base["settings"].get("peak_weight", 0.0),
-                                 level_weight=base["settings"].get("level_weight", 0.0))
+                                 level_weight=base["settings"].get("level_weight", 0.0),
+                                 profile_weight=base["settings"].get("profile_weight", 0.0))
         done = (run / "checkpoint" / "config.json").is_file()
         if not done or load_config(run / "checkpoint")["iteration"] < st.neural_iterations:
             log(f"neural from {k}: fine-tuning {pretrained.name} on {k} sequences ({st.neural_iterations} iterations)")

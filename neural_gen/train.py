@@ -57,7 +57,9 @@ levels of the generated and the true bins inside each class's boxes (dilated by
 rank by rank, weighted like the L1. It is blind to where in the box a level is drawn,
 so it asks for the object's peak level and for as many bright bins as the simulator's
 (an extent) where the L1, uncertain of a peak's bin, settles for its median: blurred,
-faint objects.
+faint objects. ``profile_weight`` adds the same distance between the boxes' Doppler and
+range profiles (each row's and column's strongest bin): how many Doppler rows an
+object lights (a cyclist's spokes) and how many range columns, wherever they lie.
 
 Each iteration takes one discriminator step, one generator step and (``paper``) one
 predictor step, on batches whose frames and augmentations are drawn from
@@ -155,6 +157,10 @@ class TrainSettings:
         Weight, relative to ``l1_weight``, of the 1-D Wasserstein distance between the
         generated and true levels inside each class's dilated boxes (``paired``; 0: none;
         module docstring).
+    profile_weight : float
+        Weight, relative to ``l1_weight``, of the same distance between the generated and
+        true Doppler and range profiles inside each class's dilated boxes (each row's and
+        column's strongest bin; ``paired``; 0: none).
     extra : dict
         Free-form notes stored with the settings.
     """
@@ -192,6 +198,7 @@ class TrainSettings:
     architecture: str = "paper"
     peak_weight: float = 0.0
     level_weight: float = 0.0
+    profile_weight: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -222,21 +229,27 @@ class TrainSettings:
         if self.architecture != "paper" and (self.train != "all" or p > 0):
             raise ValueError(f"train: the {self.architecture} architecture has no predictor to train alone or on "
                              "generated frames (train 'all', predictor_on_generated 0)")
-        for name in ("peak_weight", "level_weight"):
+        for name in ("peak_weight", "level_weight", "profile_weight"):
             w = getattr(self, name)
             if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
 
 
 def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, conditioning: str,
-                   foreground_weight: float = 0.0) -> torch.Tensor:
+                   foreground_weight: float = 0.0, of: str = "bins") -> torch.Tensor:
     """The 1-D Wasserstein distance between generated and true levels inside the boxes.
 
     For every map and every class channel (``class`` conditioning; the one box channel
-    for ``paper``), the bins of the boxes dilated by `LEVEL_DILATE` are taken from both
-    maps, each set sorted, and the sorted levels compared rank by rank (mean absolute
-    difference: the W1 distance of the two empirical distributions). Ranks where either
-    level is above the floor weigh ``1 + foreground_weight`` (as the paired L1's bins).
+    for ``paper``), the levels inside the boxes dilated by `LEVEL_DILATE` are taken from
+    both maps, each set sorted, and the sorted levels compared rank by rank (mean
+    absolute difference: the W1 distance of the two empirical distributions). Ranks
+    where either level is above the floor weigh ``1 + foreground_weight`` (as the paired
+    L1's bins). The levels are, with ``of``:
+
+    * ``"bins"``: every bin's (the peak level and how many bins are bright);
+    * ``"profiles"``: each Doppler row's strongest bin and each range column's (the
+      object's Doppler and range profiles: how many rows and columns hold it, its
+      micro-Doppler spread and its range extent, wherever in the box they lie).
 
     Parameters
     ----------
@@ -246,6 +259,7 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
         Their box maps (C channels a frame).
     conditioning : {"paper", "class"}
     foreground_weight : float
+    of : {"bins", "profiles"}
 
     Returns
     -------
@@ -253,6 +267,8 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
         A scalar: the weighted mean over the ranks of every (map, frame, class) with a
         box; 0 when no map has one.
     """
+    if of not in ("bins", "profiles"):
+        raise ValueError(f"of must be 'bins' or 'profiles', got {of!r}")
     b, f = fake.shape[:2]
     c = cond.shape[1] // f
     boxes = cond.reshape(b, f, c, *cond.shape[2:])
@@ -267,11 +283,18 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
                 m = grown[i, j, ch]
                 if not bool(m.any()):
                     continue
-                vf, _ = torch.sort(fake[i, j][m])
-                vr, _ = torch.sort(real[i, j][m])
-                w = 1.0 + foreground_weight * ((vr > -1.0) | (vf.detach() > -1.0 + 2.0 * DRAWN)).float()
-                total = total + torch.sum(w * torch.abs(vf - vr))
-                weight = weight + torch.sum(w)
+                if of == "bins":
+                    pairs = [(fake[i, j][m], real[i, j][m])]
+                else:  # the strongest bin of each row (Doppler profile) and column (range profile)
+                    gf, gr = (torch.where(m, x[i, j], torch.full_like(x[i, j], -1.0)) for x in (fake, real))
+                    rows, cols = m.any(dim=1), m.any(dim=0)
+                    pairs = [(gf.amax(dim=1)[rows], gr.amax(dim=1)[rows]), (gf.amax(dim=0)[cols], gr.amax(dim=0)[cols])]
+                for lf, lr in pairs:
+                    vf, _ = torch.sort(lf)
+                    vr, _ = torch.sort(lr)
+                    w = 1.0 + foreground_weight * ((vr > -1.0) | (vf.detach() > -1.0 + 2.0 * DRAWN)).float()
+                    total = total + torch.sum(w * torch.abs(vf - vr))
+                    weight = weight + torch.sum(w)
     return total / weight if float(weight) > 0 else total
 
 
@@ -510,6 +533,9 @@ class Trainer:
                 torch.mean(w_p) if fg else 1.0)
         if paired and self.s.level_weight:
             loss_l1 = loss_l1 + self.s.level_weight * level_distance(fake, real, cond, self.s.conditioning, fg)
+        if paired and self.s.profile_weight:
+            loss_l1 = loss_l1 + self.s.profile_weight * level_distance(fake, real, cond, self.s.conditioning, fg,
+                                                                       of="profiles")
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.D.requires_grad_(True)

@@ -203,16 +203,41 @@ def test_the_level_term_is_blind_to_where_in_the_box_a_level_is_drawn():
     assert float(level_distance(real, real, torch.zeros(1, 2, 16, 16), "class")) == 0.0  # no box: no cost
 
 
+def test_the_profile_term_counts_the_rows_and_columns_an_object_lights():
+    """of="profiles": the sorted strongest bin of every Doppler row and range column of the
+    dilated box. An object lighting 4 rows of one column against one drawn in 1 row of
+    another column: 3 row ranks differ by 2, the column profiles agree; a known answer."""
+    from neural_gen.train import level_distance
+
+    cond = torch.zeros(1, 2, 16, 16)
+    cond[0, 1, 4:8, 4:8] = 1.0  # grown by 2 bins: rows and columns 2..9
+    real = -torch.ones(1, 1, 16, 16)
+    real[0, 0, 4:8, 5] = 1.0
+    narrow = -torch.ones(1, 1, 16, 16)
+    narrow[0, 0, 6, 3] = 1.0
+    assert float(level_distance(real, real, cond, "class", of="profiles")) == 0.0
+    assert math.isclose(float(level_distance(narrow, real, cond, "class", of="profiles")), 3 * 2 / (8 + 8),
+                        rel_tol=1e-6)
+    # the bins' distance sees the same 3 missing bright bins among 64
+    assert math.isclose(float(level_distance(narrow, real, cond, "class")), 3 * 2 / 64, rel_tol=1e-6)
+    with pytest.raises(ValueError, match="of must be 'bins' or 'profiles'"):
+        level_distance(real, real, cond, "class", of="rows")
+
+
 def test_the_level_term_enters_the_generators_loss(tiny, tmp_path, capsys):
-    """Same data and seed, level weight 0 and 1: the first discriminator loss is the same,
-    the generator's L1 terms larger by the level term; a negative weight is refused."""
-    runs = [Trainer([tiny], tmp_path / f"q{w}", TrainSettings(iterations=1, level_weight=w, **SMALL),
-                    log=lambda *_: None) for w in (0.0, 1.0)]
-    (d0, _, l0, _), (d1, _, l1, _) = (r.step() for r in runs)
-    assert d0 == d1 and l1 > l0
+    """Same data and seed, level and profile weights 0 or 1: the first discriminator loss
+    is the same, the generator's L1 terms larger by each term; a negative weight is refused."""
+    runs = [Trainer([tiny], tmp_path / f"q{i}", TrainSettings(iterations=1, level_weight=lw, profile_weight=pw,
+                                                            **SMALL), log=lambda *_: None)
+            for i, (lw, pw) in enumerate([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)])]
+    (d0, _, l0, _), (d1, _, l1, _), (d2, _, l2, _) = (r.step() for r in runs)
+    assert d0 == d1 == d2 and l2 > l1 > l0
     assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--level-weight", "-1",
                      "--iterations", "1"]) == 2
     assert "--level-weight must be a finite number >= 0" in capsys.readouterr().err
+    assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--profile-weight", "nan",
+                     "--iterations", "1"]) == 2
+    assert "--profile-weight must be a finite number >= 0" in capsys.readouterr().err
 
 
 def test_a_sequence_checkpoint_samples_with_a_datasets_boxes_of_every_frame(checkpoint, tiny, tmp_path):
