@@ -610,7 +610,7 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
     its targets made by the denoiser trained on a simulated source's pairs (fast's here);
     its samples train a detector whose row and paired difference with "reference x k" are
     in the report, with the cost."""
-    from neural_gen.checkpoint import load_config
+    from neural_gen.checkpoint import default_checkpoint, load_config
 
     res = json.loads((quick_report / "results.json").read_text())
     det = res["detection"]["neural from 2"]
@@ -620,7 +620,7 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
         assert m.rd_clean_db is None and m.n_sequences == 2
     cfg = load_config(k2 / "run" / "checkpoint")
     assert cfg["measured"] == ["measured.h5"] and cfg["iteration"] == 3 and cfg["architecture"] == "frames"
-    assert cfg["init"]["iterations"] == 8338  # the shipped checkpoint's chain
+    assert cfg["init"]["iterations"] == load_config(default_checkpoint())["total_iterations"]  # the shipped chain
     nb = res["neural_budget"]
     assert nb["denoiser"]["source"] == "fast" and nb["budgets"]["2"]["iterations"] == 3
     # the seconds each kept piece took are recorded when it is made, for a rerun to report
