@@ -162,7 +162,7 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
     from neural_gen.checkpoint import default_checkpoint, load_config
     from neural_gen.denoiser import DenoiserSettings, train_on_dataset
     from neural_gen.sample import sample
-    from neural_gen.train import Trainer, TrainSettings
+    from neural_gen.train import LOSS_WEIGHTS, Trainer, TrainSettings
 
     work = out / "neural_budget"
     work.mkdir(parents=True, exist_ok=True)
@@ -197,10 +197,8 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
                                  frames_out=base["frames_out"], iterations=st.neural_iterations, seed=k,
                                  checkpoint_every=max(1, min(500, st.neural_iterations)),
                                  preview_every=10**9, device=st.device,
-                                 l1_weight=base["settings"].get("l1_weight", 100.0),
-                                 peak_weight=base["settings"].get("peak_weight", 0.0),
-                                 level_weight=base["settings"].get("level_weight", 0.0),
-                                 profile_weight=base["settings"].get("profile_weight", 0.0))
+                                 # the pretrained recipe's loss weights (absent: the defaults)
+                                 **{w: base["settings"][w] for w in LOSS_WEIGHTS if w in base["settings"]})
         done = (run / "checkpoint" / "config.json").is_file()
         if not done or load_config(run / "checkpoint")["iteration"] < st.neural_iterations:
             log(f"neural from {k}: fine-tuning {pretrained.name} on {k} sequences ({st.neural_iterations} iterations)")

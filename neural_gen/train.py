@@ -96,6 +96,9 @@ PEAK_POOL = 4
 LEVEL_DILATE = 2
 """Bins (each side) by which the boxes are grown for the ``level_weight`` term (as
 `neural_gen.metrics.DILATE_BINS`)."""
+LOSS_WEIGHTS = ("l1_weight", "peak_weight", "level_weight", "profile_weight")
+"""The `TrainSettings` fields that weigh the generator's loss terms: what a fine-tune of a
+checkpoint keeps of its recipe (``compare.neural_budget``)."""
 RECIPES = ("paper", "paired")
 """Training recipes: ``paper`` (the paper's vanilla GAN) and ``paired`` (a conditional GAN with
 L1; see the module docstring)."""
