@@ -3,6 +3,7 @@
     fmcw-sim render-dataset scenes/paper_dataset.yaml -o out/sim40.h5 --n-sequences 40
     python benchmarks/train_step.py --data out/sim40.h5 [--recipe paired] [--width 0.5] [--batch 16]
         [--architecture paper|frames|sequence] [--peak-weight W] [--level-weight W] [--profile-weight W]
+        [--extent-weight W]
         [--steps 12] [--profile]
 
 One iteration is a discriminator step, a generator step and (the paper's architecture)
@@ -36,6 +37,7 @@ def main() -> None:
     ap.add_argument("--peak-weight", type=float, default=0.0)
     ap.add_argument("--level-weight", type=float, default=0.0)
     ap.add_argument("--profile-weight", type=float, default=0.0)
+    ap.add_argument("--extent-weight", type=float, default=0.0)
     ap.add_argument("--steps", type=int, default=12)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--profile", action="store_true")
@@ -43,7 +45,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         s = TrainSettings(recipe=args.recipe, width=args.width, batch=args.batch, seed=0, iterations=10**6,
                           device=args.device, architecture=args.architecture, peak_weight=args.peak_weight,
-                          level_weight=args.level_weight, profile_weight=args.profile_weight)
+                          level_weight=args.level_weight, profile_weight=args.profile_weight,
+                          extent_weight=args.extent_weight)
         tr = Trainer([args.data], f"{tmp}/run", s, log=lambda *_: None)
         times = []
         for _ in range(args.steps):

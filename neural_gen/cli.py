@@ -35,7 +35,8 @@ FLAGS = {
               "foreground_weight": "--foreground-weight", "l1_weight": "--l1-weight", "train": "--train",
               "predictor_on_generated": "--predictor-on-generated", "seed": "--seed",
               "architecture": "--architecture", "peak_weight": "--peak-weight", "level_weight": "--level-weight",
-              "profile_weight": "--profile-weight", "measured": "--measured", "denoiser": "--denoiser"},
+              "profile_weight": "--profile-weight",
+              "extent_weight": "--extent-weight", "measured": "--measured", "denoiser": "--denoiser"},
     "sample": {"checkpoint": "--checkpoint", "n": "--n", "out": "-o", "boxes": "--boxes", "noise": "--noise",
                "batch": "--batch", "noise_per": "--noise-per", "noise_draws": "--noise-draws"},
     "train-denoiser": {"paths": "--data", "data": "--data", "out": "-o"},
@@ -71,7 +72,7 @@ def _train(args) -> int:
                              l1_weight=args.l1_weight, train=args.train,
                              predictor_on_generated=args.predictor_on_generated, architecture=args.architecture,
                              peak_weight=args.peak_weight, level_weight=args.level_weight,
-                             profile_weight=args.profile_weight)
+                             profile_weight=args.profile_weight, extent_weight=args.extent_weight)
     trainer = Trainer(args.data or [], args.out, settings, resume=args.resume, init=args.init,
                       measured=args.measured or [], denoiser=args.denoiser, log=print)
     every = max(1, settings.iterations // 50)
@@ -169,6 +170,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--profile-weight", type=float, default=0.0,
                    help="weight, relative to --l1-weight, of the same distance between the generated and true "
                         "Doppler and range profiles inside each class's boxes (paired; default 0)")
+    t.add_argument("--extent-weight", type=float, default=0.0,
+                   help="weight, relative to --l1-weight, of the relative difference between the generated and true "
+                        "extents (Doppler rows, range columns within 20 dB of each box's peak, counted softly; "
+                        "paired; default 0)")
     t.add_argument("--time-limit-min", type=float, default=None,
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)

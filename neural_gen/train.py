@@ -60,6 +60,12 @@ so it asks for the object's peak level and for as many bright bins as the simula
 faint objects. ``profile_weight`` adds the same distance between the boxes' Doppler and
 range profiles (each row's and column's strongest bin): how many Doppler rows an
 object lights (a cyclist's spokes) and how many range columns, wherever they lie.
+``extent_weight`` adds the relative difference of the objects' extents as the evaluation
+counts them (Doppler rows and range columns of the dilated box holding a bin within
+`neural_gen.metrics.EXTENT_DB` of the box's peak), each row and column counted softly (a
+logistic of its strongest bin's level below the peak, ``EXTENT_SOFTNESS_DB`` wide): where
+the profile term weighs every row's level alike, this one asks for the rows near the
+20 dB line that decide whether a cyclist's spokes count, relative to its own peak.
 
 Each iteration takes one discriminator step, one generator step and (``paper``) one
 predictor step, on batches whose frames and augmentations are drawn from
@@ -86,6 +92,7 @@ from .checkpoint import (FORMAT, FORMAT_VERSION, CheckpointError, chain_totals, 
                          load_weights, save_checkpoint)
 from .conditioning import n_channels
 from .data import DataError, GeneratorPairs, MapSource, PredictorSequences, SequencePairs
+from .metrics import EXTENT_DB
 from .networks import Discriminator, Generator, Predictor
 
 ARCHITECTURES = ("paper", "frames", "sequence")
@@ -96,7 +103,10 @@ PEAK_POOL = 4
 LEVEL_DILATE = 2
 """Bins (each side) by which the boxes are grown for the ``level_weight`` term (as
 `neural_gen.metrics.DILATE_BINS`)."""
-LOSS_WEIGHTS = ("l1_weight", "peak_weight", "level_weight", "profile_weight")
+EXTENT_SOFTNESS_DB = 3.0
+"""Width (dB) of the logistic that counts a row or column into an object's extent for the
+``extent_weight`` term: a row 3 dB over the line counts 0.73, 3 dB under 0.27."""
+LOSS_WEIGHTS = ("l1_weight", "peak_weight", "level_weight", "profile_weight", "extent_weight")
 """The `TrainSettings` fields that weigh the generator's loss terms: what a fine-tune of a
 checkpoint keeps of its recipe (``compare.neural_budget``)."""
 RECIPES = ("paper", "paired")
@@ -164,6 +174,10 @@ class TrainSettings:
         Weight, relative to ``l1_weight``, of the same distance between the generated and
         true Doppler and range profiles inside each class's dilated boxes (each row's and
         column's strongest bin; ``paired``; 0: none).
+    extent_weight : float
+        Weight, relative to ``l1_weight``, of the relative difference between the generated
+        and true soft extents (Doppler rows, range columns within ``EXTENT_DB`` of each
+        box's peak; ``paired``; 0: none; `extent_distance`).
     extra : dict
         Free-form notes stored with the settings.
     """
@@ -202,6 +216,7 @@ class TrainSettings:
     peak_weight: float = 0.0
     level_weight: float = 0.0
     profile_weight: float = 0.0
+    extent_weight: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -232,7 +247,7 @@ class TrainSettings:
         if self.architecture != "paper" and (self.train != "all" or p > 0):
             raise ValueError(f"train: the {self.architecture} architecture has no predictor to train alone or on "
                              "generated frames (train 'all', predictor_on_generated 0)")
-        for name in ("peak_weight", "level_weight", "profile_weight"):
+        for name in ("peak_weight", "level_weight", "profile_weight", "extent_weight"):
             w = getattr(self, name)
             if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
@@ -299,6 +314,67 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
                     total = total + torch.sum(w * torch.abs(vf - vr))
                     weight = weight + torch.sum(w)
     return total / weight if float(weight) > 0 else total
+
+
+def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, conditioning: str,
+                    dynamic_range: DynamicRange, level_db: float = EXTENT_DB,
+                    softness_db: float = EXTENT_SOFTNESS_DB) -> torch.Tensor:
+    """The relative difference between generated and true soft extents inside the boxes.
+
+    For every map, frame and class channel with a box, the box is dilated by
+    `LEVEL_DILATE` bins (the evaluation's margin, `neural_gen.metrics.DILATE_BINS`) and
+    each of its Doppler rows and range columns counted by ``sigmoid((level - peak +
+    level_db) / softness)``, ``level`` its strongest bin and ``peak`` the box's, each map
+    against its own peak: a soft form of `neural_gen.metrics.extents`, which counts the
+    rows and columns within ``level_db`` of the peak. The cost of one box and axis is
+    ``|n_fake - n_true| / max(n_true, 1)`` (the extent ratio's distance from 1), averaged
+    over every box and both axes.
+
+    Parameters
+    ----------
+    fake, real : Tensor, shape (B, F, D, R)
+        Generated and true maps in [-1, 1].
+    cond : Tensor, shape (B, F * C, D, R)
+        Their box maps (C channels a frame).
+    conditioning : {"paper", "class"}
+    dynamic_range : fmcw_sim.db.DynamicRange
+        What [-1, 1] spans (dB): it turns ``level_db`` and ``softness_db`` into map units.
+    level_db, softness_db : float
+        The extent's line below the peak and the logistic's width (dB), both > 0.
+
+    Returns
+    -------
+    Tensor
+        A scalar; 0 when no map has a box.
+    """
+    if not (level_db > 0 and softness_db > 0):
+        raise ValueError(f"level_db and softness_db must be > 0, got {level_db!r}, {softness_db!r}")
+    b, f = fake.shape[:2]
+    c = cond.shape[1] // f
+    d, r = cond.shape[2:]
+    boxes = cond.reshape(b * f * c, 1, d, r)
+    inside = (boxes < 0.5) if conditioning == "paper" else (boxes != 0)
+    k = 2 * LEVEL_DILATE + 1
+    m = (nn.functional.max_pool2d(inside.float(), k, stride=1, padding=LEVEL_DILATE) > 0).reshape(b * f * c, d, r)
+    has = m.flatten(1).any(dim=1)
+    if not bool(has.any()):
+        return fake.sum() * 0.0
+    m = m[has]
+    per_db = 2.0 / (dynamic_range.ceiling_db - dynamic_range.floor_db)  # map units per dB
+    line, width = level_db * per_db, softness_db * per_db
+
+    def counts(x):
+        x = x.unsqueeze(2).expand(b, f, c, d, r).reshape(b * f * c, d, r)[has]
+        x = torch.where(m, x, torch.full_like(x, -1e4))
+        peak = x.flatten(1).amax(dim=1)[:, None]
+        out = []
+        for axis, valid in ((2, m.any(dim=2)), (1, m.any(dim=1))):  # rows (Doppler), columns (range)
+            lit = torch.sigmoid((x.amax(dim=axis) - peak + line) / width)
+            out.append(torch.sum(lit * valid, dim=1))
+        return out
+
+    cost = [torch.abs(nf - nr) / torch.clamp(nr, min=1.0) for nf, nr in zip(counts(fake), counts(real.detach()))]
+    return torch.mean(torch.stack(cost))
 
 
 def pick_device(device: str) -> torch.device:
@@ -539,6 +615,9 @@ class Trainer:
         if paired and self.s.profile_weight:
             loss_l1 = loss_l1 + self.s.profile_weight * level_distance(fake, real, cond, self.s.conditioning, fg,
                                                                        of="profiles")
+        if paired and self.s.extent_weight:
+            loss_l1 = loss_l1 + self.s.extent_weight * extent_distance(fake, real, cond, self.s.conditioning,
+                                                                       self.source.dynamic_range)
         loss_g = loss_adv + (self.s.l1_weight * loss_l1 if paired else 0.0)
         loss_g.backward()
         self.D.requires_grad_(True)

@@ -224,20 +224,78 @@ def test_the_profile_term_counts_the_rows_and_columns_an_object_lights():
         level_distance(real, real, cond, "class", of="rows")
 
 
+def test_the_extent_term_counts_rows_within_20_db_of_each_maps_own_peak():
+    """extent_distance: the Doppler rows and range columns of the dilated box whose
+    strongest bin lies within EXTENT_DB (20 dB) of the box's peak, each counted by a
+    logistic EXTENT_SOFTNESS_DB wide, each map against its own peak. An object lighting
+    4 rows of one column against one lighting 1 row: rows cost |1 - 4| / 4, columns 0
+    (a known answer from the logistic); the same object moved in its box or drawn 10 dB
+    fainter costs nothing; spokes 15 dB under the peak count, 25 dB under do not."""
+    from fmcw_sim.db import DynamicRange
+    from neural_gen.metrics import EXTENT_DB
+    from neural_gen.train import EXTENT_SOFTNESS_DB, extent_distance
+
+    dr = DynamicRange(floor_db=-130.0, ceiling_db=-70.0)  # 60 dB onto [-1, 1]: 1/30 a dB
+    cond = torch.zeros(1, 2, 16, 16)
+    cond[0, 1, 4:8, 4:8] = 1.0  # grown by 2 bins: rows and columns 2..9
+    real = -torch.ones(1, 1, 16, 16)
+    real[0, 0, 4:8, 5] = 1.0
+    narrow = -torch.ones(1, 1, 16, 16)
+    narrow[0, 0, 6, 3] = 1.0
+
+    def lit(below_db):  # a row whose strongest bin lies below_db under the peak
+        return 1.0 / (1.0 + math.exp(-(EXTENT_DB - below_db) / EXTENT_SOFTNESS_DB))
+
+    off = lit(60.0)  # a row at the floor, 60 dB under a peak at the ceiling
+    rows_real, rows_narrow = 4 * lit(0.0) + 4 * off, lit(0.0) + 7 * off
+    expected = abs(rows_narrow - rows_real) / rows_real / 2  # mean of the row and column costs
+    assert math.isclose(float(extent_distance(narrow, real, cond, "class", dr)), expected, rel_tol=1e-5)
+    assert 0.37 < expected < 0.38
+    moved = -torch.ones(1, 1, 16, 16)
+    moved[0, 0, 2:6, 8] = 1.0
+    assert float(extent_distance(moved, real, cond, "class", dr)) < 1e-6
+    fainter = torch.where(real > -1, real - 10.0 / 30.0, real)  # its floor rows only 50 dB under its peak
+    cols_real = max(lit(0.0) + 7 * off, 1.0)  # a count under one divides by one
+    faint_cost = (4 * (lit(50.0) - off) / rows_real + 7 * (lit(50.0) - off) / cols_real) / 2
+    assert math.isclose(float(extent_distance(fainter, real, cond, "class", dr)), faint_cost, rel_tol=1e-4)
+    assert faint_cost < 2e-4
+    # a cross: one bright bin, spokes lighting 4 more rows 15 dB (real) or 25 dB (fake) under it
+    spokes = -torch.ones(1, 1, 16, 16)
+    spokes[0, 0, 5, 5] = 1.0
+    faint_spokes = spokes.clone()
+    spokes[0, 0, [3, 4, 6, 7], 5] = 1.0 - 15.0 / 30.0
+    faint_spokes[0, 0, [3, 4, 6, 7], 5] = 1.0 - 25.0 / 30.0
+    fake = faint_spokes.clone().requires_grad_(True)
+    cost = extent_distance(fake, spokes, cond, "class", dr)
+    n_true, n_fake = lit(0.0) + 4 * lit(15.0) + 3 * off, lit(0.0) + 4 * lit(25.0) + 3 * off
+    assert math.isclose(float(cost), abs(n_fake - n_true) / n_true / 2, rel_tol=1e-5)
+    cost.backward()
+    assert float(fake.grad[0, 0, 3, 5]) < 0  # raising the faint spokes lowers the cost
+    assert float(extent_distance(real, real, torch.zeros(1, 2, 16, 16), "class", dr)) == 0.0  # no box
+    paper = torch.ones(1, 1, 16, 16)
+    paper[0, 0, 4:8, 4:8] = 0.0
+    assert math.isclose(float(extent_distance(narrow, real, paper, "paper", dr)), expected, rel_tol=1e-5)
+    with pytest.raises(ValueError, match="level_db and softness_db must be > 0"):
+        extent_distance(real, real, cond, "class", dr, softness_db=0.0)
+
+
 def test_the_level_term_enters_the_generators_loss(tiny, tmp_path, capsys):
     """Same data and seed, level and profile weights 0 or 1: the first discriminator loss
     is the same, the generator's L1 terms larger by each term; a negative weight is refused."""
     runs = [Trainer([tiny], tmp_path / f"q{i}", TrainSettings(iterations=1, level_weight=lw, profile_weight=pw,
-                                                            **SMALL), log=lambda *_: None)
-            for i, (lw, pw) in enumerate([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)])]
-    (d0, _, l0, _), (d1, _, l1, _), (d2, _, l2, _) = (r.step() for r in runs)
-    assert d0 == d1 == d2 and l2 > l1 > l0
+                                                            extent_weight=ew, **SMALL), log=lambda *_: None)
+            for i, (lw, pw, ew) in enumerate([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (1.0, 1.0, 1.0)])]
+    (d0, _, l0, _), (d1, _, l1, _), (d2, _, l2, _), (d3, _, l3, _) = (r.step() for r in runs)
+    assert d0 == d1 == d2 == d3 and l3 > l2 > l1 > l0
     assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--level-weight", "-1",
                      "--iterations", "1"]) == 2
     assert "--level-weight must be a finite number >= 0" in capsys.readouterr().err
     assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--profile-weight", "nan",
                      "--iterations", "1"]) == 2
     assert "--profile-weight must be a finite number >= 0" in capsys.readouterr().err
+    assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--extent-weight", "-0.5",
+                     "--iterations", "1"]) == 2
+    assert "--extent-weight must be a finite number >= 0" in capsys.readouterr().err
 
 
 def test_a_sequence_checkpoint_samples_with_a_datasets_boxes_of_every_frame(checkpoint, tiny, tmp_path):
