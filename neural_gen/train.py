@@ -60,12 +60,12 @@ so it asks for the object's peak level and for as many bright bins as the simula
 faint objects. ``profile_weight`` adds the same distance between the boxes' Doppler and
 range profiles (each row's and column's strongest bin): how many Doppler rows an
 object lights (a cyclist's spokes) and how many range columns, wherever they lie.
-``extent_weight`` adds the relative difference of the objects' extents as the evaluation
-counts them (Doppler rows and range columns of the dilated box holding a bin within
+``extent_weight`` adds the difference of the objects' extents as the evaluation counts
+them (Doppler rows and range columns of the dilated box holding a bin within
 `neural_gen.metrics.EXTENT_DB` of the box's peak), each row and column counted softly (a
-logistic of its strongest bin's level below the peak, ``EXTENT_SOFTNESS_DB`` wide): where
-the profile term weighs every row's level alike, this one asks for the rows near the
-20 dB line that decide whether a cyclist's spokes count, relative to its own peak.
+logistic of its strongest bin's level below the true peak, ``EXTENT_SOFTNESS_DB`` wide):
+where the profile term weighs every row's level alike, this one asks for the rows near
+the 20 dB line that decide whether a cyclist's spokes count.
 
 Each iteration takes one discriminator step, one generator step and (``paper``) one
 predictor step, on batches whose frames and augmentations are drawn from
@@ -175,9 +175,9 @@ class TrainSettings:
         true Doppler and range profiles inside each class's dilated boxes (each row's and
         column's strongest bin; ``paired``; 0: none).
     extent_weight : float
-        Weight, relative to ``l1_weight``, of the relative difference between the generated
-        and true soft extents (Doppler rows, range columns within ``EXTENT_DB`` of each
-        box's peak; ``paired``; 0: none; `extent_distance`).
+        Weight, relative to ``l1_weight``, of the difference between the generated and
+        true soft extents (Doppler rows, range columns within ``EXTENT_DB`` of each box's
+        true peak; ``paired``; 0: none; `extent_distance`).
     extra : dict
         Free-form notes stored with the settings.
     """
@@ -319,16 +319,18 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
 def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, conditioning: str,
                     dynamic_range: DynamicRange, level_db: float = EXTENT_DB,
                     softness_db: float = EXTENT_SOFTNESS_DB) -> torch.Tensor:
-    """The relative difference between generated and true soft extents inside the boxes.
+    """The difference between generated and true soft extents inside the boxes.
 
     For every map, frame and class channel with a box, the box is dilated by
     `LEVEL_DILATE` bins (the evaluation's margin, `neural_gen.metrics.DILATE_BINS`) and
     each of its Doppler rows and range columns counted by ``sigmoid((level - peak +
-    level_db) / softness)``, ``level`` its strongest bin and ``peak`` the box's, each map
-    against its own peak: a soft form of `neural_gen.metrics.extents`, which counts the
-    rows and columns within ``level_db`` of the peak. The cost of one box and axis is
-    ``|n_fake - n_true| / max(n_true, 1)`` (the extent ratio's distance from 1), averaged
-    over every box and both axes.
+    level_db) / softness)``, ``level`` its strongest bin and ``peak`` the true map's
+    strongest bin in the box, for both maps: a soft form of `neural_gen.metrics.extents`
+    (the rows and columns within ``level_db`` of the peak) whose line the generated map
+    cannot move by changing its own peak (the level terms ask for the peak). The cost is
+    the rows and columns counted wrong over those the true maps light, ``sum |n_fake -
+    n_true| / sum n_true`` over every box and both axes: each object weighs by its size, so
+    a point target's two rows do not outweigh a cyclist's spokes.
 
     Parameters
     ----------
@@ -363,18 +365,19 @@ def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, 
     per_db = 2.0 / (dynamic_range.ceiling_db - dynamic_range.floor_db)  # map units per dB
     line, width = level_db * per_db, softness_db * per_db
 
-    def counts(x):
+    def inside_box(x):
         x = x.unsqueeze(2).expand(b, f, c, d, r).reshape(b * f * c, d, r)[has]
-        x = torch.where(m, x, torch.full_like(x, -1e4))
-        peak = x.flatten(1).amax(dim=1)[:, None]
-        out = []
-        for axis, valid in ((2, m.any(dim=2)), (1, m.any(dim=1))):  # rows (Doppler), columns (range)
-            lit = torch.sigmoid((x.amax(dim=axis) - peak + line) / width)
-            out.append(torch.sum(lit * valid, dim=1))
-        return out
+        return torch.where(m, x, torch.full_like(x, -1e4))
 
-    cost = [torch.abs(nf - nr) / torch.clamp(nr, min=1.0) for nf, nr in zip(counts(fake), counts(real.detach()))]
-    return torch.mean(torch.stack(cost))
+    true = inside_box(real.detach())
+    peak = true.flatten(1).amax(dim=1)[:, None]  # the true map's: the line of both counts
+
+    def counts(x):
+        return [torch.sum(torch.sigmoid((x.amax(dim=axis) - peak + line) / width) * valid, dim=1)
+                for axis, valid in ((2, m.any(dim=2)), (1, m.any(dim=1)))]  # rows (Doppler), columns (range)
+
+    miss = sum(torch.sum(torch.abs(nf - nr)) for nf, nr in zip(counts(inside_box(fake)), counts(true)))
+    return miss / sum(torch.sum(nr) for nr in counts(true))
 
 
 def pick_device(device: str) -> torch.device:

@@ -224,13 +224,15 @@ def test_the_profile_term_counts_the_rows_and_columns_an_object_lights():
         level_distance(real, real, cond, "class", of="rows")
 
 
-def test_the_extent_term_counts_rows_within_20_db_of_each_maps_own_peak():
+def test_the_extent_term_counts_rows_within_20_db_of_the_true_peak():
     """extent_distance: the Doppler rows and range columns of the dilated box whose
-    strongest bin lies within EXTENT_DB (20 dB) of the box's peak, each counted by a
-    logistic EXTENT_SOFTNESS_DB wide, each map against its own peak. An object lighting
-    4 rows of one column against one lighting 1 row: rows cost |1 - 4| / 4, columns 0
-    (a known answer from the logistic); the same object moved in its box or drawn 10 dB
-    fainter costs nothing; spokes 15 dB under the peak count, 25 dB under do not."""
+    strongest bin lies within EXTENT_DB (20 dB) of the true map's peak in the box, each
+    counted by a logistic EXTENT_SOFTNESS_DB wide; the cost is the rows and columns
+    counted wrong over those the true map lights. Known answers from the logistic: an
+    object lighting 4 rows of one column against one lighting 1 row; the same object
+    moved in its box (nothing); drawn 10 dB fainter (its rows count 0.966 instead of
+    0.999); spokes 15 dB under the peak count, 25 dB under do not; a brighter generated
+    peak does not move the line."""
     from fmcw_sim.db import DynamicRange
     from neural_gen.metrics import EXTENT_DB
     from neural_gen.train import EXTENT_SOFTNESS_DB, extent_distance
@@ -243,23 +245,21 @@ def test_the_extent_term_counts_rows_within_20_db_of_each_maps_own_peak():
     narrow = -torch.ones(1, 1, 16, 16)
     narrow[0, 0, 6, 3] = 1.0
 
-    def lit(below_db):  # a row whose strongest bin lies below_db under the peak
+    def lit(below_db):  # a row whose strongest bin lies below_db under the true peak
         return 1.0 / (1.0 + math.exp(-(EXTENT_DB - below_db) / EXTENT_SOFTNESS_DB))
 
     off = lit(60.0)  # a row at the floor, 60 dB under a peak at the ceiling
-    rows_real, rows_narrow = 4 * lit(0.0) + 4 * off, lit(0.0) + 7 * off
-    expected = abs(rows_narrow - rows_real) / rows_real / 2  # mean of the row and column costs
+    lit_true = (4 * lit(0.0) + 4 * off) + (lit(0.0) + 7 * off)  # rows + columns the true map lights
+    expected = 3 * (lit(0.0) - off) / lit_true
     assert math.isclose(float(extent_distance(narrow, real, cond, "class", dr)), expected, rel_tol=1e-5)
-    assert 0.37 < expected < 0.38
+    assert 0.59 < expected < 0.61
     moved = -torch.ones(1, 1, 16, 16)
     moved[0, 0, 2:6, 8] = 1.0
     assert float(extent_distance(moved, real, cond, "class", dr)) < 1e-6
-    fainter = torch.where(real > -1, real - 10.0 / 30.0, real)  # its floor rows only 50 dB under its peak
-    cols_real = max(lit(0.0) + 7 * off, 1.0)  # a count under one divides by one
-    faint_cost = (4 * (lit(50.0) - off) / rows_real + 7 * (lit(50.0) - off) / cols_real) / 2
-    assert math.isclose(float(extent_distance(fainter, real, cond, "class", dr)), faint_cost, rel_tol=1e-4)
-    assert faint_cost < 2e-4
-    # a cross: one bright bin, spokes lighting 4 more rows 15 dB (real) or 25 dB (fake) under it
+    fainter = torch.where(real > -1, real - 10.0 / 30.0, real)
+    assert math.isclose(float(extent_distance(fainter, real, cond, "class", dr)),
+                        5 * (lit(0.0) - lit(10.0)) / lit_true, rel_tol=1e-4)
+    # a cross: one bright bin, spokes lighting 4 more rows 15 dB (true) or 25 dB (generated) under it
     spokes = -torch.ones(1, 1, 16, 16)
     spokes[0, 0, 5, 5] = 1.0
     faint_spokes = spokes.clone()
@@ -267,10 +267,15 @@ def test_the_extent_term_counts_rows_within_20_db_of_each_maps_own_peak():
     faint_spokes[0, 0, [3, 4, 6, 7], 5] = 1.0 - 25.0 / 30.0
     fake = faint_spokes.clone().requires_grad_(True)
     cost = extent_distance(fake, spokes, cond, "class", dr)
-    n_true, n_fake = lit(0.0) + 4 * lit(15.0) + 3 * off, lit(0.0) + 4 * lit(25.0) + 3 * off
-    assert math.isclose(float(cost), abs(n_fake - n_true) / n_true / 2, rel_tol=1e-5)
+    lit_spokes = (lit(0.0) + 4 * lit(15.0) + 3 * off) + (lit(0.0) + 7 * off)
+    assert math.isclose(float(cost), 4 * (lit(15.0) - lit(25.0)) / lit_spokes, rel_tol=1e-5)
     cost.backward()
     assert float(fake.grad[0, 0, 3, 5]) < 0  # raising the faint spokes lowers the cost
+    # the generated peak counts only as its own row and column (saturated), not as the line
+    assert abs(float(fake.grad[0, 0, 5, 5])) < abs(float(fake.grad[0, 0, 3, 5])) / 50
+    brighter = spokes.clone()
+    brighter[0, 0, 5, 5] = 1.0 + 10.0 / 30.0  # (above the range's ceiling: only the line matters)
+    assert float(extent_distance(brighter, spokes, cond, "class", dr)) < 1e-3
     assert float(extent_distance(real, real, torch.zeros(1, 2, 16, 16), "class", dr)) == 0.0  # no box
     paper = torch.ones(1, 1, 16, 16)
     paper[0, 0, 4:8, 4:8] = 0.0
