@@ -20,6 +20,10 @@ clean frames t .. t+4:
   box, within the dynamic range), generated minus simulated in dB: the median, which
   says whether an object of the right extent is drawn as bright as the simulator's
   (asked: within 3 dB);
+* per class and horizon, where along Doppler each object's strongest bin lies in its box
+  (`neural_gen.metrics.peak_position`, a fraction of the box's rows), generated minus
+  simulated, absolute: the median (a rider's body moves at the mean of its wheels'
+  speeds, so the simulator draws it mid-box);
 * range drift over the five frames: the slope (bins per frame) of each object's
   power-weighted range centroid in its own (dilated) box of each frame (since 0.8;
   before, in frame t's box widened by 4 bins, which clipped the faster objects),
@@ -46,7 +50,7 @@ from fmcw_sim.dataset import DatasetError, open_dataset
 from .checkpoint import CheckpointError, chain_totals, load_config
 from .conditioning import box_directions
 from .metrics import (DILATE_BINS, box_energy_by_frame, box_peak_db, copying_banks, copying_distances,
-                      drift_bins_per_frame, extents, psnr_db, range_centroid, ssim)
+                      drift_bins_per_frame, extents, peak_position, psnr_db, range_centroid, ssim)
 from .sample import clean_frames, load_system
 
 class EvaluateError(ValueError):
@@ -199,7 +203,8 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
 
     def summary(v):
         return {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
-                "peak_db_difference": float(np.median(v["peak"])), "n": len(v["doppler"])}
+                "peak_db_difference": float(np.median(v["peak"])),
+                "peak_position_difference": float(np.median(v["where"])), "n": len(v["doppler"])}
 
     # frame t's (the 0.7 report's), and every horizon's against that frame's boxes
     r["extent_ratio"] = {k: summary(v[0]) for k, v in per_class.items() if v[0]["doppler"]}
@@ -235,10 +240,12 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
             for row in ds.frame_boxes(seqs[i], h):
                 name = ds.classes[int(row[Box.CLASS_ID])]
                 eg, es = extents(gen[i, h], row), extents(sim[i, h], row)
-                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": []} for _ in range(frames)])[h]
+                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": [], "where": []}
+                                                for _ in range(frames)])[h]
                 if es[0] and es[1]:
                     c["doppler"].append(eg[0] / es[0])
                     c["range"].append(eg[1] / es[1])
+                    c["where"].append(abs(peak_position(gen[i, h], row) - peak_position(sim[i, h], row)))
                     c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
                                      - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
         for row in b:
@@ -488,9 +495,10 @@ def _report(results: dict, heldout: str) -> str:
                   f"frame against the simulator's boxes of that frame): generated frame t "
                   f"{r['box_energy_generated']:.3f}, simulated {r['box_energy_simulated']:.3f} (asked: >= 0.9).", "",
                   "| class | objects | Doppler extent ratio | range extent ratio | peak level, generated - simulated "
-                  "(dB) |", "|---|---|---|---|---|"]
-        lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} |"
-                  for k, v in r["extent_ratio"].items()]
+                  "(dB) | peak's Doppler place, generated - simulated (box heights, absolute) |",
+                  "|---|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} | "
+                  f"{v.get('peak_position_difference', float('nan')):.2f} |" for k, v in r["extent_ratio"].items()]
         if r.get("extent_ratio_by_horizon"):
             lines += ["", "Per horizon (each frame's objects against the simulator's boxes of that frame): Doppler / "
                           "range extent ratio, peak difference (dB):", "",

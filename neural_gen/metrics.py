@@ -210,6 +210,32 @@ def box_peak_db(x_db: np.ndarray, box: np.ndarray, floor_db: float, ceiling_db: 
     return float(np.clip(np.max(np.asarray(x_db, np.float64)[m]), floor_db, ceiling_db))
 
 
+def peak_position(x_db: np.ndarray, box: np.ndarray) -> float:
+    """Where along Doppler the strongest bin of the box dilated by ``DILATE_BINS`` lies,
+    as a fraction of the box's rows: 0 at its first row, 1 at its last (a peak in the
+    margin lies a little outside [0, 1]). A walking or riding body moves at the mean of
+    its limbs' or wheels' speeds, so the simulator's peak sits near 0.5 of a box that
+    holds the whole object (a wheel's contact point is at rest, its top at twice the
+    bike's speed); where a generator draws it says whether it knows that.
+
+    Parameters
+    ----------
+    x_db : ndarray, shape (D, R)
+        One map in dB.
+    box : ndarray of int, shape (8,)
+        One box row.
+
+    Returns
+    -------
+    float
+    """
+    m = dilated_mask(box, np.shape(x_db))
+    sub = np.where(m, np.asarray(x_db, np.float64), -np.inf)
+    row = int(np.unravel_index(int(np.argmax(sub)), sub.shape)[0])
+    lo, hi = int(box[Box.DOPPLER_LO]), int(box[Box.DOPPLER_HI])
+    return (row - lo) / max(hi - lo, 1)
+
+
 def range_centroid(x_db: np.ndarray, box: np.ndarray, floor_db: float, reach: int = 4) -> float:
     """Power-weighted range bin of the box's Doppler rows, over its range span dilated
     by 2 bins plus ``reach`` (room to move).

@@ -514,6 +514,13 @@ def test_cross_check_metrics_on_maps_with_known_answers():
     assert box_peak_db(z, box[0], floor, -30.0) == -40.0
     assert box_peak_db(z, box[0], floor, -45.0) == -45.0  # clipped to the ceiling
     assert box_peak_db(np.full((32, 32), -300.0), box[0], floor, -30.0) == floor  # nothing drawn: the floor
+    from neural_gen.metrics import peak_position
+
+    # the box's rows 10..12: its strongest bin at row 11 is halfway, at 10 the first row, 14 (margin) past the last
+    w = x.copy()
+    w[11, 6] = -50.0
+    assert peak_position(w, box[0]) == 0.5 and peak_position(x, box[0]) == 0.0
+    assert peak_position(z, box[0]) == 2.0  # row 14: two rows past the box, a box height of 2 rows
     frames = []
     for h in range(5):
         f = np.full((32, 32), floor)

@@ -334,10 +334,12 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
     t = ev.targets(res)
     be = [x for x in res["box_energy_generated_by_horizon"] if x is not None]
     assert t["box_energy"]["value"] == min(be) and t["copying_ratio"]["met"] is None
+    for v in res["extent_ratio"].values():  # where the peak lies in its box: a fraction of box heights
+        assert 0.0 <= v["peak_position_difference"] <= 2.0
     worst = max(abs(v["peak_db_difference"]) for hs in res["extent_ratio_by_horizon"].values() for v in hs if v)
     assert t["peak_db"]["value"] == worst and t["peak_db"]["met"] == (worst <= 3.0)
     text = (tmp_path / "ev" / "report.md").read_text()
-    assert "Targets, each at its worst horizon" in text and "Per horizon" in text
+    assert "Targets, each at its worst horizon" in text and "Per horizon" in text and "peak's Doppler place" in text
 
 
 def test_the_frames_architecture_is_the_papers_generator_on_every_frames_boxes(tiny, tmp_path):
