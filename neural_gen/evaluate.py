@@ -204,7 +204,9 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     def summary(v):
         return {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
                 "peak_db_difference": float(np.median(v["peak"])),
-                "peak_position_difference": float(np.median(v["where"])), "n": len(v["doppler"])}
+                "peak_position_difference": float(np.median(v["where"])),
+                "peak_position_generated": float(np.median(v["where_generated"])),
+                "peak_position_simulated": float(np.median(v["where_simulated"])), "n": len(v["doppler"])}
 
     # frame t's (the 0.7 report's), and every horizon's against that frame's boxes
     r["extent_ratio"] = {k: summary(v[0]) for k, v in per_class.items() if v[0]["doppler"]}
@@ -240,12 +242,16 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
             for row in ds.frame_boxes(seqs[i], h):
                 name = ds.classes[int(row[Box.CLASS_ID])]
                 eg, es = extents(gen[i, h], row), extents(sim[i, h], row)
-                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": [], "where": []}
+                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": [], "where": [],
+                                                 "where_generated": [], "where_simulated": []}
                                                 for _ in range(frames)])[h]
                 if es[0] and es[1]:
                     c["doppler"].append(eg[0] / es[0])
                     c["range"].append(eg[1] / es[1])
-                    c["where"].append(abs(peak_position(gen[i, h], row) - peak_position(sim[i, h], row)))
+                    wg, ws = peak_position(gen[i, h], row), peak_position(sim[i, h], row)
+                    c["where"].append(abs(wg - ws))
+                    c["where_generated"].append(wg)
+                    c["where_simulated"].append(ws)
                     c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
                                      - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
         for row in b:

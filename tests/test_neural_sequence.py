@@ -336,6 +336,7 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
     assert t["box_energy"]["value"] == min(be) and t["copying_ratio"]["met"] is None
     for v in res["extent_ratio"].values():  # where the peak lies in its box: a fraction of box heights
         assert 0.0 <= v["peak_position_difference"] <= 2.0
+        assert all(-1.0 <= v[f"peak_position_{w}"] <= 2.0 for w in ("generated", "simulated"))
     worst = max(abs(v["peak_db_difference"]) for hs in res["extent_ratio_by_horizon"].values() for v in hs if v)
     assert t["peak_db"]["value"] == worst and t["peak_db"]["met"] == (worst <= 3.0)
     text = (tmp_path / "ev" / "report.md").read_text()
