@@ -171,9 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="weight, relative to --l1-weight, of the same distance between the generated and true "
                         "Doppler and range profiles inside each class's boxes (paired; default 0)")
     t.add_argument("--extent-weight", type=float, default=0.0,
-                   help="weight, relative to --l1-weight, of the relative difference between the generated and true "
-                        "extents (Doppler rows, range columns within 20 dB of each box's peak, counted softly; "
-                        "paired; default 0)")
+                   help="weight, relative to --l1-weight, of the difference between the generated and true extents "
+                        "(Doppler rows, range columns within 20 dB of each box's true peak, counted softly; paired; "
+                        "default 0)")
     t.add_argument("--time-limit-min", type=float, default=None,
                    help="stop with a checkpoint after this many minutes (resume later with --resume)")
     t.set_defaults(func=_train)
