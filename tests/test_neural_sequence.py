@@ -268,7 +268,7 @@ def test_the_extent_term_counts_rows_within_20_db_of_the_true_peak():
     fake = faint_spokes.clone().requires_grad_(True)
     cost = extent_distance(fake, spokes, cond, "class", dr)
     lit_spokes = (lit(0.0) + 4 * lit(15.0) + 3 * off) + (lit(0.0) + 7 * off)
-    assert math.isclose(float(cost), 4 * (lit(15.0) - lit(25.0)) / lit_spokes, rel_tol=1e-5)
+    assert math.isclose(float(cost.detach()), 4 * (lit(15.0) - lit(25.0)) / lit_spokes, rel_tol=1e-5)
     cost.backward()
     assert float(fake.grad[0, 0, 3, 5]) < 0  # raising the faint spokes lowers the cost
     # the generated peak counts only as its own row and column (saturated), not as the line
