@@ -253,6 +253,17 @@ class TrainSettings:
                 raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
 
 
+def _grown_boxes(cond: torch.Tensor, frames: int, conditioning: str) -> torch.Tensor:
+    """Each (map, frame, class channel)'s boxes grown by `LEVEL_DILATE` bins: bool, shape
+    (B, F, C, D, R), from box maps (B, F * C, D, R) (``paper``: boxes are its 0s on a white
+    1; ``class``: its non-zero bins)."""
+    b, fc, d, r = cond.shape
+    inside = (cond < 0.5) if conditioning == "paper" else (cond != 0)
+    k = 2 * LEVEL_DILATE + 1
+    grown = nn.functional.max_pool2d(inside.float().reshape(b * fc, 1, d, r), k, stride=1, padding=LEVEL_DILATE)
+    return grown.reshape(b, frames, fc // frames, d, r) > 0
+
+
 def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, conditioning: str,
                    foreground_weight: float = 0.0, of: str = "bins") -> torch.Tensor:
     """The 1-D Wasserstein distance between generated and true levels inside the boxes.
@@ -289,11 +300,7 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
         raise ValueError(f"of must be 'bins' or 'profiles', got {of!r}")
     b, f = fake.shape[:2]
     c = cond.shape[1] // f
-    boxes = cond.reshape(b, f, c, *cond.shape[2:])
-    inside = (boxes < 0.5) if conditioning == "paper" else (boxes != 0)
-    k = 2 * LEVEL_DILATE + 1
-    grown = nn.functional.max_pool2d(inside.float().reshape(b * f * c, 1, *cond.shape[2:]), k, stride=1,
-                                     padding=LEVEL_DILATE).reshape(inside.shape) > 0
+    grown = _grown_boxes(cond, f, conditioning)
     total, weight = fake.new_zeros(()), fake.new_zeros(())
     for i in range(b):
         for j in range(f):
@@ -354,10 +361,7 @@ def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, 
     b, f = fake.shape[:2]
     c = cond.shape[1] // f
     d, r = cond.shape[2:]
-    boxes = cond.reshape(b * f * c, 1, d, r)
-    inside = (boxes < 0.5) if conditioning == "paper" else (boxes != 0)
-    k = 2 * LEVEL_DILATE + 1
-    m = (nn.functional.max_pool2d(inside.float(), k, stride=1, padding=LEVEL_DILATE) > 0).reshape(b * f * c, d, r)
+    m = _grown_boxes(cond, f, conditioning).reshape(b * f * c, d, r)
     has = m.flatten(1).any(dim=1)
     if not bool(has.any()):
         return fake.sum() * 0.0
@@ -376,8 +380,9 @@ def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, 
         return [torch.sum(torch.sigmoid((x.amax(dim=axis) - peak + line) / width) * valid, dim=1)
                 for axis, valid in ((2, m.any(dim=2)), (1, m.any(dim=1)))]  # rows (Doppler), columns (range)
 
-    miss = sum(torch.sum(torch.abs(nf - nr)) for nf, nr in zip(counts(inside_box(fake)), counts(true)))
-    return miss / sum(torch.sum(nr) for nr in counts(true))
+    n_true = counts(true)
+    miss = sum(torch.sum(torch.abs(nf - nr)) for nf, nr in zip(counts(inside_box(fake)), n_true))
+    return miss / sum(torch.sum(nr) for nr in n_true)
 
 
 def pick_device(device: str) -> torch.device:
