@@ -204,7 +204,8 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     def summary(v):
         return {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
                 "peak_db_difference": float(np.median(v["peak"])),
-                "peak_position_difference": float(np.median(v["where"])),
+                "peak_position_difference": float(np.median(np.abs(np.subtract(v["where_generated"],
+                                                                               v["where_simulated"])))),
                 "peak_position_generated": float(np.median(v["where_generated"])),
                 "peak_position_simulated": float(np.median(v["where_simulated"])), "n": len(v["doppler"])}
 
@@ -242,16 +243,13 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
             for row in ds.frame_boxes(seqs[i], h):
                 name = ds.classes[int(row[Box.CLASS_ID])]
                 eg, es = extents(gen[i, h], row), extents(sim[i, h], row)
-                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": [], "where": [],
-                                                 "where_generated": [], "where_simulated": []}
-                                                for _ in range(frames)])[h]
+                c = per_class.setdefault(name, [{"doppler": [], "range": [], "peak": [], "where_generated": [],
+                                                 "where_simulated": []} for _ in range(frames)])[h]
                 if es[0] and es[1]:
                     c["doppler"].append(eg[0] / es[0])
                     c["range"].append(eg[1] / es[1])
-                    wg, ws = peak_position(gen[i, h], row), peak_position(sim[i, h], row)
-                    c["where"].append(abs(wg - ws))
-                    c["where_generated"].append(wg)
-                    c["where_simulated"].append(ws)
+                    c["where_generated"].append(peak_position(gen[i, h], row))
+                    c["where_simulated"].append(peak_position(sim[i, h], row))
                     c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
                                      - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
         for row in b:
@@ -504,7 +502,7 @@ def _report(results: dict, heldout: str) -> str:
                   "(dB) | peak's Doppler place, generated - simulated (box heights, absolute) |",
                   "|---|---|---|---|---|---|"]
         lines += [f"| {k} | {v['n']} | {v['doppler']:.2f} | {v['range']:.2f} | {v['peak_db_difference']:+.1f} | "
-                  f"{v.get('peak_position_difference', float('nan')):.2f} |" for k, v in r["extent_ratio"].items()]
+                  f"{v['peak_position_difference']:.2f} |" for k, v in r["extent_ratio"].items()]
         if r.get("extent_ratio_by_horizon"):
             lines += ["", "Per horizon (each frame's objects against the simulator's boxes of that frame): Doppler / "
                           "range extent ratio, peak difference (dB):", "",

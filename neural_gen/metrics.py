@@ -162,6 +162,11 @@ def box_energy_by_frame(maps_db, boxes_of, floor_db: float) -> list[list[float]]
     return per
 
 
+def _in_box(x_db: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """The map (float64) inside the box dilated by ``DILATE_BINS``, -inf outside."""
+    return np.where(dilated_mask(box, np.shape(x_db)), np.asarray(x_db, np.float64), -np.inf)
+
+
 def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> tuple[int, int]:
     """(Doppler rows, range columns) of the dilated box holding a bin within ``level_db``
     of the box's peak.
@@ -180,9 +185,7 @@ def extents(x_db: np.ndarray, box: np.ndarray, level_db: float = EXTENT_DB) -> t
     rows, columns : int
         Extents in bins along Doppler and range.
     """
-    m = dilated_mask(box, x_db.shape)
-    sub = np.full(x_db.shape, -np.inf)
-    sub[m] = x_db[m]
+    sub = _in_box(x_db, box)
     strong = sub >= sub.max() - level_db
     return int(np.unique(np.nonzero(strong)[0]).size), int(np.unique(np.nonzero(strong)[1]).size)
 
@@ -229,8 +232,7 @@ def peak_position(x_db: np.ndarray, box: np.ndarray) -> float:
     -------
     float
     """
-    m = dilated_mask(box, np.shape(x_db))
-    sub = np.where(m, np.asarray(x_db, np.float64), -np.inf)
+    sub = _in_box(x_db, box)
     row = int(np.unravel_index(int(np.argmax(sub)), sub.shape)[0])
     lo, hi = int(box[Box.DOPPLER_LO]), int(box[Box.DOPPLER_HI])
     return (row - lo) / max(hi - lo, 1)
