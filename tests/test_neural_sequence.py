@@ -203,18 +203,25 @@ def test_the_level_term_is_blind_to_where_in_the_box_a_level_is_drawn():
     assert float(level_distance(real, real, torch.zeros(1, 2, 16, 16), "class")) == 0.0  # no box: no cost
 
 
+def _tall_and_narrow():
+    """One cyclist box (channel 1, rows and columns 4..7; grown by 2 bins: 2..9), a true
+    object lighting its 4 rows in column 5, and one drawn in a single bin (row 6, column 3)."""
+    cond = torch.zeros(1, 2, 16, 16)
+    cond[0, 1, 4:8, 4:8] = 1.0
+    real = -torch.ones(1, 1, 16, 16)
+    real[0, 0, 4:8, 5] = 1.0
+    narrow = -torch.ones(1, 1, 16, 16)
+    narrow[0, 0, 6, 3] = 1.0
+    return cond, real, narrow
+
+
 def test_the_profile_term_counts_the_rows_and_columns_an_object_lights():
     """of="profiles": the sorted strongest bin of every Doppler row and range column of the
     dilated box. An object lighting 4 rows of one column against one drawn in 1 row of
     another column: 3 row ranks differ by 2, the column profiles agree; a known answer."""
     from neural_gen.train import level_distance
 
-    cond = torch.zeros(1, 2, 16, 16)
-    cond[0, 1, 4:8, 4:8] = 1.0  # grown by 2 bins: rows and columns 2..9
-    real = -torch.ones(1, 1, 16, 16)
-    real[0, 0, 4:8, 5] = 1.0
-    narrow = -torch.ones(1, 1, 16, 16)
-    narrow[0, 0, 6, 3] = 1.0
+    cond, real, narrow = _tall_and_narrow()
     assert float(level_distance(real, real, cond, "class", of="profiles")) == 0.0
     assert math.isclose(float(level_distance(narrow, real, cond, "class", of="profiles")), 3 * 2 / (8 + 8),
                         rel_tol=1e-6)
@@ -238,12 +245,7 @@ def test_the_extent_term_counts_rows_within_20_db_of_the_true_peak():
     from neural_gen.train import EXTENT_SOFTNESS_DB, extent_distance
 
     dr = DynamicRange(floor_db=-130.0, ceiling_db=-70.0)  # 60 dB onto [-1, 1]: 1/30 a dB
-    cond = torch.zeros(1, 2, 16, 16)
-    cond[0, 1, 4:8, 4:8] = 1.0  # grown by 2 bins: rows and columns 2..9
-    real = -torch.ones(1, 1, 16, 16)
-    real[0, 0, 4:8, 5] = 1.0
-    narrow = -torch.ones(1, 1, 16, 16)
-    narrow[0, 0, 6, 3] = 1.0
+    cond, real, narrow = _tall_and_narrow()
 
     def lit(below_db):  # a row whose strongest bin lies below_db under the true peak
         return 1.0 / (1.0 + math.exp(-(EXTENT_DB - below_db) / EXTENT_SOFTNESS_DB))
