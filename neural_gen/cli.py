@@ -21,6 +21,7 @@ import re
 import sys
 
 from . import __version__
+from .conditioning import CONDITIONINGS
 
 #: the ``--help`` description: plain text (the module docstring's first line has markup)
 DESCRIPTION = "neural-gen: train the Generator-Predictor, sample datasets from it."
@@ -133,8 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--denoiser", help="a denoiser folder (neural-gen train-denoiser) for --measured sets")
     t.add_argument("--out", required=True, help="run directory (checkpoint/, sample grids, losses.png)")
     t.add_argument("--recipe", default="paper", choices=("paper", "paired"))
-    t.add_argument("--conditioning", default=None, choices=("paper", "class"),
-                   help="box-map input (default: paper for --recipe paper, class for paired)")
+    t.add_argument("--conditioning", default=None, choices=CONDITIONINGS,
+                   help="box-map input (default: paper for --recipe paper, class for paired; centre: class with "
+                        "each object's Doppler centre marked)")
     t.add_argument("--width", type=float, default=1.0, help="channel multiplier of every network (default 1)")
     t.add_argument("--iterations", type=_positive_int, default=1000)
     t.add_argument("--batch", type=_positive_int, default=16)

@@ -8,6 +8,14 @@ Two conditionings:
   boxes, inside each box of that class +1 for an object moving away from the radar
   (positive radial velocity) and -1 for one coming towards it, so that a user can
   ask for "a cyclist here, riding towards the radar". Point targets have no channel.
+* ``centre`` (the ``class`` channels and signs, with the place of the body): inside each
+  box the value falls linearly along Doppler from +-1 on the object's Doppler centre to
+  +-0.5 on its edges (``1 - |row - centre| / height``), measured across the +-v_max wrap
+  for an object whose box wraps (two rows of one target, at rows 0 and n - 1). A flat box
+  tells a convolutional generator where the box is but not, within a 66-row cyclist box,
+  where its middle lies; the simulator draws the body there (a rider's body moves at the
+  mean of its wheel contact, 0, and its top, 2 v), and a generator given only the flat
+  ``class`` box draws the strongest bin a quarter of the way in.
 
 Boxes follow `fmcw_sim.boxes` (inclusive bins; Doppler bins index the
 fftshifted axis, row 0 is -v_max; maps are (n_doppler, range_bins)).
@@ -18,8 +26,11 @@ from __future__ import annotations
 import numpy as np
 from fmcw_sim.boxes import CLASSES, Box, Truth
 
-CONDITIONINGS = ("paper", "class")
-"""Box-map conditionings: ``paper`` (one channel, the paper's) or ``class`` (one channel per class)."""
+CONDITIONINGS = ("paper", "class", "centre")
+"""Box-map conditionings: ``paper`` (one channel, the paper's), ``class`` (one channel per
+class) or ``centre`` (one channel per class, peaking on each object's Doppler centre)."""
+CENTRE_EDGE = 0.5
+"""The ``centre`` conditioning's magnitude at a box's Doppler edges (1 at its centre)."""
 CLASS_CHANNELS = ("pedestrian", "cyclist")
 """The classes with a channel in the ``class`` conditioning, in channel order."""
 
@@ -29,8 +40,8 @@ def n_channels(conditioning: str) -> int:
 
     Parameters
     ----------
-    conditioning : {"paper", "class"}
-        ``paper``: one channel (the paper's box map); ``class``: one per class.
+    conditioning : {"paper", "class", "centre"}
+        ``paper``: one channel (the paper's box map); ``class`` and ``centre``: one per class.
 
     Returns
     -------
@@ -43,7 +54,7 @@ def n_channels(conditioning: str) -> int:
     """
     if conditioning == "paper":
         return 1
-    if conditioning == "class":
+    if conditioning in ("class", "centre"):
         return len(CLASS_CHANNELS)
     raise ValueError(f"unknown conditioning {conditioning!r}; allowed: {', '.join(CONDITIONINGS)}")
 
@@ -57,9 +68,9 @@ def box_map(boxes: np.ndarray, map_shape: tuple[int, int], conditioning: str = "
     boxes : ndarray, shape (n, 8)
         Box rows of the frame (``fmcw_sim.boxes`` columns).
     map_shape : (n_doppler, n_range)
-    conditioning : {"paper", "class"}
+    conditioning : {"paper", "class", "centre"}
     directions : ndarray, shape (n,), optional
-        +1 (moving away) or -1 (coming towards) per row; required for ``class``.
+        +1 (moving away) or -1 (coming towards) per row; required for ``class`` and ``centre``.
     classes : tuple of str
         The dataset's class names (its ``class_id`` order).
 
@@ -75,14 +86,65 @@ def box_map(boxes: np.ndarray, map_shape: tuple[int, int], conditioning: str = "
             out[0, b[Box.DOPPLER_LO]:b[Box.DOPPLER_HI] + 1, b[Box.RANGE_LO]:b[Box.RANGE_HI] + 1] = 0.0
         return out
     if directions is None or len(directions) != len(boxes):
-        raise ValueError("the class conditioning needs one direction (+1 away, -1 towards) per box")
+        raise ValueError(f"the {conditioning} conditioning needs one direction (+1 away, -1 towards) per box")
     out = np.zeros((c,) + tuple(map_shape), np.float32)
-    for b, d in zip(boxes, directions):
+    profile = doppler_profiles(boxes, map_shape[0]) if conditioning == "centre" else None
+    for i, (b, d) in enumerate(zip(boxes, directions)):
         name = classes[int(b[Box.CLASS_ID])]
         if name not in CLASS_CHANNELS:
             continue
-        out[CLASS_CHANNELS.index(name), b[Box.DOPPLER_LO]:b[Box.DOPPLER_HI] + 1,
-            b[Box.RANGE_LO]:b[Box.RANGE_HI] + 1] = 1.0 if d > 0 else -1.0
+        lo, hi = int(b[Box.DOPPLER_LO]), int(b[Box.DOPPLER_HI])
+        value = 1.0 if d > 0 else -1.0
+        if profile is not None:
+            value = value * profile[i, lo:hi + 1, None]
+        out[CLASS_CHANNELS.index(name), lo:hi + 1, b[Box.RANGE_LO]:b[Box.RANGE_HI] + 1] = value
+    return out
+
+
+def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
+    """The ``centre`` conditioning's magnitude along Doppler for each box row.
+
+    A target's box rows that touch along Doppler, across the +-v_max wrap included (a box
+    that wraps is stored as two rows of one target), make one span of h rows; its row at
+    offset p from the span's start gets ``1 - |p - (h - 1) / 2| / h``: 1 on the centre,
+    `CENTRE_EDGE` (0.5) just past the edges. Rows of a target that do not touch are spans
+    of their own.
+
+    Parameters
+    ----------
+    boxes : ndarray of int, shape (n, 8)
+        One frame's box rows.
+    n_doppler : int
+        Doppler bins of the map.
+
+    Returns
+    -------
+    ndarray of float32, shape (n, n_doppler)
+        Row i's magnitude at every Doppler bin (meaningful inside its span).
+    """
+    boxes = np.asarray(boxes).reshape(-1, 8)
+    out = np.zeros((len(boxes), n_doppler), np.float32)
+    for target in np.unique(boxes[:, Box.TARGET]):
+        members = np.flatnonzero(boxes[:, Box.TARGET] == target)
+        lit = np.zeros(n_doppler, bool)
+        for i in members:
+            lit[boxes[i, Box.DOPPLER_LO]:boxes[i, Box.DOPPLER_HI] + 1] = True
+        weight = np.zeros(n_doppler, np.float32)
+        start = 0 if lit.all() else int(np.flatnonzero(~lit)[0])  # spans begin after an unlit row
+        rolled = np.roll(lit, -start)
+        p = 0
+        while p < n_doppler:
+            if not rolled[p]:
+                p += 1
+                continue
+            q = p
+            while q < n_doppler and rolled[q]:
+                q += 1
+            h = q - p
+            offset = np.arange(h)
+            weight[(start + p + offset) % n_doppler] = 1.0 - np.abs(offset - (h - 1) / 2.0) / h
+            p = q
+        out[members] = weight
     return out
 
 

@@ -1,7 +1,7 @@
 """The cross-check of the Generator-Predictor against the simulator (``neural-gen evaluate``).
 
 On held-out simulated sequences, the networks get each sequence's boxes (and, for
-the ``class`` conditioning, the objects' directions): frame t's for the ``paper``
+the ``class`` and ``centre`` conditionings, the objects' directions): frame t's for the ``paper``
 architecture (its predictor makes the next frames from frame t alone), every frame's
 for ``sequence`` (what `neural_gen.sample` gives it: the boxes of every frame are
 known when sampling); their five clean frames are compared with the simulator's true

@@ -130,8 +130,9 @@ class TrainSettings:
     ----------
     recipe : {"paper", "paired"}
         See the module docstring.
-    conditioning : {"paper", "class"}, optional
-        Default ``paper`` for the paper's recipe, ``class`` for ``paired``.
+    conditioning : {"paper", "class", "centre"}, optional
+        Default ``paper`` for the paper's recipe, ``class`` for ``paired``
+        (`neural_gen.conditioning`).
     width : float
         Channel multiplier of the networks (1: the paper's Tables I and II).
     iterations, batch : int
@@ -286,7 +287,7 @@ def level_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, c
         Generated and true maps in [-1, 1] (F frames: 1, or 5 for ``sequence``).
     cond : Tensor, shape (B, F * C, D, R)
         Their box maps (C channels a frame).
-    conditioning : {"paper", "class"}
+    conditioning : {"paper", "class", "centre"}
     foreground_weight : float
     of : {"bins", "profiles"}
 
@@ -345,7 +346,7 @@ def extent_distance(fake: torch.Tensor, real: torch.Tensor, cond: torch.Tensor, 
         Generated and true maps in [-1, 1].
     cond : Tensor, shape (B, F * C, D, R)
         Their box maps (C channels a frame).
-    conditioning : {"paper", "class"}
+    conditioning : {"paper", "class", "centre"}
     dynamic_range : fmcw_sim.db.DynamicRange
         What [-1, 1] spans (dB): it turns ``level_db`` and ``softness_db`` into map units.
     level_db, softness_db : float
@@ -536,10 +537,17 @@ class Trainer:
         if architecture_of(base) != s.architecture:
             raise CheckpointError(f"init: the checkpoint's networks are the {architecture_of(base)!r} architecture, "
                                   f"not {s.architecture!r}: fine-tune with the same architecture")
-        for key in ("recipe", "conditioning", "width", "frames_out"):
+        for key in ("recipe", "width", "frames_out"):
             if base[key] != getattr(s, key):
                 raise CheckpointError(f"init: the checkpoint's networks were made with {key} = {base[key]!r}, not "
                                       f"{getattr(s, key)!r}: fine-tune with the same {key}")
+        # a conditioning with as many channels fits the same weights (class -> centre: the same
+        # channels and signs, the body's place added); the new one is the run's from then on
+        have, want = n_channels(base["conditioning"]), n_channels(s.conditioning)
+        if have != want:
+            raise CheckpointError(f"init: the checkpoint's networks take the {base['conditioning']!r} conditioning "
+                                  f"({have} channel{'s' * (have != 1)}), not {s.conditioning!r} ({want}): fine-tune "
+                                  "with a conditioning of as many channels")
 
     @staticmethod
     def _check_same(prior: dict, s: TrainSettings) -> None:
@@ -920,11 +928,13 @@ def lineage_of(config: dict, path) -> dict:
     Returns
     -------
     dict
-        ``checkpoint``, ``recipe``, ``package_version``, ``iterations``,
-        ``train_seconds``, ``data``, ``provenance``.
+        ``checkpoint``, ``recipe``, ``conditioning`` (a fine-tune may change it for one
+        of as many channels), ``package_version``, ``iterations``, ``train_seconds``,
+        ``data``, ``provenance``.
     """
     iterations, seconds = chain_totals(config)
-    return {"checkpoint": str(path), "recipe": config["recipe"], "package_version": config.get("package_version"),
+    return {"checkpoint": str(path), "recipe": config["recipe"], "conditioning": config["conditioning"],
+            "package_version": config.get("package_version"),
             "iterations": iterations, "train_seconds": seconds, "data": list(config.get("data", [])),
             "provenance": config.get("provenance")}
 

@@ -19,7 +19,7 @@ from fmcw_sim.boxes import Box  # noqa: E402
 from fmcw_sim.dataset import open_dataset  # noqa: E402
 from neural_gen import cli  # noqa: E402
 from neural_gen.checkpoint import CheckpointError, load_config, load_training, load_weights  # noqa: E402
-from neural_gen.conditioning import box_map, mirror_boxes, mirror_doppler  # noqa: E402
+from neural_gen.conditioning import CENTRE_EDGE, box_map, doppler_profiles, mirror_boxes, mirror_doppler  # noqa: E402
 from neural_gen.data import DataError, GeneratorPairs, MapSource, PredictorSequences  # noqa: E402
 from neural_gen.networks import BN_MOMENTUM, Discriminator, Generator, Predictor  # noqa: E402
 from neural_gen.sample import SampleError, pixel_noise, sample  # noqa: E402
@@ -106,6 +106,48 @@ def test_class_box_map_skips_classes_without_a_channel_and_needs_one_direction_p
     for bad in (None, np.array([1.0, 1.0])):
         with pytest.raises(ValueError, match="one direction .* per box"):
             box_map(b, (32, 32), "class", directions=bad)
+
+
+def test_centre_box_map_marks_each_objects_doppler_centre_across_the_wrap():
+    """The centre conditioning: the class map's channels, signs and support, with the
+    magnitude 1 - |p - (h - 1) / 2| / h at offset p of an h-row Doppler span (1 on the
+    centre, falling to CENTRE_EDGE = 0.5 past the edges). A box that wraps at +-v_max
+    (two rows of one target, at rows 0 and n - 1) is one span across the wrap; a
+    target's rows that do not touch are spans of their own; point targets have no channel."""
+    b = np.array([[0, 0, 0, 1, 2, 6, 5, 9],        # pedestrian, rows 2..6: centre row 4
+                  [0, 0, 1, 2, 0, 2, 1, 3],        # cyclist wrapping: rows 29..31 and 0..2
+                  [0, 0, 1, 2, 29, 31, 1, 3],
+                  [0, 0, 2, 0, 12, 14, 20, 21]],   # a point target
+                 np.int32)
+    dirs = np.array([-1.0, 1.0, 1.0, 1.0])
+    c = box_map(b, (32, 32), "centre", directions=dirs)
+    flat = box_map(b, (32, 32), "class", directions=dirs)
+    assert c.shape == flat.shape == (2, 32, 32)
+    assert np.array_equal(np.sign(c), flat)  # same support and signs as the class map
+    assert np.allclose(c[0, 2:7, 7], -np.array([0.6, 0.8, 1.0, 0.8, 0.6]))
+    wrapped = 1 - np.abs(np.arange(6) - 2.5) / 6  # rows 29, 30, 31, 0, 1, 2
+    assert np.allclose(c[1, [29, 30, 31, 0, 1, 2], 2], wrapped)
+    assert np.allclose(c[1, [29, 30, 31, 0, 1, 2], 1:4], wrapped[:, None])  # flat along range
+    assert c[1, 31, 2] == c[1, 0, 2] == c.max()
+    assert CENTRE_EDGE < np.abs(c[c != 0]).min() and np.abs(c).max() <= 1
+    # a target's two rows far apart: two spans, each with its own centre
+    apart = np.array([[0, 0, 4, 1, 2, 4, 0, 0], [0, 0, 4, 1, 20, 22, 0, 0]], np.int32)
+    p = doppler_profiles(apart, 32)
+    assert np.allclose(p[0, 2:5], [2 / 3, 1, 2 / 3]) and np.allclose(p[1, 20:23], [2 / 3, 1, 2 / 3])
+    for bad in (None, np.array([1.0])):
+        with pytest.raises(ValueError, match="centre conditioning needs one direction .* per box"):
+            box_map(apart, (32, 32), "centre", directions=bad)
+
+
+@pytest.mark.parametrize("n", [8, 7])
+def test_the_centre_map_follows_a_doppler_mirror(n):
+    """Mirroring the boxes (a box at row 0 of an even axis becomes row 0 and its mirrored
+    span, which touch across the wrap) gives the mirrored centre map."""
+    for b in ([0, 0, 0, 1, 2, 4, 1, 2], [0, 0, 0, 1, 0, 2, 1, 2], [0, 0, 0, 2, n - 3, n - 1, 0, 3]):
+        b = np.array([b], np.int32)
+        m = mirror_boxes(b, n)
+        want = mirror_doppler(box_map(b, (n, 4), "centre", directions=np.ones(1)), -2)
+        assert np.allclose(box_map(m, (n, 4), "centre", directions=np.ones(len(m))), want)
 
 
 @pytest.mark.parametrize("n", [8, 7])
@@ -679,6 +721,29 @@ def test_init_refuses_networks_built_unlike_the_checkpoints(checkpoint, tiny, tm
     assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "c"), "--width", "0.5",
                      "--init", str(checkpoint), "--iterations", "1"]) == 2
     assert "--init: the checkpoint's networks were made with width = 0.25, not 0.5" in capsys.readouterr().err
+
+
+def test_init_may_change_the_conditioning_for_one_of_as_many_channels(checkpoint, tiny, tmp_path):
+    """class -> centre (the same two channels and signs, the body's place added) fits the
+    same weights, and the lineage says what the weights were trained on; the paper
+    conditioning's one channel does not fit a two-channel one: refused by name."""
+    with pytest.raises(CheckpointError, match=r"take the 'paper' conditioning \(1 channel\), not 'centre' \(2\)"):
+        Trainer([tiny], tmp_path / "x", TrainSettings(recipe="paper", conditioning="centre", iterations=1, **SMALL),
+                init=checkpoint, log=lambda *_: None)
+    base = tmp_path / "class"
+    Trainer([tiny], base, TrainSettings(recipe="paired", conditioning="class", iterations=1, **SMALL),
+            log=lambda *_: None).run()
+    ft = tmp_path / "centre"
+    tr = Trainer([tiny], ft, TrainSettings(recipe="paired", conditioning="centre", iterations=1, **SMALL),
+                 init=base / "checkpoint", log=lambda *_: None)
+    g = Generator(map_size=32, width=0.25, in_channels=2)
+    load_weights(base / "checkpoint", "generator", g)
+    assert all(torch.equal(v, tr.G.state_dict()[k]) for k, v in g.state_dict().items())
+    tr.run()
+    cfg = load_config(ft / "checkpoint")
+    assert cfg["conditioning"] == "centre" and cfg["init"]["conditioning"] == "class"
+    lit = np.concatenate([np.abs(c[c != 0]) for c, _ in (tr.pairs.item(i, np.random.default_rng(i)) for i in range(4))])
+    assert len(lit) and lit.max() <= 1 and CENTRE_EDGE < lit.min() < 1  # the run's box maps are centre maps
 
 
 def test_a_fine_tune_states_the_whole_cost_of_its_chain(checkpoint, tiny, tmp_path):
