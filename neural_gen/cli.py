@@ -65,7 +65,12 @@ def _positive_int(text: str) -> int:
 def _train(args) -> int:
     from .train import Trainer, TrainSettings
 
-    settings = TrainSettings(recipe=args.recipe, conditioning=args.conditioning, width=args.width,
+    conditioning = args.conditioning
+    if conditioning is None and args.init and not args.resume:
+        from .checkpoint import load_config
+
+        conditioning = load_config(args.init)["conditioning"]  # a fine-tune keeps its checkpoint's by default
+    settings = TrainSettings(recipe=args.recipe, conditioning=conditioning, width=args.width,
                              iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
                              preview_every=args.preview_every, device=args.device,
@@ -135,8 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, help="run directory (checkpoint/, sample grids, losses.png)")
     t.add_argument("--recipe", default="paper", choices=("paper", "paired"))
     t.add_argument("--conditioning", default=None, choices=CONDITIONINGS,
-                   help="box-map input (default: paper for --recipe paper, class for paired; centre: class with "
-                        "each object's Doppler centre marked)")
+                   help="box-map input (default: --init's checkpoint's, else paper for --recipe paper and class "
+                        "for paired; centre: class with each object's Doppler centre marked)")
     t.add_argument("--width", type=float, default=1.0, help="channel multiplier of every network (default 1)")
     t.add_argument("--iterations", type=_positive_int, default=1000)
     t.add_argument("--batch", type=_positive_int, default=16)

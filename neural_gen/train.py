@@ -484,7 +484,9 @@ class Trainer:
         if base is not None:
             for name, net in self.networks.items():
                 load_weights(init, name, net)
-            self.log(f"initialised from {init} (iteration {base['iteration']}, recipe {base['recipe']})")
+            switch = (f", conditioning {base['conditioning']} -> {settings.conditioning}"
+                      if base["conditioning"] != settings.conditioning else "")
+            self.log(f"initialised from {init} (iteration {base['iteration']}, recipe {base['recipe']}{switch})")
         if prior is not None:
             for name, net in self.networks.items():
                 load_weights(ckpt, name, net)

@@ -742,6 +742,10 @@ def test_init_may_change_the_conditioning_for_one_of_as_many_channels(checkpoint
     tr.run()
     cfg = load_config(ft / "checkpoint")
     assert cfg["conditioning"] == "centre" and cfg["init"]["conditioning"] == "class"
+    # the command line keeps the checkpoint's conditioning unless told otherwise
+    assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "cli"), "--recipe", "paired", "--width",
+                     "0.25", "--batch", "4", "--iterations", "1", "--init", str(ft / "checkpoint")]) == 0
+    assert load_config(tmp_path / "cli" / "checkpoint")["conditioning"] == "centre"
     lit = np.concatenate([np.abs(c[c != 0]) for c, _ in (tr.pairs.item(i, np.random.default_rng(i)) for i in range(4))])
     assert len(lit) and lit.max() <= 1 and CENTRE_EDGE < lit.min() < 1  # the run's box maps are centre maps
 
