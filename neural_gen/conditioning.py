@@ -1,6 +1,6 @@
 """Box maps: the generator's input, drawn from label boxes. Pure numpy.
 
-Two conditionings:
+Three conditionings:
 
 * ``paper`` (the paper's, one channel): a white map (1) with black boxes (0) where the
   objects should be; class and direction are not given.
@@ -104,11 +104,11 @@ def box_map(boxes: np.ndarray, map_shape: tuple[int, int], conditioning: str = "
 def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
     """The ``centre`` conditioning's magnitude along Doppler for each box row.
 
-    A target's box rows that touch along Doppler, across the +-v_max wrap included (a box
-    that wraps is stored as two rows of one target), make one span of h rows; its row at
-    offset p from the span's start gets ``1 - |p - (h - 1) / 2| / h``: 1 on the centre,
-    `CENTRE_EDGE` (0.5) just past the edges. Rows of a target that do not touch are spans
-    of their own.
+    An object's box rows (one sequence, frame and target) that touch along Doppler, across
+    the +-v_max wrap included (a box that wraps is stored as two rows of one target), make
+    one span of h rows; its row at offset p from the span's start gets
+    ``1 - (1 - CENTRE_EDGE) |p - (h - 1) / 2| / (h / 2)``: 1 on the centre, `CENTRE_EDGE`
+    (0.5) just past the edges. Rows of an object that do not touch are spans of their own.
 
     Parameters
     ----------
@@ -124,8 +124,11 @@ def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
     """
     boxes = np.asarray(boxes).reshape(-1, 8)
     out = np.zeros((len(boxes), n_doppler), np.float32)
-    for target in np.unique(boxes[:, Box.TARGET]):
-        members = np.flatnonzero(boxes[:, Box.TARGET] == target)
+    # an object is (sequence, frame, target): a training map that combines two frames'
+    # objects holds rows of the same target number from another sequence
+    who = boxes[:, [Box.SEQUENCE, Box.FRAME, Box.TARGET]]
+    for key in np.unique(who, axis=0):
+        members = np.flatnonzero((who == key).all(axis=1))
         lit = np.zeros(n_doppler, bool)
         for i in members:
             lit[boxes[i, Box.DOPPLER_LO]:boxes[i, Box.DOPPLER_HI] + 1] = True
@@ -142,7 +145,7 @@ def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
                 q += 1
             h = q - p
             offset = np.arange(h)
-            weight[(start + p + offset) % n_doppler] = 1.0 - np.abs(offset - (h - 1) / 2.0) / h
+            weight[(start + p + offset) % n_doppler] = 1.0 - (1.0 - CENTRE_EDGE) * np.abs(offset - (h - 1) / 2.0) / (h / 2.0)
             p = q
         out[members] = weight
     return out

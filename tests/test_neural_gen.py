@@ -134,6 +134,11 @@ def test_centre_box_map_marks_each_objects_doppler_centre_across_the_wrap():
     apart = np.array([[0, 0, 4, 1, 2, 4, 0, 0], [0, 0, 4, 1, 20, 22, 0, 0]], np.int32)
     p = doppler_profiles(apart, 32)
     assert np.allclose(p[0, 2:5], [2 / 3, 1, 2 / 3]) and np.allclose(p[1, 20:23], [2 / 3, 1, 2 / 3])
+    # a training map that combines two frames' objects: the same target number from
+    # another sequence is another object (its own span and centre), even where they overlap
+    combined = np.array([[0, 3, 0, 2, 2, 6, 0, 1], [7, 1, 0, 2, 5, 7, 4, 5]], np.int32)
+    p = doppler_profiles(combined, 32)
+    assert np.allclose(p[0, 2:7], [0.6, 0.8, 1.0, 0.8, 0.6]) and np.allclose(p[1, 5:8], [2 / 3, 1, 2 / 3])
     for bad in (None, np.array([1.0])):
         with pytest.raises(ValueError, match="centre conditioning needs one direction .* per box"):
             box_map(apart, (32, 32), "centre", directions=bad)
