@@ -66,10 +66,16 @@ def _train(args) -> int:
     from .train import Trainer, TrainSettings
 
     conditioning = args.conditioning
-    if conditioning is None and args.init and not args.resume:
+    if conditioning is None:  # a resumed run keeps its own, a fine-tune its checkpoint's
+        from pathlib import Path
+
         from .checkpoint import load_config
 
-        conditioning = load_config(args.init)["conditioning"]  # a fine-tune keeps its checkpoint's by default
+        own = Path(args.out) / "checkpoint"
+        if args.resume and (own / "config.json").is_file():
+            conditioning = load_config(own)["conditioning"]
+        elif args.init and not args.resume:
+            conditioning = load_config(args.init)["conditioning"]
     settings = TrainSettings(recipe=args.recipe, conditioning=conditioning, width=args.width,
                              iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
@@ -140,8 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, help="run directory (checkpoint/, sample grids, losses.png)")
     t.add_argument("--recipe", default="paper", choices=("paper", "paired"))
     t.add_argument("--conditioning", default=None, choices=CONDITIONINGS,
-                   help="box-map input (default: --init's checkpoint's, else paper for --recipe paper and class "
-                        "for paired; centre: class with each object's Doppler centre marked)")
+                   help="box-map input (default: the --resume'd run's or the --init checkpoint's, else paper for "
+                        "--recipe paper and centre for paired; class: the objects' class and direction, centre: "
+                        "class with each object's Doppler centre marked)")
     t.add_argument("--width", type=float, default=1.0, help="channel multiplier of every network (default 1)")
     t.add_argument("--iterations", type=_positive_int, default=1000)
     t.add_argument("--batch", type=_positive_int, default=16)

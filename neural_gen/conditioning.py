@@ -145,7 +145,8 @@ def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
                 q += 1
             h = q - p
             offset = np.arange(h)
-            weight[(start + p + offset) % n_doppler] = 1.0 - (1.0 - CENTRE_EDGE) * np.abs(offset - (h - 1) / 2.0) / (h / 2.0)
+            from_centre = np.abs(offset - (h - 1) / 2.0) / (h / 2.0)  # 0 on the centre, 1 past the edges
+            weight[(start + p + offset) % n_doppler] = 1.0 - (1.0 - CENTRE_EDGE) * from_centre
             p = q
         out[members] = weight
     return out

@@ -131,8 +131,9 @@ class TrainSettings:
     recipe : {"paper", "paired"}
         See the module docstring.
     conditioning : {"paper", "class", "centre"}, optional
-        Default ``paper`` for the paper's recipe, ``class`` for ``paired``
-        (`neural_gen.conditioning`).
+        Default ``paper`` for the paper's recipe, ``centre`` for ``paired``
+        (`neural_gen.conditioning`; ``class`` was the default before the shipped
+        checkpoint took ``centre``).
     width : float
         Channel multiplier of the networks (1: the paper's Tables I and II).
     iterations, batch : int
@@ -184,7 +185,7 @@ class TrainSettings:
     """
 
     recipe: str = "paper"
-    conditioning: str | None = None  # default: paper -> "paper", paired -> "class"
+    conditioning: str | None = None  # default: paper -> "paper", paired -> "centre"
     width: float = 1.0
     iterations: int = 1000
     batch: int = 16
@@ -224,7 +225,7 @@ class TrainSettings:
         if self.recipe not in RECIPES:
             raise ValueError(f"recipe must be one of {', '.join(RECIPES)}, got {self.recipe!r}")
         if self.conditioning is None:
-            self.conditioning = "paper" if self.recipe == "paper" else "class"
+            self.conditioning = "paper" if self.recipe == "paper" else "centre"
         if self.foreground_weight is None:
             self.foreground_weight = 0.0 if self.recipe == "paper" else 20.0
         if not (isinstance(self.foreground_weight, (int, float)) and self.foreground_weight >= 0):

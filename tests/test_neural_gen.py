@@ -712,8 +712,8 @@ def test_init_starts_from_a_pretrained_checkpoint(checkpoint, tiny, tmp_path):
 
 
 def test_init_refuses_networks_built_unlike_the_checkpoints(checkpoint, tiny, tmp_path, capsys):
-    """A fine-tune loads every network's weights, so width, recipe and conditioning must be
-    the checkpoint's: a clear error naming the setting (was a state-dict size mismatch)."""
+    """A fine-tune loads every network's weights, so width and recipe must be the
+    checkpoint's: a clear error naming the setting (was a state-dict size mismatch)."""
     other = {**SMALL, "width": 0.5}
     with pytest.raises(CheckpointError, match=r"init: the checkpoint's networks were made with width = 0.25, "
                                               r"not 0.5: fine-tune with the same width"):
@@ -751,6 +751,11 @@ def test_init_may_change_the_conditioning_for_one_of_as_many_channels(checkpoint
     assert cli.main(["train", "--data", str(tiny), "--out", str(tmp_path / "cli"), "--recipe", "paired", "--width",
                      "0.25", "--batch", "4", "--iterations", "1", "--init", str(ft / "checkpoint")]) == 0
     assert load_config(tmp_path / "cli" / "checkpoint")["conditioning"] == "centre"
+    # ... and a resumed run its own (here a class run resumed without the flag)
+    assert cli.main(["train", "--data", str(tiny), "--out", str(base), "--recipe", "paired", "--width", "0.25",
+                     "--batch", "4", "--iterations", "2", "--seed", "3", "--resume"]) == 0
+    assert load_config(base / "checkpoint")["conditioning"] == "class"
+    assert TrainSettings(recipe="paired").conditioning == "centre"  # the shipped checkpoint's
     lit = np.concatenate([np.abs(c[c != 0]) for c, _ in (tr.pairs.item(i, np.random.default_rng(i)) for i in range(4))])
     assert len(lit) and lit.max() <= 1 and CENTRE_EDGE < lit.min() < 1  # the run's box maps are centre maps
 

@@ -104,7 +104,7 @@ def test_sampling_conditions_each_frame_on_its_own_moved_boxes(checkpoint, monke
         b, _, kept = moved_boxes(boxes, f, radar, 32)
         assert list(kept) == [0]
         starts.append(int(b[0, Box.RANGE_LO]))
-        want = box_map(b, (32, 32), "class", directions=np.array([1.0]), classes=system.classes)
+        want = box_map(b, (32, 32), system.config["conditioning"], directions=np.array([1.0]), classes=system.classes)
         assert np.array_equal(x[0, 2 * f:2 * f + 2].numpy(), want)
     assert starts[-1] > starts[0]  # the boxes did move
 
