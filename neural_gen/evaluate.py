@@ -27,8 +27,11 @@ clean frames t .. t+4:
 * range drift over the five frames: the slope (bins per frame) of each object's
   power-weighted range centroid in its own (dilated) box of each frame (since 0.8;
   before, in frame t's box widened by 4 bins, which clipped the faster objects),
-  generated against simulated (medians over the objects both draw; asked within 0.15
-  bins a frame) and against the Doppler velocity's v T_frame / dr;
+  generated against simulated (medians over the objects both draw, receding and
+  approaching objects apart: asked within 0.15 bins a frame in each) and against the
+  Doppler velocity's v T_frame / dr. The two directions drift opposite ways, so a median
+  over both falls in the gap between them and moves with the mix (the simulator's: -0.52
+  bins a frame on one held-out set, +0.58 on another): it is said, not judged;
 * memorisation (with ``train``): each generated frame's nearest-neighbour RMS
   distance to training frames over that to as many unseen held-out frames
   (`neural_gen.metrics.copying_ratio`; ~1 unless the networks copy their
@@ -262,7 +265,10 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
                                          for h, w in enumerate(where)])
             v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
             radar = ds.attrs.radar
-            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m))
+            # the direction from the object's truth (a wrapped box's second piece lies at
+            # the other edge of the Doppler axis, so its centre's velocity has the wrong sign)
+            away = float(box_directions(row[None], ds.frame_targets(seqs[i], 0))[0])
+            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m, away))
     return per_class, drifts
 
 
@@ -282,12 +288,19 @@ def _object_box(boxes: np.ndarray, target: int) -> np.ndarray | None:
 
 
 def _drift_summary(drifts: list) -> dict:
-    """The objects' range drifts (generated, simulated, expected from Doppler) as medians."""
-    d = np.array(drifts, np.float64).reshape(-1, 3)
+    """The objects' range drifts (generated, simulated, expected from Doppler; direction
+    +1 receding, -1 approaching) as medians, over all objects and per direction."""
+    d = np.array(drifts, np.float64).reshape(-1, 4)
     # each source's median over the objects whose centroid it has (a faint generated
     # object must not change the simulator's figure); the differences over both
     fin_g, fin_s = np.isfinite(d[:, 0]), np.isfinite(d[:, 1])
     ok = fin_g & fin_s & np.isfinite(d[:, 2])
+    by_direction = {}
+    for name, sign in (("receding", 1.0), ("approaching", -1.0)):
+        both = ok & (d[:, 3] == sign)
+        by_direction[name] = {"generated_median": float(np.median(d[both, 0])) if both.any() else None,
+                              "simulated_median": float(np.median(d[both, 1])) if both.any() else None,
+                              "objects": int(both.sum())}
     return {"generated_median": float(np.median(d[fin_g, 0])) if fin_g.any() else None,
             "simulated_median": float(np.median(d[fin_s, 1])) if fin_s.any() else None,
             # over the objects both have: what the target compares
@@ -295,7 +308,8 @@ def _drift_summary(drifts: list) -> dict:
             "simulated_median_both": float(np.median(d[ok, 1])) if ok.any() else None,
             "median_abs_difference": float(np.median(np.abs(d[ok, 0] - d[ok, 1]))) if ok.any() else None,
             "expected_from_doppler_median_abs": float(np.median(np.abs(d[fin_s, 2]))) if fin_s.any() else None,
-            "objects": {"generated": int(fin_g.sum()), "simulated": int(fin_s.sum()), "both": int(ok.sum())}}
+            "objects": {"generated": int(fin_g.sum()), "simulated": int(fin_s.sum()), "both": int(ok.sum())},
+            "by_direction": by_direction}
 
 
 def _memorisation(banks, seqs, gu, su, dr) -> dict:
@@ -373,7 +387,8 @@ TARGETS = {"box_energy": 0.9, "extent": 0.2, "peak_db": 3.0, "drift_bins_per_fra
 """What a checkpoint is asked to meet on held-out simulated sequences (`targets`): box energy at
 every horizon at least, extent ratios within 1 +- this, peak level within +- this many dB
 (per class, every horizon), each object's range drift within this many bins a frame of the
-simulator's (median), copying ratio at least."""
+simulator's (median over the objects of each direction, receding and approaching), copying
+ratio at least."""
 
 
 def targets(r: dict) -> dict:
@@ -404,10 +419,17 @@ def targets(r: dict) -> dict:
         out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
                           "met": peak <= TARGETS["peak_db"]}
     dd = r["drift_bins_per_frame"]
-    g, sm = dd.get("generated_median_both"), dd.get("simulated_median_both")
-    d = None if g is None or sm is None else abs(g - sm)
+    # per direction (metrics.json of before 0.8's per-direction figures: all objects)
+    groups = [v for v in dd.get("by_direction", {}).values() if v["objects"]] or [
+        {"generated_median": dd.get("generated_median_both"), "simulated_median": dd.get("simulated_median_both")}]
+    diffs = [abs(v["generated_median"] - v["simulated_median"]) for v in groups
+             if v["generated_median"] is not None and v["simulated_median"] is not None]
+    d = max(diffs) if diffs else None
     out["drift_bins_per_frame"] = {"value": d, "asked": f"<= {TARGETS['drift_bins_per_frame']}",
                                    "met": None if d is None else d <= TARGETS["drift_bins_per_frame"]}
+    g, sm = dd.get("generated_median_both"), dd.get("simulated_median_both")
+    out["drift_pooled"] = {"value": None if g is None or sm is None else abs(g - sm), "asked": "(said)",
+                           "met": None}
     # the stricter reading, object by object (a centroid's slope over five frames is noisy): said, not checked
     out["drift_per_object"] = {"value": dd.get("median_abs_difference"), "asked": "(said)", "met": None}
     c = r.get("memorisation", {}).get("generated", {}).get("ratio_median")
@@ -463,8 +485,9 @@ def _report(results: dict, heldout: str) -> str:
     lines += side_by_side(results) + [""]
     names = {"box_energy": "box energy, lowest horizon", "extent": "extent ratio, farthest from 1 (any class, "
              "horizon, axis)", "peak_db": "peak level, largest difference (dB, either sign)",
-             "drift_bins_per_frame": "range drift, generated median - simulated median over the objects both draw "
-                                     "(bins / frame, either sign)",
+             "drift_bins_per_frame": "range drift, generated median - simulated median over the objects both draw, "
+                                     "the worse of receding and approaching (bins / frame, either sign)",
+             "drift_pooled": "range drift, the same over both directions pooled (bins / frame, either sign)",
              "drift_per_object": "range drift, median over objects of the difference (bins / frame, either sign)",
              "copying_ratio": "copying ratio"}
     checks = {ck: targets(r) for ck, r in results.items()}
@@ -517,6 +540,10 @@ def _report(results: dict, heldout: str) -> str:
             lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "
                           f"{d['simulated_median']:.3f}, |generated - simulated| {d['median_abs_difference']:.3f}; "
                           f"|v T / dr| from the boxes' Doppler {d['expected_from_doppler_median_abs']:.3f}."]
+            for name, v in d.get("by_direction", {}).items():
+                if v["objects"]:
+                    lines[-1] += (f" {name.capitalize()} ({v['objects']} objects): generated "
+                                  f"{v['generated_median']:.3f}, simulated {v['simulated_median']:.3f}.")
         if "memorisation" in r:
             m = r["memorisation"]
             g, s_ = m["generated"], m["simulated"]

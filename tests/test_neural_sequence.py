@@ -345,6 +345,28 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
     assert "Targets, each at its worst horizon" in text and "Per horizon" in text and "peak's Doppler place" in text
 
 
+def test_the_drift_target_compares_each_direction_on_its_own():
+    """Receding objects drift up in range, approaching ones down: a median over both falls
+    between the two groups and moves with the mix, so the target is the worse of the two
+    directions' differences of medians; the pooled one is said beside it. Objects a source
+    has no centroid for (NaN) are left out of the differences."""
+    drifts = [(1.0, 0.9, 1.5, 1.0), (1.1, 1.0, 1.5, 1.0), (1.2, 1.1, 1.5, 1.0),   # receding: 1.1 against 1.0
+              (-1.0, -1.05, -1.5, -1.0), (-1.2, -1.45, -1.5, -1.0),              # approaching: -1.1 against -1.25
+              (np.nan, 0.5, 1.5, 1.0)]
+    d = ev._drift_summary(drifts)
+    rec, app = d["by_direction"]["receding"], d["by_direction"]["approaching"]
+    assert (rec["objects"], app["objects"]) == (3, 2)
+    assert rec["generated_median"] == pytest.approx(1.1) and rec["simulated_median"] == pytest.approx(1.0)
+    assert app["generated_median"] == pytest.approx(-1.1) and app["simulated_median"] == pytest.approx(-1.25)
+    t = ev.targets({"box_energy_generated": 1.0, "extent_ratio": {}, "drift_bins_per_frame": d})
+    assert t["drift_bins_per_frame"]["value"] == pytest.approx(0.15)  # the approaching objects'
+    assert t["drift_pooled"]["value"] == pytest.approx(abs(1.0 - 0.9))  # each pooled median: the 3rd of 5
+    # a metrics.json of before the per-direction figures: judged on the pooled medians
+    old = {k: v for k, v in d.items() if k != "by_direction"}
+    assert ev.targets({"box_energy_generated": 1.0, "extent_ratio": {}, "drift_bins_per_frame": old})[
+        "drift_bins_per_frame"]["value"] == pytest.approx(0.1)
+
+
 def test_the_frames_architecture_is_the_papers_generator_on_every_frames_boxes(tiny, tmp_path):
     """``frames``: the same generator and discriminator steps as the paper's architecture
     (its weights after 3 iterations are a paper run's to the last bit: the predictor's step
