@@ -83,7 +83,20 @@ FLOAT32_SCENE_RTOL = 2e-3
 
 def platform_key() -> str:
     return (f"{platform.machine()}|{platform.processor() or '?'}|numpy {np.__version__}|{_blas()}"
-            f"|core {_blas_core()}")
+            f"|core {_blas_core()}|simd {_numpy_simd()}")
+
+
+def _numpy_simd() -> str:
+    """The widest of numpy's run-time dispatch targets this CPU has (X86_V3: AVX2, X86_V4:
+    AVX-512): numpy's own loops (sin, cos, exp, ...) take other code paths on another one
+    and give other last bits with the same numpy and OpenBLAS (the chirp-level scenes differed
+    on an AVX-512 machine whose OpenBLAS core and key were the recording machine's)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # a numpy without the introspection: the key says so
+        return "?"
+    have = [t for t in __cpu_dispatch__ if __cpu_features__.get(t)]
+    return have[-1] if have else "baseline"
 
 
 def _blas_core() -> str:
