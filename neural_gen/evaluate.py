@@ -419,7 +419,7 @@ def targets(r: dict) -> dict:
         out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
                           "met": peak <= TARGETS["peak_db"]}
     dd = r["drift_bins_per_frame"]
-    # per direction (metrics.json of before 0.8's per-direction figures: all objects)
+    # per direction; a metrics.json written before the per-direction figures: its pooled medians
     groups = [v for v in dd.get("by_direction", {}).values() if v["objects"]] or [
         {"generated_median": dd.get("generated_median_both"), "simulated_median": dd.get("simulated_median_both")}]
     diffs = [abs(v["generated_median"] - v["simulated_median"]) for v in groups
