@@ -134,20 +134,13 @@ def doppler_profiles(boxes: np.ndarray, n_doppler: int) -> np.ndarray:
             lit[boxes[i, Box.DOPPLER_LO]:boxes[i, Box.DOPPLER_HI] + 1] = True
         weight = np.zeros(n_doppler, np.float32)
         start = 0 if lit.all() else int(np.flatnonzero(~lit)[0])  # spans begin after an unlit row
-        rolled = np.roll(lit, -start)
-        p = 0
-        while p < n_doppler:
-            if not rolled[p]:
-                p += 1
-                continue
-            q = p
-            while q < n_doppler and rolled[q]:
-                q += 1
+        rolled = np.roll(lit, -start)  # no span crosses the rolled axis's ends
+        edges = np.flatnonzero(np.diff(np.concatenate([[False], rolled, [False]]).astype(np.int8)))
+        for p, q in edges.reshape(-1, 2):  # each span's first row and one past its last
             h = q - p
             offset = np.arange(h)
             from_centre = np.abs(offset - (h - 1) / 2.0) / (h / 2.0)  # 0 on the centre, 1 past the edges
             weight[(start + p + offset) % n_doppler] = 1.0 - (1.0 - CENTRE_EDGE) * from_centre
-            p = q
         out[members] = weight
     return out
 
