@@ -255,7 +255,9 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
                     c["where_simulated"].append(peak_position(sim[i, h], row))
                     c["peak"].append(box_peak_db(gen[i, h], row, dr.floor_db, dr.ceiling_db)
                                      - box_peak_db(sim[i, h], row, dr.floor_db, dr.ceiling_db))
-        for row in b:
+        # each object's direction from its truth (a wrapped box's second piece lies at the
+        # other edge of the Doppler axis, so its centre's velocity has the wrong sign)
+        for row, away in zip(b, box_directions(b, ds.frame_targets(seqs[i], 0))):
             # the object's centroid in its own box of each frame (it moves; a fixed window
             # clipped the faster ones), the same boxes for both
             where = [_object_box(ds.frame_boxes(seqs[i], h), row[Box.TARGET]) for h in range(frames)]
@@ -265,10 +267,7 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
                                          for h, w in enumerate(where)])
             v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
             radar = ds.attrs.radar
-            # the direction from the object's truth (a wrapped box's second piece lies at
-            # the other edge of the Doppler axis, so its centre's velocity has the wrong sign)
-            away = float(box_directions(row[None], ds.frame_targets(seqs[i], 0))[0])
-            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m, away))
+            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m, float(away)))
     return per_class, drifts
 
 
