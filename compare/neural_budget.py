@@ -192,9 +192,10 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
             write_measured(test_train.subset(np.sort(order[:k])), measured)
         run = kdir / "run"
         t0 = time.perf_counter()
+        # the conditioning: the pretrained checkpoint's (the Trainer keeps it when none is given)
         settings = TrainSettings(recipe=base["recipe"], architecture=base.get("architecture", "paper"),
-                                 conditioning=base["conditioning"], width=base["width"],
-                                 frames_out=base["frames_out"], iterations=st.neural_iterations, seed=k,
+                                 width=base["width"], frames_out=base["frames_out"],
+                                 iterations=st.neural_iterations, seed=k,
                                  checkpoint_every=max(1, min(500, st.neural_iterations)),
                                  preview_every=10**9, device=st.device,
                                  # the pretrained recipe's loss weights (absent: the defaults)

@@ -65,18 +65,8 @@ def _positive_int(text: str) -> int:
 def _train(args) -> int:
     from .train import Trainer, TrainSettings
 
-    conditioning = args.conditioning
-    if conditioning is None:  # a resumed run keeps its own, a fine-tune its checkpoint's
-        from pathlib import Path
-
-        from .checkpoint import load_config
-
-        own = Path(args.out) / "checkpoint"
-        if args.resume and (own / "config.json").is_file():
-            conditioning = load_config(own)["conditioning"]
-        elif args.init and not args.resume:
-            conditioning = load_config(args.init)["conditioning"]
-    settings = TrainSettings(recipe=args.recipe, conditioning=conditioning, width=args.width,
+    # no --conditioning: the Trainer keeps a resumed run's own, a fine-tune its checkpoint's
+    settings = TrainSettings(recipe=args.recipe, conditioning=args.conditioning, width=args.width,
                              iterations=args.iterations, batch=args.batch, seed=args.seed, mirror=not args.no_mirror,
                              combine=args.combine, checkpoint_every=args.checkpoint_every,
                              preview_every=args.preview_every, device=args.device,

@@ -27,11 +27,14 @@ clean frames t .. t+4:
 * range drift over the five frames: the slope (bins per frame) of each object's
   power-weighted range centroid in its own (dilated) box of each frame (since 0.8;
   before, in frame t's box widened by 4 bins, which clipped the faster objects),
-  generated against simulated (medians over the objects both draw, receding and
-  approaching objects apart: asked within 0.15 bins a frame in each) and against the
-  Doppler velocity's v T_frame / dr. The two directions drift opposite ways, so a median
-  over both falls in the gap between them and moves with the mix (the simulator's: -0.52
-  bins a frame on one held-out set, +0.58 on another): it is said, not judged;
+  generated against simulated (medians over the objects both draw, per class and
+  direction, as the other targets are per class: asked within 0.15 bins a frame in each,
+  with a bootstrap interval over the objects) and against the Doppler velocity's
+  v T_frame / dr. Groups that drift apart make a pooled median fall in the gap between
+  them, where it moves with the mix and with small changes of either group: the two
+  directions drift opposite ways (the simulator's pooled median: -0.52 bins a frame on
+  one held-out set, +0.58 on another), and walkers (~0.6 bins a frame) drift a third as
+  fast as riders (~2). The pooled figures are said, not judged;
 * memorisation (with ``train``): each generated frame's nearest-neighbour RMS
   distance to training frames over that to as many unseen held-out frames
   (`neural_gen.metrics.copying_ratio`; ~1 unless the networks copy their
@@ -216,7 +219,7 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     r["extent_ratio"] = {k: summary(v[0]) for k, v in per_class.items() if v[0]["doppler"]}
     r["extent_ratio_by_horizon"] = {k: [summary(h) if h["doppler"] else None for h in v]
                                     for k, v in per_class.items()}
-    r["drift_bins_per_frame"] = _drift_summary(drifts)
+    r["drift_bins_per_frame"] = _drift_summary(drifts, ds.classes)
     if banks is not None:
         r["memorisation"] = _memorisation(banks, seqs, gu, su, dr)
     return r
@@ -267,7 +270,8 @@ def _objects(ds, seqs, boxes, gen, sim, dr) -> tuple[dict, list]:
                                          for h, w in enumerate(where)])
             v = float(ds.velocity_mps[(int(row[Box.DOPPLER_LO]) + int(row[Box.DOPPLER_HI])) // 2])
             radar = ds.attrs.radar
-            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m, float(away)))
+            drifts.append((dg, dsim, v * radar.frame_period_s / radar.range_resolution_m, float(away),
+                           float(row[Box.CLASS_ID])))
     return per_class, drifts
 
 
@@ -286,20 +290,31 @@ def _object_box(boxes: np.ndarray, target: int) -> np.ndarray | None:
     return out
 
 
-def _drift_summary(drifts: list) -> dict:
-    """The objects' range drifts (generated, simulated, expected from Doppler; direction
-    +1 receding, -1 approaching) as medians, over all objects and per direction."""
-    d = np.array(drifts, np.float64).reshape(-1, 4)
+def _drift_summary(drifts: list, classes: tuple[str, ...] = ()) -> dict:
+    """The objects' range drifts as medians: over all objects, per direction and per class
+    and direction, each group's difference of medians with a bootstrap 95 % interval.
+
+    Parameters
+    ----------
+    drifts : list of tuple
+        Per object: (generated, simulated, expected from Doppler, direction, class id), the
+        drifts in bins a frame, direction +1 receding and -1 approaching; a class id is an
+        index into ``classes`` (rows without one: no per-class figures).
+    classes : tuple of str
+        The dataset's class names.
+    """
+    d = np.array([tuple(x) + (np.nan,) * (5 - len(x)) for x in drifts], np.float64).reshape(-1, 5)
     # each source's median over the objects whose centroid it has (a faint generated
     # object must not change the simulator's figure); the differences over both
     fin_g, fin_s = np.isfinite(d[:, 0]), np.isfinite(d[:, 1])
     ok = fin_g & fin_s & np.isfinite(d[:, 2])
-    by_direction = {}
-    for name, sign in (("receding", 1.0), ("approaching", -1.0)):
-        both = ok & (d[:, 3] == sign)
-        by_direction[name] = {"generated_median": float(np.median(d[both, 0])) if both.any() else None,
-                              "simulated_median": float(np.median(d[both, 1])) if both.any() else None,
-                              "objects": int(both.sum())}
+    directions = (("receding", 1.0), ("approaching", -1.0))
+    by_direction = {name: _drift_group(d[ok & (d[:, 3] == sign)]) for name, sign in directions}
+    by_class = {}
+    for k, name in enumerate(classes):
+        groups = {dn: _drift_group(d[ok & (d[:, 4] == k) & (d[:, 3] == sign)]) for dn, sign in directions}
+        if any(g["objects"] for g in groups.values()):
+            by_class[name] = groups
     return {"generated_median": float(np.median(d[fin_g, 0])) if fin_g.any() else None,
             "simulated_median": float(np.median(d[fin_s, 1])) if fin_s.any() else None,
             # over the objects both have: what the target compares
@@ -308,7 +323,24 @@ def _drift_summary(drifts: list) -> dict:
             "median_abs_difference": float(np.median(np.abs(d[ok, 0] - d[ok, 1]))) if ok.any() else None,
             "expected_from_doppler_median_abs": float(np.median(np.abs(d[fin_s, 2]))) if fin_s.any() else None,
             "objects": {"generated": int(fin_g.sum()), "simulated": int(fin_s.sum()), "both": int(ok.sum())},
-            "by_direction": by_direction}
+            "by_direction": by_direction, "by_class_direction": by_class}
+
+
+DRIFT_BOOTSTRAP = 1000
+"""Resamples of a drift group's objects for the interval of its difference of medians."""
+
+
+def _drift_group(x: np.ndarray) -> dict:
+    """One group's medians (generated, simulated) over its objects (rows of `_drift_summary`'s
+    array), and the 95 % interval of their difference over resamples of the objects (paired:
+    an object's two drifts go together)."""
+    if not len(x):
+        return {"generated_median": None, "simulated_median": None, "objects": 0, "difference_interval": None}
+    rng = np.random.default_rng(len(x))  # the same interval for the same objects
+    idx = rng.integers(0, len(x), size=(DRIFT_BOOTSTRAP, len(x)))
+    diff = np.median(x[idx, 0], axis=1) - np.median(x[idx, 1], axis=1)
+    return {"generated_median": float(np.median(x[:, 0])), "simulated_median": float(np.median(x[:, 1])),
+            "objects": int(len(x)), "difference_interval": [float(v) for v in np.percentile(diff, [2.5, 97.5])]}
 
 
 def _memorisation(banks, seqs, gu, su, dr) -> dict:
@@ -386,8 +418,8 @@ TARGETS = {"box_energy": 0.9, "extent": 0.2, "peak_db": 3.0, "drift_bins_per_fra
 """What a checkpoint is asked to meet on held-out simulated sequences (`targets`): box energy at
 every horizon at least, extent ratios within 1 +- this, peak level within +- this many dB
 (per class, every horizon), each object's range drift within this many bins a frame of the
-simulator's (median over the objects of each direction, receding and approaching), copying
-ratio at least."""
+simulator's (median over the objects of each class and direction, receding and approaching),
+copying ratio at least."""
 
 
 def targets(r: dict) -> dict:
@@ -418,14 +450,18 @@ def targets(r: dict) -> dict:
         out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
                           "met": peak <= TARGETS["peak_db"]}
     dd = r["drift_bins_per_frame"]
-    # per direction; a metrics.json written before the per-direction figures: its pooled medians
-    groups = [v for v in dd.get("by_direction", {}).values() if v["objects"]] or [
-        {"generated_median": dd.get("generated_median_both"), "simulated_median": dd.get("simulated_median_both")}]
-    diffs = [abs(v["generated_median"] - v["simulated_median"]) for v in groups
-             if v["generated_median"] is not None and v["simulated_median"] is not None]
-    d = max(diffs) if diffs else None
+    pooled = [{"generated_median": dd.get("generated_median_both"),
+               "simulated_median": dd.get("simulated_median_both")}]
+    by_dir = list(dd.get("by_direction", {}).values())
+    by_cd = [v for c in dd.get("by_class_direction", {}).values() for v in c.values()]
+    # per class and direction; a metrics.json of before those figures: per direction, or pooled
+    d = _worst_drift(by_cd) if by_cd else _worst_drift(by_dir) if by_dir else _worst_drift(pooled)
     out["drift_bins_per_frame"] = {"value": d, "asked": f"<= {TARGETS['drift_bins_per_frame']}",
                                    "met": None if d is None else d <= TARGETS["drift_bins_per_frame"]}
+    # the classes pooled: walkers (~0.6 bins a frame) and riders (~2) apart, the median of
+    # the mixture falls between them and moves with a small change of either: said
+    out["drift_by_direction"] = {"value": _worst_drift(by_dir) if by_dir else None, "asked": "(said)",
+                                 "met": None}
     g, sm = dd.get("generated_median_both"), dd.get("simulated_median_both")
     out["drift_pooled"] = {"value": None if g is None or sm is None else abs(g - sm), "asked": "(said)",
                            "met": None}
@@ -435,6 +471,13 @@ def targets(r: dict) -> dict:
     out["copying_ratio"] = {"value": c, "asked": f">= {TARGETS['copying_ratio']}",
                             "met": None if c is None else c >= TARGETS["copying_ratio"]}
     return out
+
+
+def _worst_drift(groups: list[dict]) -> float | None:
+    """The largest |generated - simulated| of the groups' drift medians (None without any)."""
+    diffs = [abs(v["generated_median"] - v["simulated_median"]) for v in groups
+             if v.get("objects", 1) and v["generated_median"] is not None and v["simulated_median"] is not None]
+    return max(diffs) if diffs else None
 
 
 def _fmt(x, spec: str) -> str:
@@ -485,8 +528,11 @@ def _report(results: dict, heldout: str) -> str:
     names = {"box_energy": "box energy, lowest horizon", "extent": "extent ratio, farthest from 1 (any class, "
              "horizon, axis)", "peak_db": "peak level, largest difference (dB, either sign)",
              "drift_bins_per_frame": "range drift, generated median - simulated median over the objects both draw, "
-                                     "the worse of receding and approaching (bins / frame, either sign)",
-             "drift_pooled": "range drift, the same over both directions pooled (bins / frame, either sign)",
+                                     "the worst class and direction (bins / frame, either sign)",
+             "drift_by_direction": "range drift, the same with the classes pooled, the worse direction "
+                                   "(bins / frame, either sign)",
+             "drift_pooled": "range drift, the same over both directions and classes pooled (bins / frame, "
+                             "either sign)",
              "drift_per_object": "range drift, median over objects of the difference (bins / frame, either sign)",
              "copying_ratio": "copying ratio"}
     checks = {ck: targets(r) for ck, r in results.items()}
@@ -539,10 +585,19 @@ def _report(results: dict, heldout: str) -> str:
             lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "
                           f"{d['simulated_median']:.3f}, |generated - simulated| {d['median_abs_difference']:.3f}; "
                           f"|v T / dr| from the boxes' Doppler {d['expected_from_doppler_median_abs']:.3f}."]
-            for name, v in d.get("by_direction", {}).items():
-                if v["objects"]:
-                    lines[-1] += (f" {name.capitalize()} ({v['objects']} objects): generated "
-                                  f"{v['generated_median']:.3f}, simulated {v['simulated_median']:.3f}.")
+            groups = [("all", dn, v) for dn, v in d.get("by_direction", {}).items()]
+            groups += [(c, dn, v) for c, g in d.get("by_class_direction", {}).items() for dn, v in g.items()]
+            if groups:
+                lines += ["", "| class | direction | objects | generated median | simulated median | "
+                              "difference [95 % interval over resampled objects] |", "|---|---|---|---|---|---|"]
+                for c, dn, v in groups:
+                    if not v["objects"]:
+                        continue
+                    ci = v.get("difference_interval")
+                    lines.append(f"| {c} | {dn} | {v['objects']} | {v['generated_median']:+.3f} | "
+                                 f"{v['simulated_median']:+.3f} | "
+                                 f"{v['generated_median'] - v['simulated_median']:+.3f}"
+                                 + ("" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]") + " |")
         if "memorisation" in r:
             m = r["memorisation"]
             g, s_ = m["generated"], m["simulated"]

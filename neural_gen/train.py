@@ -79,7 +79,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -131,9 +131,10 @@ class TrainSettings:
     recipe : {"paper", "paired"}
         See the module docstring.
     conditioning : {"paper", "class", "centre"}, optional
-        Default ``paper`` for the paper's recipe, ``centre`` for ``paired``
-        (`neural_gen.conditioning`; ``class`` was the default before the shipped
-        checkpoint took ``centre``).
+        The box maps' kind (`neural_gen.conditioning`). None: the `Trainer` keeps a
+        resumed run's own or a fine-tuned checkpoint's, and a new run takes its recipe's
+        (`default_conditioning`: ``paper`` for the paper's recipe, ``centre`` for
+        ``paired``; ``class`` was the default before the shipped checkpoint took ``centre``).
     width : float
         Channel multiplier of the networks (1: the paper's Tables I and II).
     iterations, batch : int
@@ -185,7 +186,7 @@ class TrainSettings:
     """
 
     recipe: str = "paper"
-    conditioning: str | None = None  # default: paper -> "paper", paired -> "centre"
+    conditioning: str | None = None  # None: resolved by the Trainer (see above)
     width: float = 1.0
     iterations: int = 1000
     batch: int = 16
@@ -224,15 +225,14 @@ class TrainSettings:
     def __post_init__(self):
         if self.recipe not in RECIPES:
             raise ValueError(f"recipe must be one of {', '.join(RECIPES)}, got {self.recipe!r}")
-        if self.conditioning is None:
-            self.conditioning = "paper" if self.recipe == "paper" else "centre"
         if self.foreground_weight is None:
             self.foreground_weight = 0.0 if self.recipe == "paper" else 20.0
         if not (isinstance(self.foreground_weight, (int, float)) and self.foreground_weight >= 0):
             raise ValueError(f"foreground_weight must be >= 0, got {self.foreground_weight!r}")
         if not (isinstance(self.l1_weight, (int, float)) and math.isfinite(self.l1_weight) and self.l1_weight >= 0):
             raise ValueError(f"l1_weight must be a finite number >= 0, got {self.l1_weight!r}")
-        n_channels(self.conditioning)
+        if self.conditioning is not None:
+            n_channels(self.conditioning)  # an unknown conditioning fails here
         for name in ("iterations", "batch", "checkpoint_every", "preview_every", "frames_out"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
@@ -253,6 +253,18 @@ class TrainSettings:
             w = getattr(self, name)
             if isinstance(w, bool) or not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {w!r}")
+
+    @property
+    def default_conditioning(self) -> str:
+        """A new run's conditioning when none is given: the recipe's."""
+        return "paper" if self.recipe == "paper" else "centre"
+
+    def resolved(self, config: dict | None = None) -> TrainSettings:
+        """These settings with a conditioning: the given one, else that of ``config`` (the
+        checkpoint a run resumes or is fine-tuned from), else the recipe's."""
+        if self.conditioning is not None:
+            return self
+        return replace(self, conditioning=config["conditioning"] if config is not None else self.default_conditioning)
 
 
 def _grown_boxes(cond: torch.Tensor, frames: int, conditioning: str) -> torch.Tensor:
@@ -411,7 +423,6 @@ class Trainer:
     def __init__(self, data, out_dir: str | Path, settings: TrainSettings, *, resume: bool = False,
                  init: str | Path | None = None, measured=(), denoiser: str | Path | None = None, log=print):
         self.out = Path(out_dir)
-        self.s = settings
         self.log = log
         self.device = pick_device(settings.device)
         ckpt = self.out / "checkpoint"
@@ -420,11 +431,15 @@ class Trainer:
             if not ckpt.is_dir():
                 raise CheckpointError(f"resume: {ckpt} does not exist (nothing to resume)")
             prior = load_config(ckpt)
-            self._check_same(prior, settings)
         elif self.out.exists() and any(p.name != TARGETS_DIR for p in self.out.iterdir()):
             raise FileExistsError(f"out_dir: {self.out} exists and is not empty (resume continues that run; or give "
                                   "another directory)")
         base = load_config(init) if init is not None else None
+        # no conditioning given: a resumed run keeps its own, a fine-tune its checkpoint's
+        settings = settings.resolved(prior if prior is not None else base)
+        self.s = settings
+        if prior is not None:
+            self._check_same(prior, settings)
         if base is not None:
             self._check_same_networks(base, settings)
         # a resumed or fine-tuned run keeps the normalisation its weights were trained with
@@ -901,6 +916,8 @@ def build_networks(settings, map_size: int) -> tuple[Generator, Discriminator, P
         None for the ``frames`` and ``sequence`` architectures (their generator makes
         every frame).
     """
+    if isinstance(settings, TrainSettings):
+        settings = settings.resolved()
     get = settings.get if isinstance(settings, dict) else lambda k, d=None: getattr(settings, k, d)
     arch = get("architecture", "paper") or "paper"
     if arch not in ARCHITECTURES:

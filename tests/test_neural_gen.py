@@ -755,7 +755,15 @@ def test_init_may_change_the_conditioning_for_one_of_as_many_channels(checkpoint
     assert cli.main(["train", "--data", str(tiny), "--out", str(base), "--recipe", "paired", "--width", "0.25",
                      "--batch", "4", "--iterations", "2", "--seed", "3", "--resume"]) == 0
     assert load_config(base / "checkpoint")["conditioning"] == "class"
-    assert TrainSettings(recipe="paired").conditioning == "centre"  # the shipped checkpoint's
+    # the same in the Python API: a fine-tune of the class run, no conditioning given, stays class
+    keep = Trainer([tiny], tmp_path / "keep", TrainSettings(recipe="paired", iterations=1, **SMALL),
+                   init=base / "checkpoint", log=lambda *_: None)
+    assert keep.s.conditioning == keep.pairs.conditioning == "class" and keep.G.in_channels == 2
+    # a new run takes its recipe's: centre for paired (the shipped checkpoint's), paper for paper
+    assert TrainSettings(recipe="paired").resolved().conditioning == "centre"
+    assert TrainSettings(recipe="paper").resolved().conditioning == "paper"
+    assert Trainer([tiny], tmp_path / "new", TrainSettings(recipe="paired", iterations=1, **SMALL),
+                   log=lambda *_: None).s.conditioning == "centre"
     lit = np.concatenate([np.abs(c[c != 0]) for c, _ in (tr.pairs.item(i, np.random.default_rng(i)) for i in range(4))])
     assert len(lit) and lit.max() <= 1 and CENTRE_EDGE < lit.min() < 1  # the run's box maps are centre maps
 

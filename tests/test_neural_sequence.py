@@ -347,24 +347,62 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
 
 def test_the_drift_target_compares_each_direction_on_its_own():
     """Receding objects drift up in range, approaching ones down: a median over both falls
-    between the two groups and moves with the mix, so the target is the worse of the two
-    directions' differences of medians; the pooled one is said beside it. Objects a source
-    has no centroid for (NaN) are left out of the differences."""
+    between the two groups and moves with the mix, so the target is judged per direction;
+    the pooled one is said beside it. Objects a source has no centroid for (NaN) are left
+    out of the differences. (Rows without a class: per direction only.)"""
     drifts = [(1.0, 0.9, 1.5, 1.0), (1.1, 1.0, 1.5, 1.0), (1.2, 1.1, 1.5, 1.0),   # receding: 1.1 against 1.0
               (-1.0, -1.05, -1.5, -1.0), (-1.2, -1.45, -1.5, -1.0),              # approaching: -1.1 against -1.25
               (np.nan, 0.5, 1.5, 1.0)]
     d = ev._drift_summary(drifts)
     rec, app = d["by_direction"]["receding"], d["by_direction"]["approaching"]
-    assert (rec["objects"], app["objects"]) == (3, 2)
+    assert (rec["objects"], app["objects"]) == (3, 2) and d["by_class_direction"] == {}
     assert rec["generated_median"] == pytest.approx(1.1) and rec["simulated_median"] == pytest.approx(1.0)
     assert app["generated_median"] == pytest.approx(-1.1) and app["simulated_median"] == pytest.approx(-1.25)
+    # every receding object's generated drift is its simulated one + 0.1: so is every resample's
+    assert rec["difference_interval"] == pytest.approx([0.1, 0.1])
     t = ev.targets({"box_energy_generated": 1.0, "extent_ratio": {}, "drift_bins_per_frame": d})
     assert t["drift_bins_per_frame"]["value"] == pytest.approx(0.15)  # the approaching objects'
+    assert t["drift_by_direction"]["value"] == pytest.approx(0.15)
     assert t["drift_pooled"]["value"] == pytest.approx(abs(1.0 - 0.9))  # each pooled median: the 3rd of 5
     # a metrics.json of before the per-direction figures: judged on the pooled medians
-    old = {k: v for k, v in d.items() if k != "by_direction"}
+    old = {k: v for k, v in d.items() if k not in ("by_direction", "by_class_direction")}
     assert ev.targets({"box_energy_generated": 1.0, "extent_ratio": {}, "drift_bins_per_frame": old})[
         "drift_bins_per_frame"]["value"] == pytest.approx(0.1)
+
+
+def test_the_drift_target_compares_each_class_on_its_own():
+    """Walkers drift about a third as fast as riders, so with both in one direction the
+    median of the mixture sits where few objects are, and an object's scatter moves it:
+    here each class's generated median is the simulator's (the walkers scattered +-0.3
+    about it), yet the pooled median is 0.3 off. The target is the worst class and
+    direction; the classes pooled are said."""
+    walk, ride = 1, 2  # class ids, into ("point", "pedestrian", "cyclist")
+    drifts = [(-0.3, -0.6, -0.4, -1.0, walk), (-0.6, -0.6, -0.4, -1.0, walk), (-0.9, -0.6, -0.4, -1.0, walk),
+              (-2.0, -2.0, -1.6, -1.0, ride), (-2.1, -2.0, -1.6, -1.0, ride), (1.9, 2.0, 1.6, 1.0, ride)]
+    d = ev._drift_summary(drifts, ("point", "pedestrian", "cyclist"))
+    assert set(d["by_class_direction"]) == {"pedestrian", "cyclist"}  # a class without objects: left out
+    w, r = d["by_class_direction"]["pedestrian"]["approaching"], d["by_class_direction"]["cyclist"]["approaching"]
+    assert (w["objects"], r["objects"]) == (3, 2) and d["by_class_direction"]["pedestrian"]["receding"]["objects"] == 0
+    assert w["generated_median"] == pytest.approx(-0.6) and w["simulated_median"] == pytest.approx(-0.6)
+    assert r["generated_median"] == pytest.approx(-2.05) and r["simulated_median"] == pytest.approx(-2.0)
+    lo, hi = w["difference_interval"]  # resamples of three scattered walkers: 0 inside, wide
+    assert lo < 0.0 < hi and hi - lo > 0.2
+    t = ev.targets({"box_energy_generated": 1.0, "extent_ratio": {}, "drift_bins_per_frame": d})
+    assert t["drift_bins_per_frame"]["value"] == pytest.approx(0.1)  # the receding rider's
+    assert t["drift_bins_per_frame"]["met"]
+    # the approaching five pooled: -0.9 (generated) against -0.6 (simulated), each the 3rd of 5
+    assert t["drift_by_direction"]["value"] == pytest.approx(0.3) and t["drift_by_direction"]["met"] is None
+    text = ev._report({"ck/checkpoint": _minimal_result(d)}, "held.h5")
+    assert "| pedestrian | approaching | 3 | -0.600 | -0.600 | +0.000 [" in text
+
+
+def _minimal_result(drift: dict) -> dict:
+    """The fields `_report` reads, for a report of one made-up checkpoint."""
+    return {"recipe": "paired", "width": 0.5, "iterations_total": 1, "train_seconds_total": 60.0,
+            "conditioning": "centre", "iteration": 1, "n_sequences": 1, "psnr_db": [30.0], "ssim": [0.9],
+            "box_energy_generated": 0.95, "box_energy_simulated": 0.97, "box_energy_generated_by_horizon": [0.95],
+            "box_energy_simulated_by_horizon": [0.97], "extent_ratio": {},
+            "dynamic_range": {"floor_db": -130.0, "ceiling_db": -50.0}, "drift_bins_per_frame": drift}
 
 
 def test_the_frames_architecture_is_the_papers_generator_on_every_frames_boxes(tiny, tmp_path):
