@@ -210,6 +210,9 @@ def _checkpoint_metrics(ds, seqs, boxes, gen, sim, config: dict, dr, banks) -> d
     def summary(v):
         return {"doppler": float(np.median(v["doppler"])), "range": float(np.median(v["range"])),
                 "peak_db_difference": float(np.median(v["peak"])),
+                # how far each median could move with other objects of the same kind
+                "intervals": {"doppler": _median_interval(v["doppler"]), "range": _median_interval(v["range"]),
+                              "peak_db_difference": _median_interval(v["peak"])},
                 "peak_position_difference": float(np.median(np.abs(np.subtract(v["where_generated"],
                                                                                v["where_simulated"])))),
                 "peak_position_generated": float(np.median(v["where_generated"])),
@@ -326,8 +329,23 @@ def _drift_summary(drifts: list, classes: tuple[str, ...] = ()) -> dict:
             "by_direction": by_direction, "by_class_direction": by_class}
 
 
-DRIFT_BOOTSTRAP = 1000
-"""Resamples of a drift group's objects for the interval of its difference of medians."""
+BOOTSTRAP = 1000
+"""Resamples of a group's objects for the 95 % interval of a median (extents, peaks) or of a
+difference of medians (drift)."""
+
+
+def _resamples(n: int) -> np.ndarray:
+    """`BOOTSTRAP` resamples (with replacement) of n objects' indices; the same for the same n,
+    so that a rerun on the same objects reports the same intervals."""
+    return np.random.default_rng(n).integers(0, n, size=(BOOTSTRAP, n))
+
+
+def _median_interval(x) -> list[float] | None:
+    """The 95 % bootstrap interval of the median of ``x`` (over resamples of its objects)."""
+    x = np.asarray(x, np.float64)
+    if not len(x):
+        return None
+    return [float(v) for v in np.percentile(np.median(x[_resamples(len(x))], axis=1), [2.5, 97.5])]
 
 
 def _drift_group(x: np.ndarray) -> dict:
@@ -336,8 +354,7 @@ def _drift_group(x: np.ndarray) -> dict:
     an object's two drifts go together)."""
     if not len(x):
         return {"generated_median": None, "simulated_median": None, "objects": 0, "difference_interval": None}
-    rng = np.random.default_rng(len(x))  # the same interval for the same objects
-    idx = rng.integers(0, len(x), size=(DRIFT_BOOTSTRAP, len(x)))
+    idx = _resamples(len(x))
     diff = np.median(x[idx, 0], axis=1) - np.median(x[idx, 1], axis=1)
     return {"generated_median": float(np.median(x[:, 0])), "simulated_median": float(np.median(x[:, 1])),
             "objects": int(len(x)), "difference_interval": [float(v) for v in np.percentile(diff, [2.5, 97.5])]}
@@ -443,25 +460,30 @@ def targets(r: dict) -> dict:
     by_h = r.get("extent_ratio_by_horizon") or {k: [v] for k, v in r["extent_ratio"].items()}
     cells = [(k, h, v) for k, hs in by_h.items() for h, v in enumerate(hs) if v is not None]
     if cells:
-        ext = max(max(abs(v["doppler"] - 1), abs(v["range"] - 1)) for _, _, v in cells)
-        peak = max(abs(v["peak_db_difference"]) for _, _, v in cells)
+        ext_cells = [(abs(v[a] - 1), k, h, a, v) for k, h, v in cells for a in ("doppler", "range")]
+        ext, k, h, a, v = max(ext_cells, key=lambda c: c[0])
         out["extent"] = {"value": ext, "asked": f"within 1 +- {TARGETS['extent']}",
-                         "met": ext <= TARGETS["extent"]}
+                         "met": ext <= TARGETS["extent"], "where": f"{k} {a}, t+{h}", "median": v[a],
+                         "interval": v.get("intervals", {}).get(a)}
+        peak, k, h, v = max(((abs(v["peak_db_difference"]), k, h, v) for k, h, v in cells), key=lambda c: c[0])
         out["peak_db"] = {"value": peak, "asked": f"within +- {TARGETS['peak_db']} dB",
-                          "met": peak <= TARGETS["peak_db"]}
+                          "met": peak <= TARGETS["peak_db"], "where": f"{k}, t+{h}",
+                          "median": v["peak_db_difference"], "interval": v.get("intervals", {}).get(
+                              "peak_db_difference")}
     dd = r["drift_bins_per_frame"]
-    pooled = [{"generated_median": dd.get("generated_median_both"),
-               "simulated_median": dd.get("simulated_median_both")}]
-    by_dir = list(dd.get("by_direction", {}).values())
-    by_cd = [v for c in dd.get("by_class_direction", {}).values() for v in c.values()]
+    pooled = [("all", {"generated_median": dd.get("generated_median_both"),
+                       "simulated_median": dd.get("simulated_median_both")})]
+    by_dir = list(dd.get("by_direction", {}).items())
+    by_cd = [(f"{c} {dn}", v) for c, g in dd.get("by_class_direction", {}).items() for dn, v in g.items()]
     # per class and direction; a metrics.json of before those figures: per direction, or pooled
-    d = _worst_drift(by_cd) if by_cd else _worst_drift(by_dir) if by_dir else _worst_drift(pooled)
+    d, where, v = _worst_drift(by_cd or by_dir or pooled)
     out["drift_bins_per_frame"] = {"value": d, "asked": f"<= {TARGETS['drift_bins_per_frame']}",
-                                   "met": None if d is None else d <= TARGETS["drift_bins_per_frame"]}
+                                   "met": None if d is None else d <= TARGETS["drift_bins_per_frame"],
+                                   "where": where, "interval": None if v is None else v.get("difference_interval"),
+                                   "median": None if v is None else v["generated_median"] - v["simulated_median"]}
     # the classes pooled: walkers (~0.6 bins a frame) and riders (~2) apart, the median of
     # the mixture falls between them and moves with a small change of either: said
-    out["drift_by_direction"] = {"value": _worst_drift(by_dir) if by_dir else None, "asked": "(said)",
-                                 "met": None}
+    out["drift_by_direction"] = {"value": _worst_drift(by_dir)[0], "asked": "(said)", "met": None}
     g, sm = dd.get("generated_median_both"), dd.get("simulated_median_both")
     out["drift_pooled"] = {"value": None if g is None or sm is None else abs(g - sm), "asked": "(said)",
                            "met": None}
@@ -473,11 +495,12 @@ def targets(r: dict) -> dict:
     return out
 
 
-def _worst_drift(groups: list[dict]) -> float | None:
-    """The largest |generated - simulated| of the groups' drift medians (None without any)."""
-    diffs = [abs(v["generated_median"] - v["simulated_median"]) for v in groups
+def _worst_drift(groups: list[tuple[str, dict]]) -> tuple[float | None, str | None, dict | None]:
+    """The largest |generated - simulated| of the named groups' drift medians, the group's
+    name and figures (Nones without any)."""
+    diffs = [(abs(v["generated_median"] - v["simulated_median"]), name, v) for name, v in groups
              if v.get("objects", 1) and v["generated_median"] is not None and v["simulated_median"] is not None]
-    return max(diffs) if diffs else None
+    return max(diffs, key=lambda x: x[0]) if diffs else (None, None, None)
 
 
 def _fmt(x, spec: str) -> str:
@@ -536,7 +559,8 @@ def _report(results: dict, heldout: str) -> str:
              "drift_per_object": "range drift, median over objects of the difference (bins / frame, either sign)",
              "copying_ratio": "copying ratio"}
     checks = {ck: targets(r) for ck, r in results.items()}
-    lines += ["Targets, each at its worst horizon and class:", "",
+    lines += ["Targets, each at its worst horizon and class (that cell named, its median with a 95 % interval "
+              f"over {BOOTSTRAP} resamples of its objects):", "",
               "| target | asked | " + " | ".join(Path(ck).parent.name if Path(ck).name == "checkpoint"
                                                else Path(ck).name for ck in results) + " |",
               "|---|---|" + "---|" * len(results)]
@@ -545,7 +569,11 @@ def _report(results: dict, heldout: str) -> str:
         for ck in results:
             t = checks[ck][key] if key in checks[ck] else None
             verdict = "" if t is None or t["met"] is None else f" ({'met' if t['met'] else 'not met'})"
-            cells.append("" if t is None or t["value"] is None else f"{t['value']:.3f}{verdict}")
+            cell = "" if t is None or t["value"] is None else f"{t['value']:.3f}{verdict}"
+            if cell and t.get("where"):  # the worst cell, and how far its median could move
+                ci = t.get("interval")
+                cell += f"; {t['where']}: {t['median']:+.3f}" + ("" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]")
+            cells.append(cell)
         asked = next((checks[ck][key]["asked"] for ck in results if key in checks[ck]), "")
         lines.append(f"| {label} | {asked} | " + " | ".join(cells) + " |")
     lines.append("")
@@ -580,6 +608,17 @@ def _report(results: dict, heldout: str) -> str:
                 lines.append(f"| {k} | " + " | ".join(
                     "" if v is None else f"{v['doppler']:.2f} / {v['range']:.2f}, {v['peak_db_difference']:+.1f}"
                     for v in hs) + " |")
+            if any(v and v.get("intervals") for hs in r["extent_ratio_by_horizon"].values() for v in hs):
+                lines += ["", f"Peak level, generated - simulated (dB), median per horizon with its 95 % interval "
+                              f"over {BOOTSTRAP} resamples of the objects (a few dozen objects leave it several "
+                              "dB wide):", "",
+                          "| class | " + " | ".join(f"t+{h}" for h in range(len(r["psnr_db"]))) + " |",
+                          "|---|" + "---|" * len(r["psnr_db"])]
+                for k, hs in r["extent_ratio_by_horizon"].items():
+                    lines.append(f"| {k} | " + " | ".join(
+                        "" if v is None or not v.get("intervals") else
+                        f"{v['peak_db_difference']:+.1f} [{v['intervals']['peak_db_difference'][0]:+.1f}, "
+                        f"{v['intervals']['peak_db_difference'][1]:+.1f}]" for v in hs) + " |")
         d = r["drift_bins_per_frame"]
         if d["generated_median"] is not None:
             lines += ["", f"Range drift (bins per frame, medians): generated {d['generated_median']:.3f}, simulated "

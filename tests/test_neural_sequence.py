@@ -341,8 +341,33 @@ def test_evaluate_gives_every_horizons_extents_and_the_targets(checkpoint, tiny,
         assert all(-1.0 <= v[f"peak_position_{w}"] <= 2.0 for w in ("generated", "simulated"))
     worst = max(abs(v["peak_db_difference"]) for hs in res["extent_ratio_by_horizon"].values() for v in hs if v)
     assert t["peak_db"]["value"] == worst and t["peak_db"]["met"] == (worst <= 3.0)
+    # the worst cell named, with its median's interval (the median inside it)
+    lo, hi = t["peak_db"]["interval"]
+    assert abs(t["peak_db"]["median"]) == worst and lo <= t["peak_db"]["median"] <= hi
+    k, h = t["peak_db"]["where"].split(", t+")
+    assert abs(res["extent_ratio_by_horizon"][k][int(h)]["peak_db_difference"]) == worst
+    for hs in res["extent_ratio_by_horizon"].values():
+        for v in hs:
+            if v is not None:
+                for key in ("doppler", "range", "peak_db_difference"):
+                    lo, hi = v["intervals"][key]
+                    assert lo <= v[key] <= hi
     text = (tmp_path / "ev" / "report.md").read_text()
     assert "Targets, each at its worst horizon" in text and "Per horizon" in text and "peak's Doppler place" in text
+    assert "with its 95 % interval" in text
+
+
+def test_a_median_interval_is_reproducible_and_narrows_with_objects():
+    """The bootstrap interval of a median: the same for the same objects, inside the
+    range of the data, narrower (about as 1 / sqrt(n)) for 25 times as many draws of the
+    same spread."""
+    rng = np.random.default_rng(0)
+    few, many = rng.normal(0.0, 3.0, 30), rng.normal(0.0, 3.0, 750)
+    a = ev._median_interval(few)
+    assert a == ev._median_interval(few.copy()) and few.min() <= a[0] < np.median(few) < a[1] <= few.max()
+    b = ev._median_interval(many)
+    assert 3 < (a[1] - a[0]) / (b[1] - b[0]) < 8  # sqrt(25) = 5
+    assert ev._median_interval([]) is None
 
 
 def test_the_drift_target_compares_each_direction_on_its_own():
