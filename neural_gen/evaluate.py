@@ -572,7 +572,8 @@ def _report(results: dict, heldout: str) -> str:
             cell = "" if t is None or t["value"] is None else f"{t['value']:.3f}{verdict}"
             if cell and t.get("where"):  # the worst cell, and how far its median could move
                 ci = t.get("interval")
-                cell += f"; {t['where']}: {t['median']:+.3f}" + ("" if ci is None else f" [{ci[0]:+.3f}, {ci[1]:+.3f}]")
+                f = ".3f" if key == "extent" else "+.3f"  # a ratio; the others differences
+                cell += f"; {t['where']}: {t['median']:{f}}" + ("" if ci is None else f" [{ci[0]:{f}}, {ci[1]:{f}}]")
             cells.append(cell)
         asked = next((checks[ck][key]["asked"] for ck in results if key in checks[ck]), "")
         lines.append(f"| {label} | {asked} | " + " | ".join(cells) + " |")
