@@ -92,9 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--neural-checkpoint", help="the simulator-pretrained checkpoint fine-tuned for --neural-budgets "
                    "(default: the shipped one)")
     # the choices are compare.report.NEURAL_NOISES (not imported here: the parser stays light; tested)
-    r.add_argument("--neural-noise", choices=("object-free", "simulated"), default="object-free",
-                   help="the noise step of --neural-budgets: the k sequences' own object-free bins (default, the "
-                        "paper's) or the simulator's empty maps (as the report's neural set)")
+    r.add_argument("--neural-noise", choices=("scene", "object-free", "simulated"), default="scene",
+                   help="the noise step of --neural-budgets: the k sequences' own scene (default: their object-free "
+                        "bins into the noisy maps, the same bins of their denoised targets into the clean ones), "
+                        "their object-free bins alone (the paper's step) or the simulator's empty maps (as the "
+                        "report's neural set)")
     r.add_argument("--device", default="auto", help="auto | cpu | cuda")
     r.add_argument("-o", "--out", required=True, help="output folder (report.md, report.html, results.json, PNGs)")
     r.set_defaults(func=_report)

@@ -13,9 +13,14 @@ hidden, as if measured):
    is fine-tuned on them (``neural-gen train --init ... --measured ... --denoiser ...``)
    for ``neural_iterations`` iterations;
 4. as many sequences as the synthetic sources have are sampled from it, their boxes drawn
-   from the k sequences' box sizes, their noise from the k sequences' own object-free bins
-   (one sequence's bins per generated sequence; ``neural_noise="simulated"``: the
-   simulator's empty maps, as the report's neural set);
+   from the k sequences' box sizes, their noise from the k sequences' own scene (one
+   sequence's per generated sequence): each bin from one of its frames where the bin is
+   object-free, the noisy bin into the noisy map and its denoised twin (the targets of
+   step 2) into the clean map, so that the static scene is in both as in the measured
+   pairs (``neural_noise="scene"``, `neural_gen.sample`'s ``scene:``);
+   ``"object-free"``: the noisy bins alone, the clean map the generator's (the
+   paper's step; a detector trained on it learns to remove the objects with the
+   street); ``"simulated"``: the simulator's empty maps, as the report's neural set;
 5. a detector is trained on those (every seed) and tested on the held-out part, beside
    "reference x k".
 
@@ -162,7 +167,7 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
     from neural_gen.checkpoint import default_checkpoint, load_config
     from neural_gen.denoiser import DenoiserSettings, train_on_dataset
     from neural_gen.sample import sample
-    from neural_gen.train import LOSS_WEIGHTS, Trainer, TrainSettings
+    from neural_gen.train import LOSS_WEIGHTS, Trainer, TrainSettings, denoised_target
 
     work = out / "neural_budget"
     work.mkdir(parents=True, exist_ok=True)
@@ -206,15 +211,18 @@ def neural_budget_jobs(out: Path, srcs: dict[str, Source], tst: Source, test_tra
             Trainer([], run, settings, resume=done, init=None if done else pretrained, measured=[measured],
                     denoiser=den, log=lambda *_: None).run()
         tuned = time.perf_counter() - t0
-        # the k sequences' own object-free bins (one sequence's per generated sequence), or
-        # the simulator's empty maps: each kept in its own file
-        own = st.neural_noise == "object-free"
+        # the k sequences' own scene (one sequence's per generated sequence), their
+        # object-free bins, or the simulator's empty maps: each kept in its own file
+        noise = {"scene": f"scene:{denoised_target(run, 0, measured)}", "object-free": f"object-free:{measured}",
+                 "simulated": "simulated"}[st.neural_noise]
+        own = st.neural_noise == "object-free"  # the name of the files before the scene step
         neural = kdir / ("neural.h5" if own else f"neural-{st.neural_noise}.h5")
         piece = f"sample k{k}" + ("" if own else f" {st.neural_noise}")
         if not neural.exists():
             t0 = time.perf_counter()
-            sample(run / "checkpoint", n_sample, neural, noise=f"object-free:{measured}" if own else "simulated",
-                   noise_per="sequence" if own else "set", seed=k, device=st.device, log=lambda *_: None)
+            sample(run / "checkpoint", n_sample, neural, noise=noise,
+                   noise_per="set" if st.neural_noise == "simulated" else "sequence", seed=k, device=st.device,
+                   log=lambda *_: None)
             made.record(piece, time.perf_counter() - t0)
         cfg = load_config(run / "checkpoint")
         cost["budgets"][k] = {"fine_tune_seconds": float(cfg["train_seconds"]), "wall_seconds": tuned,

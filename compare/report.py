@@ -51,7 +51,7 @@ from .sources import ReportError, Source, check_compatible, load_source, source_
 
 DEFAULT_BUDGETS = (10, 20, 40, 80, 100, 200, 400, 1000)
 """Training budgets of the test source (sequences) when none are given: some of Table III's."""
-NEURAL_NOISES = ("object-free", "simulated")
+NEURAL_NOISES = ("scene", "object-free", "simulated")
 """The noise steps of "neural from k" (`ReportSettings.neural_noise`)."""
 PAPER = {"synthetic_only_detection_rate": 0.952, "real_4008_detection_rate": 0.965, "denoised_psnr_db": 28.35,
          "noisy_psnr_db": 6.57, "budget_curve": {10: .860, 20: .875, 40: .884, 80: .853, 100: .921, 150: .924,
@@ -123,10 +123,13 @@ class ReportSettings:
     neural_denoiser_source : str, optional
         The source whose (noisy, clean) pairs train the targets' denoiser (default
         ``fast-streets``, else the first simulated source with clean maps).
-    neural_noise : {"object-free", "simulated"}
-        The noise step of "neural from k": the k sequences' own object-free bins (the
-        paper's, noise of the set learnt from) or the simulator's empty maps of the
-        fine-tuned checkpoint's radar (as the report's neural set).
+    neural_noise : {"scene", "object-free", "simulated"}
+        The noise step of "neural from k": the k sequences' own scene (default: their
+        object-free bins into the noisy maps and the same bins of their denoised targets
+        into the clean ones, so that the static scene is in both, as in the measured
+        pairs), their object-free bins alone (the paper's step; the clean maps the
+        generator's objects only) or the simulator's empty maps of the fine-tuned
+        checkpoint's radar (as the report's neural set).
 
     Raises
     ------
@@ -161,7 +164,7 @@ class ReportSettings:
     neural_checkpoint: str | None = None
     neural_sequences: int | None = None
     neural_denoiser_source: str | None = None
-    neural_noise: str = "object-free"
+    neural_noise: str = "scene"
 
     def __post_init__(self):
         if not self.budgets or any(isinstance(b, bool) or not isinstance(b, int) or b < 1 for b in self.budgets):

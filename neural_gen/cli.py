@@ -4,8 +4,9 @@
                      [--architecture paper|sequence] [--iterations N] [--batch B] [--resume]
                      [--init CHECKPOINT] [--seed S] [--measured LABELLED.h5 --denoiser DENOISER]
     neural-gen train-denoiser --data SIM.h5 -o DENOISER [--epochs 8]
+    neural-gen denoise --denoiser DENOISER --data LABELLED.h5 -o LABELLED.denoised.h5
     neural-gen sample [--checkpoint RUN_DIR/checkpoint] --n N -o OUT.h5 [--boxes random|BOXES.h5]
-                      [--noise simulated|EMPTY.h5|object-free:LABELLED.h5|front-ends:CONFIG.yaml]
+                      [--noise simulated|EMPTY.h5|object-free:LABELLED.h5|scene:DENOISED.h5|front-ends:CONFIG.yaml]
                       [--noise-per set|sequence] [--seed S] [--batch B]
     neural-gen evaluate --checkpoint RUN_DIR/checkpoint [--checkpoint ...] --data HELDOUT.h5 -o DIR
                         [--train TRAIN.h5]
@@ -41,6 +42,7 @@ FLAGS = {
     "sample": {"checkpoint": "--checkpoint", "n": "--n", "out": "-o", "boxes": "--boxes", "noise": "--noise",
                "batch": "--batch", "noise_per": "--noise-per", "noise_draws": "--noise-draws"},
     "train-denoiser": {"paths": "--data", "data": "--data", "out": "-o"},
+    "denoise": {"denoiser": "--denoiser", "source": "--data", "out": "-o"},
     "evaluate": {"heldout": "--data", "out_dir": "-o", "train": "--train"},
 }
 
@@ -109,6 +111,17 @@ def _train_denoiser(args) -> int:
 
     settings = DenoiserSettings(epochs=args.epochs, width=args.width)
     train_on_dataset(args.data, args.out, settings, seed=args.seed, device=args.device)
+    return 0
+
+
+def _denoise(args) -> int:
+    from pathlib import Path
+
+    from .denoiser import denoise_dataset
+
+    if Path(args.out).exists() and not args.overwrite:
+        raise FileExistsError(f"out: {args.out} exists (--overwrite replaces it)")
+    denoise_dataset(args.denoiser, args.data, args.out, device=args.device)
     return 0
 
 
@@ -188,8 +201,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--boxes", default="random", help="random (default) or a dataset whose first frames' boxes to use")
     s.add_argument("--noise", default="simulated",
                    help="simulated (default: 50 empty maps rendered by fmcw-sim), a dataset of empty maps, "
-                        "object-free:LABELLED.h5 (its bins outside the boxes) or front-ends:CONFIG.yaml (empty maps of "
-                        "front ends drawn from a dataset config, one per sequence)")
+                        "object-free:LABELLED.h5 (its bins outside the boxes), scene:DENOISED.h5 (the same, and the "
+                        "clean maps keep its clean maps' background: a measured set's from neural-gen denoise) or "
+                        "front-ends:CONFIG.yaml (empty maps of front ends drawn from a dataset config, one per "
+                        "sequence)")
     s.add_argument("--noise-per", default="set", choices=("set", "sequence"),
                    help="a noise dataset's maps pooled (set, the paper's) or one of its sequences per generated one")
     s.add_argument("--noise-draws", type=_positive_int, default=32,
@@ -208,6 +223,15 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--device", default="cpu")
     d.set_defaults(func=_train_denoiser)
+    n = sub.add_parser("denoise", help="a labelled set's copy whose clean maps are the denoiser's output (its clean "
+                                       "maps never read): a measured set's targets, and its scene for sample "
+                                       "--noise scene:")
+    n.add_argument("--denoiser", required=True, help="a denoiser folder (neural-gen train-denoiser)")
+    n.add_argument("--data", required=True, help="a labelled dataset (boxes; an import-rd import, for example)")
+    n.add_argument("-o", "--out", required=True, help="the dataset to write (.h5)")
+    n.add_argument("--overwrite", action="store_true")
+    n.add_argument("--device", default="cpu")
+    n.set_defaults(func=_denoise)
     e = sub.add_parser("evaluate", help="compare generated frames with held-out simulated ones")
     e.add_argument("--checkpoint", action="append", required=True, help="a checkpoint (repeat to compare several)")
     e.add_argument("--data", required=True, help="held-out simulated dataset (clean maps, boxes)")

@@ -26,13 +26,21 @@
   - ``object-free:PATH``: the noisy maps of a labelled set (a measured import), each
     bin drawn only from the maps where it lies outside every box (dilated by 2
     bins): the set's own noise where it has no empty maps;
+  - ``scene:PATH``: ``object-free:PATH`` whose clean maps keep the set's clean
+    background: a labelled set with clean maps (for a measured set, its denoised
+    targets: `neural_gen.denoiser.denoise_dataset`, ``neural-gen denoise``), each bin
+    of a frame drawn from one of its maps where it is object-free, the noisy bin into
+    the noisy map and the clean bin of the same map into the clean map. The static
+    scene (walls, cars, ground) is then in both, as it is in the set's own pairs: a
+    detector trained on maps whose noise holds a street and whose clean maps do not
+    learns to remove the objects with the street;
   - ``front-ends:CONFIG``: a dataset config's scene without its moving objects,
     rendered for ``noise_draws`` drawn front ends (and places, when the config draws
     them) of ``EMPTY_FRAMES_PER_DRAW`` frames each: each generated sequence takes its
     noise from one draw, so that a neural set spans noise regimes as a simulated
     one does.
 
-  ``noise_per="sequence"`` makes a ``PATH`` or ``object-free:PATH`` source draw each
+  ``noise_per="sequence"`` makes a ``PATH``, ``object-free:PATH`` or ``scene:PATH`` source draw each
   generated sequence's noise from one of its sequences (in turn) instead of pooling
   every map (``"set"``, the paper's).
 """
@@ -43,6 +51,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -70,6 +79,18 @@ NOISE_PER = ("set", "sequence")
 
 class SampleError(ValueError):
     """Bad input to ``neural-gen sample``."""
+
+
+class NoiseGroup(NamedTuple):
+    """The maps one generated sequence's noise step draws from (`noise_groups`)."""
+
+    #: (N, D, R) maps in dB: each noisy bin adds one of them, in power
+    maps: np.ndarray
+    #: (N, D, R) bool, where each map may give its bin (None: every bin of every map)
+    free: np.ndarray | None = None
+    #: (N, D, R) clean maps in dB of the same frames (``scene:``), whose bin of the map
+    #: drawn goes into the clean map; None: the clean map is the generator's alone
+    background: np.ndarray | None = None
 
 
 pixel_noise = fs.pixel_noise
@@ -183,6 +204,37 @@ def object_free_maps(path: str | Path, map_shape, power_unit: str, dilate: int =
     return out
 
 
+def scene_maps(path: str | Path, map_shape, power_unit: str, dilate: int = 2) -> list[NoiseGroup]:
+    """`object_free_maps` with each sequence's clean maps beside its noisy ones: the
+    ``scene:`` noise step's groups.
+
+    Parameters
+    ----------
+    path : str or Path
+        A labelled dataset with clean maps (for a measured set, its denoised targets).
+    map_shape : (int, int)
+    power_unit : str
+    dilate : int
+        Bins added around each box on every side.
+
+    Returns
+    -------
+    list of NoiseGroup
+        Per sequence: its noisy maps, object-free bins and clean maps.
+
+    Raises
+    ------
+    SampleError
+        The set cannot be read, does not fit, has no clean maps or no object-free bin.
+    """
+    r = _open_labelled(path, map_shape, power_unit, "noise")
+    if r.rd_clean_db is None:
+        raise SampleError(f"noise: scene:{Path(path).name} holds no clean maps; a measured set's are its denoised "
+                          "targets (neural-gen denoise --denoiser DENOISER --data SET.h5 -o SET.denoised.h5)")
+    return [NoiseGroup(maps, free, np.asarray(r.rd_clean_db[s], np.float32))
+            for s, (maps, free) in enumerate(object_free_maps(path, map_shape, power_unit, dilate))]
+
+
 def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draws: int = NOISE_DRAWS,
                          frames: int = EMPTY_FRAMES_PER_DRAW, seed: int = 0) -> list[np.ndarray]:
     """Empty maps of ``draws`` front ends (and places) drawn from a dataset config: its
@@ -248,13 +300,55 @@ def masked_pixel_noise(maps: np.ndarray, free: np.ndarray | None, rng: np.random
     """
     if free is None:
         return pixel_noise(maps, rng)
+    return _take(maps, masked_pick(free, rng))
+
+
+def masked_pick(free: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """For every bin, the index of a random one of the maps whose ``free`` holds there (of
+    any map where none does): the draw of `masked_pixel_noise`.
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (N, D, R)
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of int, shape (D, R)
+    """
     free = np.asarray(free, bool)
     count = free.sum(0)
     free = np.where(count > 0, free, True)  # a bin busy in every map: any map
     count = free.sum(0)
     rank = np.minimum((rng.random(count.shape) * count).astype(np.int64), count - 1)
-    pick = np.argmax(np.cumsum(free, axis=0) > rank[None], axis=0)
+    return np.argmax(np.cumsum(free, axis=0) > rank[None], axis=0)
+
+
+def _take(maps: np.ndarray, pick: np.ndarray) -> np.ndarray:
+    """Bin (d, r) of map ``pick[d, r]``: (N, D, R), (D, R) -> (D, R) float32."""
     return np.take_along_axis(maps, pick[None], axis=0)[0].astype(np.float32)
+
+
+def noisy_and_clean(clean_db: np.ndarray, group: NoiseGroup, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """The noise step on one generated clean frame: its noisy map and the clean map
+    written beside it (the generator's, or with ``group``'s background of the same bins).
+
+    Parameters
+    ----------
+    clean_db : ndarray, shape (D, R)
+        The generator's clean frame in dB.
+    group : NoiseGroup
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    noisy, clean : ndarray of float32, shape (D, R)
+    """
+    if group.background is None:
+        return fs.add_map_noise(clean_db, masked_pixel_noise(group.maps, group.free, rng)), clean_db
+    pick = masked_pick(group.free if group.free is not None else np.ones(group.maps.shape, bool), rng)
+    return (fs.add_map_noise(clean_db, _take(group.maps, pick)),
+            fs.add_map_noise(clean_db, _take(group.background, pick)))
 
 
 def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: str = "set",
@@ -265,7 +359,8 @@ def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: st
     Parameters
     ----------
     noise : str
-        ``simulated``, a dataset path, ``object-free:PATH`` or ``front-ends:CONFIG``.
+        ``simulated``, a dataset path, ``object-free:PATH``, ``scene:PATH`` or
+        ``front-ends:CONFIG``.
     radar : fmcw_sim.RadarConfig
         The checkpoint's radar (for ``simulated``).
     map_shape : (int, int)
@@ -278,7 +373,7 @@ def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: st
 
     Returns
     -------
-    list of (maps (N, D, R), free (N, D, R) bool or None)
+    list of NoiseGroup
 
     Raises
     ------
@@ -288,21 +383,26 @@ def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: st
     if noise_per not in NOISE_PER:
         raise SampleError(f"noise_per must be one of {', '.join(NOISE_PER)}, got {noise_per!r}")
     if noise == "simulated":
-        return [(simulated_empty_maps(radar, seed=seed), None)]
+        return [NoiseGroup(simulated_empty_maps(radar, seed=seed))]
     if noise.startswith("front-ends:"):
         if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
             raise SampleError(f"noise_draws must be an integer >= 1, got {draws!r}")
-        return [(m, None) for m in front_end_empty_maps(noise.split(":", 1)[1], map_shape, power_unit, draws=draws,
-                                                        seed=seed)]
-    if noise.startswith("object-free:"):
-        groups = object_free_maps(noise.split(":", 1)[1], map_shape, power_unit)
-        if noise_per == "set":
-            return [(np.concatenate([m for m, _ in groups]), np.concatenate([f for _, f in groups]))]
-        return [g for g in groups if g[1].any()]
+        return [NoiseGroup(m) for m in front_end_empty_maps(noise.split(":", 1)[1], map_shape, power_unit,
+                                                             draws=draws, seed=seed)]
+    for kind in ("object-free:", "scene:"):
+        if noise.startswith(kind):
+            path = noise.split(":", 1)[1]
+            groups = ([NoiseGroup(m, f) for m, f in object_free_maps(path, map_shape, power_unit)]
+                      if kind == "object-free:" else scene_maps(path, map_shape, power_unit))
+            if noise_per == "set":
+                bg = None if groups[0].background is None else np.concatenate([g.background for g in groups])
+                return [NoiseGroup(np.concatenate([g.maps for g in groups]),
+                                   np.concatenate([g.free for g in groups]), bg)]
+            return [g for g in groups if g.free.any()]
     if noise_per == "set":
-        return [(dataset_empty_maps(noise, map_shape, power_unit), None)]
+        return [NoiseGroup(dataset_empty_maps(noise, map_shape, power_unit))]
     r = _open_labelled(noise, map_shape, power_unit, "noise")
-    return [(np.asarray(r.rd_db[s], np.float32), None) for s in range(r.n_sequences)]
+    return [NoiseGroup(np.asarray(r.rd_db[s], np.float32)) for s in range(r.n_sequences)]
 
 
 def _noise_name(noise: str) -> str:
@@ -310,7 +410,7 @@ def _noise_name(noise: str) -> str:
     kind, _, path = noise.partition(":")
     if noise == "simulated":
         return noise
-    if kind in ("object-free", "front-ends") and path:
+    if kind in ("object-free", "scene", "front-ends") and path:
         return f"{kind}:{Path(path).name}"
     return Path(noise).name
 
@@ -548,7 +648,8 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
     noise : str
         ``"simulated"`` (50 empty frames rendered by fmcw_sim at the checkpoint's radar),
         the path of a dataset of empty maps in the checkpoint's power unit,
-        ``"object-free:PATH"`` (a labelled set's bins outside its boxes) or
+        ``"object-free:PATH"`` (a labelled set's bins outside its boxes),
+        ``"scene:PATH"`` (the same, its clean maps' bins into the clean maps) or
         ``"front-ends:CONFIG"`` (empty maps of front ends drawn from a dataset config,
         one draw per generated sequence); see `noise_groups`.
     seed : int
@@ -671,9 +772,11 @@ def sample(checkpoint: str | Path, n: int, out: str | Path, *, boxes: str = "ran
         for start in range(0, n, batch):
             t0 = time.perf_counter()
             chunk = range(start, min(n, start + batch))
-            clean = clean_frames(system, [requests[i][0] for i in chunk], [requests[i][1] for i in chunk])
-            noisy = np.stack([[fs.add_map_noise(clean[j, f], masked_pixel_noise(*groups[group_of[i]], rng))
-                               for f in range(frames)] for j, i in enumerate(chunk)])
+            generated = clean_frames(system, [requests[i][0] for i in chunk], [requests[i][1] for i in chunk])
+            pairs = [[noisy_and_clean(generated[j, f], groups[group_of[i]], rng) for f in range(frames)]
+                     for j, i in enumerate(chunk)]
+            noisy = np.stack([[p[0] for p in row] for row in pairs])
+            clean = np.stack([[p[1] for p in row] for row in pairs])
             w.add_seconds(time.perf_counter() - t0)
             for j, i in enumerate(chunk):
                 for f, (fb, ft) in enumerate(zip(requests[i][0], requests[i][2])):

@@ -528,7 +528,7 @@ class Trainer:
 
         out = []
         for k, src in enumerate(self.measured):
-            target = self.out / TARGETS_DIR / f"{k:02d}_{src.stem}.denoised.h5"
+            target = denoised_target(self.out, k, src)
             if target.exists():
                 with open_dataset(target) as r:
                     extra = dict(r.attrs.extra)
@@ -858,6 +858,13 @@ class Trainer:
 
 
 TARGETS_DIR = "targets"
+
+
+def denoised_target(out_dir: str | Path, k: int, source: str | Path) -> Path:
+    """Where a run in ``out_dir`` keeps the denoised targets of its ``k``-th measured set
+    ``source`` (`neural_gen.denoiser.denoise_dataset`): a labelled set whose clean maps
+    are the denoiser's, which ``sample(noise="scene:...")`` can take its scene from."""
+    return Path(out_dir) / TARGETS_DIR / f"{k:02d}_{Path(source).stem}.denoised.h5"
 """The folder of a run holding the denoised targets of its measured sets."""
 
 

@@ -609,8 +609,11 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
     on the same k training sequences as "reference x k", written without their clean maps,
     its targets made by the denoiser trained on a simulated source's pairs (fast's here);
     its samples train a detector whose row and paired difference with "reference x k" are
-    in the report, with the cost."""
+    in the report, with the cost. The samples' noise and clean background are the k
+    sequences' scene: each clean map holds the denoised targets' bins beside the
+    generator's objects."""
     from neural_gen.checkpoint import default_checkpoint, load_config
+    from neural_gen.train import denoised_target
 
     res = json.loads((quick_report / "results.json").read_text())
     det = res["detection"]["neural from 2"]
@@ -625,8 +628,16 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
     assert nb["denoiser"]["source"] == "fast" and nb["budgets"]["2"]["iterations"] == 3
     # the seconds each kept piece took are recorded when it is made, for a rerun to report
     made = json.loads((quick_report / "neural_budget" / "cost.json").read_text())
-    assert set(made) == {"denoiser", "sample k2"} and all(v > 0 for v in made.values())
-    assert nb["denoiser"]["seconds"] == made["denoiser"] and nb["budgets"]["2"]["sample_seconds"] == made["sample k2"]
+    assert set(made) == {"denoiser", "sample k2 scene"} and all(v > 0 for v in made.values())
+    assert nb["noise"] == "scene"
+    assert nb["denoiser"]["seconds"] == made["denoiser"]
+    assert nb["budgets"]["2"]["sample_seconds"] == made["sample k2 scene"]
+    targets = denoised_target(k2 / "run", 0, k2 / "measured.h5")
+    with fs.open_dataset(k2 / "neural-scene.h5") as ds, fs.open_dataset(targets) as t:
+        assert ds.attrs.extra["noise"] == f"scene:{targets.name}" and ds.attrs.extra["noise_per"] == "sequence"
+        # outside every box, a clean bin is one of the targets' clean bins there (in power
+        # beside the generator's near-empty output): at or above the targets' lowest
+        assert np.all(np.asarray(ds.rd_clean_db[...]) >= np.asarray(t.rd_clean_db[...]).min() - 1e-3)
     pairs = {(d["a"], d["b"]) for d in res["evaluation"]["differences"]}
     assert ("neural from 2", "reference x 2") in pairs or ("reference x 2", "neural from 2") in pairs
     md = (quick_report / "report.md").read_text()
@@ -636,9 +647,10 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
 
 
 def test_neural_from_k_can_take_the_simulators_noise(quick_report, tmp_path):
-    """--neural-noise simulated: the kept fine-tune and denoiser are reused, the samples
-    (a file of their own beside the object-free ones) carry the simulator's empty maps,
-    not the k sequences' bins; the CLI's choices are the library's."""
+    """--neural-noise simulated or object-free: the kept fine-tune and denoiser are reused,
+    the samples (each a file of its own beside the scene's) carry the simulator's empty
+    maps, or the k sequences' bins with the generator's clean maps alone; the CLI's
+    choices are the library's."""
     from compare.neural_budget import neural_budget_jobs
     from compare.report import NEURAL_NOISES
     from compare.sources import load_source, split_sequences
@@ -653,16 +665,21 @@ def test_neural_from_k_can_take_the_simulators_noise(quick_report, tmp_path):
                         neural_sequences=2)
     jobs, cost = neural_budget_jobs(tmp_path, srcs, tst, tst.subset(train_idx), st, log=lambda *_: None)
     assert cost["noise"] == "simulated" and cost["budgets"][2]["iterations"] == 3
-    assert (work / "k2" / "neural-simulated.h5").is_file() and (work / "k2" / "neural.h5").is_file()
+    assert (work / "k2" / "neural-simulated.h5").is_file() and (work / "k2" / "neural-scene.h5").is_file()
     with fs.open_dataset(work / "k2" / "neural-simulated.h5") as ds:
-        assert ds.n_sequences == 2 and ds.rd_clean_db is not None
+        assert ds.n_sequences == 2 and ds.rd_clean_db is not None and ds.attrs.extra["noise"] == "simulated"
+    st_free = ReportSettings(quick=True, budgets=(2,), neural_budgets=(2,), neural_iterations=3,
+                             neural_noise="object-free", neural_sequences=2)
+    neural_budget_jobs(tmp_path, srcs, tst, tst.subset(train_idx), st_free, log=lambda *_: None)
+    with fs.open_dataset(work / "k2" / "neural.h5") as ds:  # the object-free samples' file name of before
+        assert ds.attrs.extra["noise"] == "object-free:measured.h5"
     made = json.loads((work / "cost.json").read_text())
     assert made["sample k2 simulated"] == cost["budgets"][2]["sample_seconds"] > 0
     assert cost["denoiser"]["seconds"] == made["denoiser"]  # reused, its recorded cost
     choices = next(a.choices for a in cli.build_parser()._subparsers._group_actions[0].choices["report"]._actions
                    if a.dest == "neural_noise")
     assert tuple(choices) == NEURAL_NOISES
-    with pytest.raises(ReportError, match="neural_noise must be one of object-free, simulated"):
+    with pytest.raises(ReportError, match="neural_noise must be one of scene, object-free, simulated"):
         ReportSettings(neural_noise="street")
 
 

@@ -23,7 +23,7 @@ from neural_gen.checkpoint import CheckpointError, load_config  # noqa: E402
 from neural_gen.data import DataError  # noqa: E402
 from neural_gen.denoiser import (Denoiser, DenoiserSettings, denoise_dataset, load_denoiser,  # noqa: E402
                                  save_denoiser, train_on_dataset)
-from neural_gen.sample import masked_pixel_noise, object_free_maps, sample  # noqa: E402
+from neural_gen.sample import SampleError, masked_pixel_noise, object_free_maps, sample  # noqa: E402
 from neural_gen.train import Trainer, TrainSettings  # noqa: E402
 
 TINY_RADAR = {"preset": "tef810x-paper", "position_m": [0, 0, 1], "samples_per_chirp": 64,
@@ -191,6 +191,58 @@ def test_sampling_draws_noise_from_a_labelled_sets_object_free_bins(tiny, checkp
     assert np.all(ds.rd_db[...] >= ds.rd_clean_db[...] - 1e-3)
 
 
+def test_the_scene_step_takes_a_noisy_bin_and_its_clean_twin_from_the_same_map():
+    """scene: map k's noisy bins hold k + 10 dB, its clean bins k; bin (0, 0) is free only
+    in map 3. On a generated frame far below both, every noisy bin is 10 dB over its
+    clean bin (the same map drawn for both), the noisy bins come from maps 0-3 alone, and
+    bin (0, 0) from map 3."""
+    from fmcw_sim.db import MAP_FLOOR_DB
+
+    from neural_gen.sample import NoiseGroup, noisy_and_clean
+
+    maps = np.stack([np.full((4, 5), 10.0 * k + 10.0) for k in range(4)]).astype(np.float32)
+    background = maps - 10.0
+    free = np.ones(maps.shape, bool)
+    free[:3, 0, 0] = False
+    gen = np.full((4, 5), MAP_FLOOR_DB, np.float32)
+    seen = set()
+    for seed in range(30):
+        noisy, clean = noisy_and_clean(gen, NoiseGroup(maps, free, background), np.random.default_rng(seed))
+        np.testing.assert_allclose(noisy - clean, 10.0, atol=1e-3)
+        assert noisy[0, 0] == pytest.approx(40.0, abs=1e-3)
+        seen |= set(np.round(clean.ravel(), 3).tolist())
+    assert seen == {0.0, 10.0, 20.0, 30.0}
+    # without a background the clean map is the generator's, the noise drawn as before
+    n0, c0 = noisy_and_clean(gen, NoiseGroup(maps, free), np.random.default_rng(1))
+    assert c0 is gen and np.array_equal(n0, masked_pixel_noise(maps, free, np.random.default_rng(1)).clip(min=gen))
+
+
+def test_sampling_takes_a_labelled_sets_scene_into_both_maps(tiny, checkpoint, tmp_path, capsys, never_read_clean):
+    """neural-gen denoise makes a measured set's scene (its clean maps never read: here a
+    denoiser that answers the range's middle, -120 dBm, everywhere); sample(noise="scene:")
+    draws the same bins as noise="object-free:" of that set (the same seed: the same
+    noisy maps) and puts the scene's bins into the clean maps beside the generator's:
+    each clean bin is the object-free sample's plus -120 dBm, in power. A set without
+    clean maps is refused by name."""
+    den = constant_denoiser(tmp_path / "den", 0.5)
+    never_read_clean.add(Path(tiny).resolve())  # from here on, tiny is a measured set
+    scene = tmp_path / "tiny.denoised.h5"
+    assert cli.main(["denoise", "--denoiser", str(den), "--data", str(tiny), "-o", str(scene)]) == 0
+    assert cli.main(["denoise", "--denoiser", str(den), "--data", str(tiny), "-o", str(scene)]) == 2
+    assert "-o: " in capsys.readouterr().err  # no overwrite unless asked
+    measured = measured_copy(tiny, tmp_path / "measured.h5")
+    kw = dict(noise_per="sequence", seed=2, log=lambda *_: None)
+    a = open_dataset(sample(checkpoint, 4, tmp_path / "scene.h5", noise=f"scene:{scene}", **kw))
+    b = open_dataset(sample(checkpoint, 4, tmp_path / "free.h5", noise=f"object-free:{measured}", **kw))
+    assert a.attrs.extra["noise"] == "scene:tiny.denoised.h5" and a.attrs.extra["noise_groups"] == 4
+    np.testing.assert_array_equal(a.rd_db[...], b.rd_db[...])
+    np.testing.assert_allclose(a.rd_clean_db[...], fs.add_map_noise(b.rd_clean_db[...], RANGE.from_unit(0.5)),
+                               atol=1e-4)
+    measured = measured_copy(tiny, tmp_path / "measured.h5")
+    with pytest.raises(SampleError, match=r"noise: scene:measured.h5 holds no clean maps"):
+        sample(checkpoint, 1, tmp_path / "m.h5", noise=f"scene:{measured}", log=lambda *_: None)
+
+
 def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(checkpoint, tmp_path, monkeypatch):
     """front-ends:CONFIG: the config's scene without objects, rendered for drawn front ends
     (noise figures drawn over 0-30 dB): the draws' floors differ, and each generated
@@ -209,8 +261,9 @@ def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(che
     out = sample(checkpoint, 12, tmp_path / "n.h5", noise=f"front-ends:{tmp_path / 'fe.yaml'}",
                  noise_draws=6, seed=4, log=lambda *_: None)
     (groups,) = made
-    floors = [float(np.median(m)) for m, free in groups]
-    assert len(groups) == 6 and all(m.shape == (10, 32, 32) for m, _ in groups) and max(floors) - min(floors) > 5
+    floors = [float(np.median(g.maps)) for g in groups]
+    assert len(groups) == 6 and all(g.maps.shape == (10, 32, 32) and g.background is None for g in groups)
+    assert max(floors) - min(floors) > 5
     per_seq = np.array(used).reshape(12, 5)
     assert all(len(set(row)) == 1 for row in per_seq) and len(set(per_seq[:, 0])) >= 3
     assert set(per_seq[:, 0]) <= set(floors)
