@@ -1179,8 +1179,11 @@ def _blocks(r: dict, figs: dict, srcs, tst) -> list[tuple]:
                  f"{secs(c['sample_seconds'])} sampling {c['sequences']} sequences)" for k, c in nb["budgets"].items()]
         made = [nb["denoiser"]["seconds"], *(c["fine_tune_seconds"] + c["sample_seconds"]
                                              for c in nb["budgets"].values())]
-        noise_said = ("noise from the simulator's empty maps" if nb.get("noise") == "simulated"
-                      else "noise from their own object-free bins")
+        noise_said = {"simulated": "noise from the simulator's empty maps",
+                      "object-free": "noise from their own object-free bins (the clean maps the generator's alone)",
+                      }.get(nb.get("noise", "object-free"),  # a results.json of before "noise": object-free
+                            "their own scene: each bin from one of their frames where it is object-free, its noisy "
+                            "value into the noisy map and its denoised twin into the clean map")
         this_run = f"{nb['seconds'] / 60:.1f} min"
         total = (f"{sum(made) / 60:.1f} min in all (this run: {this_run})" if all(map(math.isfinite, made))
                  else f"this run {this_run} (part of the kept work made before its cost was recorded)")

@@ -642,6 +642,7 @@ def test_quick_report_asks_the_papers_question_of_the_generator(quick_report):
     assert ("neural from 2", "reference x 2") in pairs or ("reference x 2", "neural from 2") in pairs
     md = (quick_report / "report.md").read_text()
     assert "**Neural from k**" in md and "| neural from 2 |" in md and "min in all (this run:" in md
+    assert "their own scene: each bin from one of their frames where it is object-free" in md
     with pytest.raises(ReportError, match="neural_budgets must be integers >= 1"):
         ReportSettings(neural_budgets=(0,))
 
