@@ -260,8 +260,19 @@ class TrainSettings:
         return "paper" if self.recipe == "paper" else "centre"
 
     def resolved(self, config: dict | None = None) -> TrainSettings:
-        """These settings with a conditioning: the given one, else that of ``config`` (the
-        checkpoint a run resumes or is fine-tuned from), else the recipe's."""
+        """These settings with a conditioning: the given one, else that of ``config``, else
+        the recipe's.
+
+        Parameters
+        ----------
+        config : dict, optional
+            The config of the checkpoint a run resumes or is fine-tuned from.
+
+        Returns
+        -------
+        TrainSettings
+            ``self`` when it names a conditioning, else a copy that does.
+        """
         if self.conditioning is not None:
             return self
         return replace(self, conditioning=config["conditioning"] if config is not None else self.default_conditioning)
@@ -858,14 +869,28 @@ class Trainer:
 
 
 TARGETS_DIR = "targets"
+"""The folder of a run holding the denoised targets of its measured sets."""
 
 
 def denoised_target(out_dir: str | Path, k: int, source: str | Path) -> Path:
-    """Where a run in ``out_dir`` keeps the denoised targets of its ``k``-th measured set
-    ``source`` (`neural_gen.denoiser.denoise_dataset`): a labelled set whose clean maps
-    are the denoiser's, which ``sample(noise="scene:...")`` can take its scene from."""
+    """Where a run keeps the denoised targets of one of its measured sets
+    (`neural_gen.denoiser.denoise_dataset`): a labelled set whose clean maps are the
+    denoiser's, which ``sample(noise="scene:...")`` can take its scene from.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The run's folder.
+    k : int
+        The measured set's place among the run's measured sets (from 0).
+    source : str or Path
+        The measured set.
+
+    Returns
+    -------
+    Path
+    """
     return Path(out_dir) / TARGETS_DIR / f"{k:02d}_{Path(source).stem}.denoised.h5"
-"""The folder of a run holding the denoised targets of its measured sets."""
 
 
 def has_clean_maps(path: str | Path) -> bool:
