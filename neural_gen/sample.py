@@ -38,7 +38,9 @@
     rendered for ``noise_draws`` drawn front ends (and places, when the config draws
     them) of ``EMPTY_FRAMES_PER_DRAW`` frames each: each generated sequence takes its
     noise from one draw, so that a neural set spans noise regimes as a simulated
-    one does.
+    one does. As with ``scene:``, the draw's clean maps go into the clean maps (the
+    same bin of the same frame as the noisy one): a drawn street's static returns are
+    in both maps; a free-space draw's clean maps are empty, so nothing is added there.
 
   ``noise_per="sequence"`` makes a ``PATH``, ``object-free:PATH`` or ``scene:PATH`` source draw each
   generated sequence's noise from one of its sequences (in turn) instead of pooling
@@ -236,9 +238,9 @@ def scene_maps(path: str | Path, map_shape, power_unit: str, dilate: int = 2) ->
 
 
 def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draws: int = NOISE_DRAWS,
-                         frames: int = EMPTY_FRAMES_PER_DRAW, seed: int = 0) -> list[np.ndarray]:
+                         frames: int = EMPTY_FRAMES_PER_DRAW, seed: int = 0) -> list[NoiseGroup]:
     """Empty maps of ``draws`` front ends (and places) drawn from a dataset config: its
-    scene rendered without moving objects, ``frames`` frames per draw.
+    scene rendered without moving objects, ``frames`` frames per draw, noisy and clean.
 
     Parameters
     ----------
@@ -256,8 +258,9 @@ def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draw
 
     Returns
     -------
-    list of ndarray, each (frames, D, R)
-        One group of empty maps per draw, in dB.
+    list of NoiseGroup
+        One group per draw: its noisy maps (frames, D, R) in dB and, as ``background``,
+        their clean twins (the static scene; empty in free space).
 
     Raises
     ------
@@ -280,7 +283,8 @@ def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draw
             raise SampleError(f"noise: front-ends:{config}: {str(exc).splitlines()[0]}") from None
         path = fs.render_dataset_to_file(dc, Path(tmp) / "empty.h5")
         r = _open_labelled(path, map_shape, power_unit, "noise")
-        return [np.asarray(r.rd_db[s], np.float32) for s in range(r.n_sequences)]
+        return [NoiseGroup(np.asarray(r.rd_db[s], np.float32), None, np.asarray(r.rd_clean_db[s], np.float32))
+                for s in range(r.n_sequences)]
 
 
 def masked_pixel_noise(maps: np.ndarray, free: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
@@ -346,13 +350,15 @@ def noisy_and_clean(clean_db: np.ndarray, group: NoiseGroup, rng: np.random.Gene
     """
     if group.background is None:
         return fs.add_map_noise(clean_db, masked_pixel_noise(group.maps, group.free, rng)), clean_db
-    pick = masked_pick(group.free if group.free is not None else np.ones(group.maps.shape, bool), rng)
+    # the draw of pixel_noise (free is None) or of masked_pixel_noise: the same stream
+    pick = (rng.integers(group.maps.shape[0], size=group.maps.shape[1:]) if group.free is None
+            else masked_pick(group.free, rng))
     return (fs.add_map_noise(clean_db, _take(group.maps, pick)),
             fs.add_map_noise(clean_db, _take(group.background, pick)))
 
 
 def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: str = "set",
-                 draws: int = NOISE_DRAWS, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray | None]]:
+                 draws: int = NOISE_DRAWS, seed: int = 0) -> list[NoiseGroup]:
     """The maps the noise step draws from, in groups: a generated sequence takes its
     pixels from one group (module docstring).
 
@@ -387,8 +393,7 @@ def noise_groups(noise: str, radar, map_shape, power_unit: str, *, noise_per: st
     if noise.startswith("front-ends:"):
         if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
             raise SampleError(f"noise_draws must be an integer >= 1, got {draws!r}")
-        return [NoiseGroup(m) for m in front_end_empty_maps(noise.split(":", 1)[1], map_shape, power_unit,
-                                                             draws=draws, seed=seed)]
+        return front_end_empty_maps(noise.split(":", 1)[1], map_shape, power_unit, draws=draws, seed=seed)
     for kind in ("object-free:", "scene:"):
         if noise.startswith(kind):
             path = noise.split(":", 1)[1]

@@ -243,6 +243,32 @@ def test_sampling_takes_a_labelled_sets_scene_into_both_maps(tiny, checkpoint, t
         sample(checkpoint, 1, tmp_path / "m.h5", noise=f"scene:{measured}", log=lambda *_: None)
 
 
+def test_drawn_streets_put_their_static_scene_into_the_clean_maps_too(checkpoint, tmp_path):
+    """front-ends:CONFIG of a config that draws streets (walls, cars, ground): the empty
+    draws' clean maps hold the street's static returns (free space's are empty), and a
+    sampled clean map is the generator's with them added: never below the free-space
+    sample of the same seed (the same generated frames), and above it at zero Doppler."""
+    import yaml
+
+    import neural_gen.sample as ns
+    from compare import defaults
+
+    env = defaults.config("fast-streets", 2)["environment"]  # one wall within the tiny radar's reach
+    env["walls"].update(count={"min": 1, "max": 1}, distance_m={"uniform": [1.5, 2.5]}, along_m={"uniform": [0, 1]})
+    (tmp_path / "st.yaml").write_text(yaml.safe_dump({**TINY, "n_sequences": 2, "environment": env}))
+    (tmp_path / "fs.yaml").write_text(yaml.safe_dump({**TINY, "n_sequences": 2}))
+    radar = fs.radar_from_dict(load_config(checkpoint)["radar"])
+    groups = ns.noise_groups(f"front-ends:{tmp_path / 'st.yaml'}", radar, (32, 32), "dBm", draws=3)
+    zd = 16  # the zero-Doppler row of 32 (the axis is centred)
+    assert all(g.background[:, zd].max() > np.median(g.maps) + 20.0 for g in groups)  # the wall, over the floor
+    kw = dict(noise_draws=3, seed=4, log=lambda *_: None)
+    a = open_dataset(sample(checkpoint, 3, tmp_path / "a.h5", noise=f"front-ends:{tmp_path / 'st.yaml'}", **kw))
+    b = open_dataset(sample(checkpoint, 3, tmp_path / "b.h5", noise=f"front-ends:{tmp_path / 'fs.yaml'}", **kw))
+    assert abs(float(a.velocity_mps[zd])) < 1e-6
+    more = np.asarray(a.rd_clean_db[...]) - np.asarray(b.rd_clean_db[...])
+    assert more.min() > -1e-3 and more[:, :, zd].max() > 1.0
+
+
 def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(checkpoint, tmp_path, monkeypatch):
     """front-ends:CONFIG: the config's scene without objects, rendered for drawn front ends
     (noise figures drawn over 0-30 dB): the draws' floors differ, and each generated
@@ -254,16 +280,18 @@ def test_sampling_with_drawn_front_ends_gives_each_sequence_one_noise_regime(che
     cfg = {**TINY, "n_sequences": 2, "front_end": {"noise_figure_db": {"uniform": [0.0, 30.0]}}}
     (tmp_path / "fe.yaml").write_text(yaml.safe_dump(cfg))
     made, used = [], []
-    groups_of, draw = ns.noise_groups, ns.masked_pixel_noise
+    groups_of, draw = ns.noise_groups, ns.noisy_and_clean
     monkeypatch.setattr(ns, "noise_groups", lambda *a, **k: made.append(groups_of(*a, **k)) or made[-1])
-    monkeypatch.setattr(ns, "masked_pixel_noise", lambda maps, free, rng: used.append(float(np.median(maps)))
-                        or draw(maps, free, rng))
+    monkeypatch.setattr(ns, "noisy_and_clean", lambda clean, g, rng: used.append(float(np.median(g.maps)))
+                        or draw(clean, g, rng))
     out = sample(checkpoint, 12, tmp_path / "n.h5", noise=f"front-ends:{tmp_path / 'fe.yaml'}",
                  noise_draws=6, seed=4, log=lambda *_: None)
     (groups,) = made
     floors = [float(np.median(g.maps)) for g in groups]
-    assert len(groups) == 6 and all(g.maps.shape == (10, 32, 32) and g.background is None for g in groups)
+    assert len(groups) == 6 and all(g.maps.shape == (10, 32, 32) for g in groups)
     assert max(floors) - min(floors) > 5
+    # free space: the draws' clean maps are empty, so the clean maps are the generator's
+    assert all(np.all(g.background == MAP_FLOOR_DB) for g in groups)
     per_seq = np.array(used).reshape(12, 5)
     assert all(len(set(row)) == 1 for row in per_seq) and len(set(per_seq[:, 0])) >= 3
     assert set(per_seq[:, 0]) <= set(floors)
