@@ -16,9 +16,13 @@
 * ``neural``: ``neural-gen sample`` from the shipped checkpoint (which was trained on
   ``rd-direct``-like data of this population), its noise from 50 simulated empty maps.
   Drawing the noise from ``fast-streets``' world instead (``--noise front-ends:``, its
-  streets and front ends) was measured and not kept: the neural set's floors then match
-  the reference's, but every detector trained on it finds nothing (0.000 with the 0.7.1
-  and the 0.8 checkpoints alike; docs/evidence/compare-reports.md).
+  streets and front ends) was measured and not kept: with the streets in the noisy maps
+  only, every detector trained on it found nothing (0.000 with the 0.7.1 and the 0.8
+  checkpoints); since the draws' clean maps go into the clean maps too (the shipped
+  checkpoint) it finds more of the objects with every detection kept (0.687 against
+  0.637) at fewer false alarms (3.9 against 6.6 a frame), but fewer at 0.3 false alarms
+  a frame (0.019 against 0.049) and a lower AP (0.123 against 0.138): no better at the
+  report's headline operating point (docs/evidence/compare-reports.md).
 
 The population is the paper's (scenes/paper_dataset.yaml, embedded here so that an
 installed package needs no scene files). Every set has its own seed, so none shares a
