@@ -42,7 +42,7 @@ FLAGS = {
     "sample": {"checkpoint": "--checkpoint", "n": "--n", "out": "-o", "boxes": "--boxes", "noise": "--noise",
                "batch": "--batch", "noise_per": "--noise-per", "noise_draws": "--noise-draws"},
     "train-denoiser": {"paths": "--data", "data": "--data", "out": "-o"},
-    "denoise": {"denoiser": "--denoiser", "source": "--data", "out": "-o"},
+    "denoise": {"denoiser": "--denoiser", "source": "--data", "data": "--data", "out": "-o"},
     "evaluate": {"heldout": "--data", "out_dir": "-o", "train": "--train"},
 }
 

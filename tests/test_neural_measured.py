@@ -230,6 +230,10 @@ def test_sampling_takes_a_labelled_sets_scene_into_both_maps(tiny, checkpoint, t
     assert cli.main(["denoise", "--denoiser", str(den), "--data", str(tiny), "-o", str(scene)]) == 0
     assert cli.main(["denoise", "--denoiser", str(den), "--data", str(tiny), "-o", str(scene)]) == 2
     assert "-o: " in capsys.readouterr().err  # no overwrite unless asked
+    (tmp_path / "bad.h5").write_text("not a dataset")
+    assert cli.main(["denoise", "--denoiser", str(den), "--data", str(tmp_path / "bad.h5"), "-o",
+                     str(tmp_path / "bad.denoised.h5")]) == 2
+    assert "--data: " in capsys.readouterr().err and not (tmp_path / "bad.denoised.h5").exists()
     measured = measured_copy(tiny, tmp_path / "measured.h5")
     kw = dict(noise_per="sequence", seed=2, log=lambda *_: None)
     a = open_dataset(sample(checkpoint, 4, tmp_path / "scene.h5", noise=f"scene:{scene}", **kw))
