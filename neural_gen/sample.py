@@ -193,15 +193,21 @@ def object_free_maps(path: str | Path, map_shape, power_unit: str, dilate: int =
     SampleError
         The set cannot be read, does not fit, or has no object-free bin.
     """
+    r = _open_labelled(path, map_shape, power_unit, "noise")
+    return [(g.maps, g.free) for g in _object_free_groups(r, path, dilate, clean=False)]
+
+
+def _object_free_groups(r, path, dilate: int, *, clean: bool) -> list[NoiseGroup]:
+    """Per sequence of the open labelled set ``r``: its noisy maps, the bins outside every
+    box of their frame (dilated by ``dilate``) and, with ``clean``, its clean maps."""
     from .metrics import dilated_mask
 
-    r = _open_labelled(path, map_shape, power_unit, "noise")
     out = []
     for s in range(r.n_sequences):
         maps = np.asarray(r.rd_db[s], np.float32)
         free = np.stack([~dilated_mask(r.frame_boxes(s, f), maps.shape[1:], dilate) for f in range(r.n_frames)])
-        out.append((maps, free))
-    if not any(f.any() for _, f in out):
+        out.append(NoiseGroup(maps, free, np.asarray(r.rd_clean_db[s], np.float32) if clean else None))
+    if not any(g.free.any() for g in out):
         raise SampleError(f"noise: {Path(path).name} has no bin outside its boxes to draw noise from")
     return out
 
@@ -233,8 +239,7 @@ def scene_maps(path: str | Path, map_shape, power_unit: str, dilate: int = 2) ->
     if r.rd_clean_db is None:
         raise SampleError(f"noise: scene:{Path(path).name} holds no clean maps; a measured set's are its denoised "
                           "targets (neural-gen denoise --denoiser DENOISER --data SET.h5 -o SET.denoised.h5)")
-    return [NoiseGroup(maps, free, np.asarray(r.rd_clean_db[s], np.float32))
-            for s, (maps, free) in enumerate(object_free_maps(path, map_shape, power_unit, dilate))]
+    return _object_free_groups(r, path, dilate, clean=True)
 
 
 def front_end_empty_maps(config: str | Path, map_shape, power_unit: str, *, draws: int = NOISE_DRAWS,
